@@ -36,20 +36,39 @@ def command(cases, overrides):
             pct = getattr(inc.spec, "position_pct", None)
             click.echo(f"  inceptor : {inc.kind}, L {inc.length:.3f} m, m {inc.mass:.2f} kg, {ang}"
                        + (f" ({pct:g}% of travel)" if pct is not None else "") + f", grip {inc.grip}")
-        _muscle_checks(case)
+        for model_name, where in _checked_model_files(case):
+            _muscle_checks(model_name, where)
 
 
-def _muscle_checks(case):
-    """Warnings for the limb model's muscles: declared function vs moment-arm sign in the model's
+def _checked_model_files(case):
+    """(model name, folder) of the files whose muscles `check` validates: the case's model, or for
+    a pilot composed at load time its tree (printed) and each distinct limb file."""
+    from pilotsim import paths
+    from pilotsim.model.compose import CompositionFile, composition_tree, is_composition
+    from pilotsim.schema import read_raw
+
+    where = case.path.parent if case.path else None
+    path = paths.resolve(case.spec.model, "models", relative_to=where)
+    raw = read_raw(path) if path is not None else {}
+    if not is_composition(raw):
+        return [(case.spec.model, where)]
+    for line in composition_tree(raw, path):
+        click.echo(f"  {line}")
+    limbs = CompositionFile.model_validate(raw).compose.limbs
+    return [(m, path.parent) for m in dict.fromkeys(p.model for p in limbs)]
+
+
+def _muscle_checks(model_name, where):
+    """Warnings for a limb model's muscles: declared function vs moment-arm sign in the model's
     reference posture, specific tension F0/PCSA (pilotsim.model.validation)."""
     from pilotsim.model.assembly import build_model, load_model_file
     from pilotsim.model.validation import reference_posture_checks, specific_tension_warnings
 
-    mf, path = load_model_file(case.spec.model, case.path.parent if case.path else None)
+    mf, path = load_model_file(model_name, where)
     specs = mf.muscles
     warnings = specific_tension_warnings(specs)
     declared = any(m.function for m in specs)
-    if declared and mf.bodies and all(j.parent != "torso" for j in mf.joints):
+    if declared and mf.bodies:
         try:
             res = reference_posture_checks(build_model(str(path), side=mf.side), specs)
             warnings += [f"{w} (reference posture)" for w in res["sign"]]

@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation
 from pilotsim import paths
 from pilotsim.case.schema import CollectiveSpec, CyclicSpec
 from pilotsim.errors import ModelError
+from pilotsim.model.compose import compose_raw, is_composition
 from pilotsim.model.spec import ModelFile
 from pilotsim.schema import read_raw, validate
 
@@ -203,6 +204,8 @@ def load_model_file(name_or_path, relative_to: Path | None = None) -> tuple[Mode
         raise ModelError(f"{name_or_path}: model file not found (shipped: "
                          f"{', '.join(paths.list_shipped('models')) or 'none'})")
     raw = read_raw(path, error=ModelError)
+    if is_composition(raw):   # a pilot composed from a torso and limb files (pilotsim.model.compose)
+        raw = compose_raw(raw, path)
     return validate(ModelFile, raw, str(path), error=ModelError), path
 
 
