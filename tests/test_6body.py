@@ -184,7 +184,7 @@ def test_inverse_chain_6body_on_the_collective(collective_6body):
     from pilotsim.stages.inverse import (_free_arm, activation_matrix, bushing_energy, grip_residual,
                                          grip_target, joint_angles, reserve_bodies, reserve_matrix,
                                          torque_map)
-    from pilotsim.stages.fullpilot import lsq_multipliers
+    from pilotsim.numerics import lsq_multipliers
 
     case, op = collective_6body
     res = op.info["inverse"]

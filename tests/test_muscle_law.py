@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pilotsim.backend.exudyn_backend import ExudynSystem, matrix_to_quat, set_reflex
+from pilotsim.backend.exudyn_backend import ExudynSystem, matrix_to_quat
 from pilotsim.case.load import load_case
 from pilotsim.model.assembly import build_from_case
 from pilotsim.model.muscle_law import d_force, f1, f2, f3, muscle_force, reflex_activation
@@ -23,9 +23,7 @@ def test_curve_values():
 
 @pytest.fixture
 def reflex_gains():
-    set_reflex(0.8, 0.08)
-    yield 0.8, 0.08
-    set_reflex(0.0, 0.0)
+    return 0.8, 0.08
 
 
 def _lever_state(s, angle, rate):
@@ -60,6 +58,8 @@ def test_symbolic_user_function_equals_python_reference(reflex_gains):
     a = [0.3, 0.15]
     ss.set_activations(a)
     sp.set_activations(a)
+    ss.set_reflex(*reflex_gains)
+    sp.set_reflex(*reflex_gains)
     q, qd = _lever_state(ss, 0.07, 1.5)
     fs, fp = ss.forces(q, qd), sp.forces(q, qd)
     # the muscles load the lever: a non-trivial comparison
@@ -94,3 +94,41 @@ def test_d_force_matches_finite_differences(l, ldot, a):
         fd_v = (F(l, ldot + h, kp_, kd_) - F(l, ldot - h, kp_, kd_)) / (2 * h)
         assert dFdl == pytest.approx(fd_l, rel=1e-5)
         assert dFdv == pytest.approx(fd_v, rel=1e-5)
+
+
+def test_reflex_gains_belong_to_each_system():
+    """Two systems in one process keep their own reflex gains (issue 18: the gains were
+    process-global Exudyn variables); a case's reflex.scale scales one muscle's gains only."""
+    from pilotsim.case.load import load_case as _load
+
+    case = _load("cases/lever_antagonist.yaml")
+    model = build_from_case(case)
+    l_ref = [0.29, 0.31]
+    a, b = (ExudynSystem(model, symbolic=True, reflex_lengths=l_ref) for _ in range(2))
+    for s in (a, b):
+        s.set_activations([0.3, 0.15])
+    q, qd = _lever_state(a, 0.07, 1.5)
+    a.set_reflex(0.0, 0.0)
+    f_off = a.forces(q, qd)
+    b.set_reflex(2.0, 0.2)
+    # setting b's gains does not reach a's muscles
+    np.testing.assert_array_equal(a.forces(q, qd), f_off)
+    f_b = b.forces(q, qd)
+    assert np.abs(f_b - f_off).max() > 1.0
+    a.set_reflex(2.0, 0.2)
+    np.testing.assert_allclose(a.forces(q, qd), f_b, rtol=0, atol=1e-9 * np.abs(f_b).max())
+    # per-muscle scale from the case: the first muscle's reflex off
+    name = model.muscles[0].name
+    scaled = build_from_case(_load("cases/lever_antagonist.yaml", [f"reflex.scale.{name}=[0.0, 0.0]"]))
+    assert scaled.muscles[0].reflex_scale == (0.0, 0.0) and scaled.muscles[1].reflex_scale == (1.0, 1.0)
+    c = ExudynSystem(scaled, symbolic=True, reflex_lengths=l_ref)
+    c.set_activations([0.3, 0.15])
+    c.set_reflex(2.0, 0.2)
+    np.testing.assert_array_equal(c.reflex.kp, [0.0, 2.0])
+    Fa = a.muscle_linear_parts(q, qd)["F"]
+    Fc = c.muscle_linear_parts(q, qd)["F"]
+    Fo = ExudynSystem(model, symbolic=True, reflex_lengths=l_ref)
+    Fo.set_activations([0.3, 0.15])
+    F_off = Fo.muscle_linear_parts(q, qd)["F"]
+    assert Fc[0] == pytest.approx(F_off[0], rel=1e-12) and Fc[1] == pytest.approx(Fa[1], rel=1e-12)
+    assert abs(Fa[0] - F_off[0]) > 1.0

@@ -11,7 +11,7 @@ from pilotsim.case.schema import PostureSpec
 from pilotsim.errors import CaseError
 from pilotsim.model.assembly import build_model
 from pilotsim.stages import posture as pst
-from pilotsim.stages.fullpilot import static_solve
+from pilotsim.numerics import static_solve
 from pilotsim.stages.wholebody import seat_element_force, static_equilibrium
 
 TORSO = "torso_spine_kitazaki1997"

@@ -138,15 +138,18 @@ def _frame_from(x: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
-def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None, delayed: bool = False):
+def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None, delayed: bool = False,
+               gains=None, index: int = 0):
     """Spring-force user function of one muscle.
 
     Connector parameters carry the run-time values: ``stiffness`` = F0, ``force`` = baseline
     activation a0; ``referenceLength`` = L0, so deltaL = l - L0. The reflex reference length
     l_ref (default L0) is a constant of the function (a system is built per operating point).
-    Reflex gains are the symbolic variables ``kp``/``kd`` (process-global), with
-    ``kd_transient`` used while t < ``t_transient``. ``delayed``: the reflex term is not computed
-    here but read from the ``damping`` parameter (written by the pre-step of a delayed run).
+    Reflex gains belong to the system (``gains``: its :class:`_ReflexGains`): muscle ``index``'s
+    own named symbolic variables kp_i, kd_i and the system's kd_transient, used while t <
+    t_transient; changing them (:meth:`ExudynSystem.set_reflex`) changes no other system.
+    ``delayed``: the reflex term is not computed here but read from the ``damping`` parameter
+    (written by the pre-step of a delayed run).
     """
     m = esym if symbolic else np
     f1, f2, f3 = make_law(m, np_mode=not symbolic)
@@ -159,8 +162,8 @@ def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None,
                 a = esym.min(esym.max(force + damping - DELAY_OFFSET, esym.Real(0.0)), esym.Real(1.0))
                 return stiffness * (f1(x) * f2(v) * a + f3(x))
             return uf_d
-        kp, kd = esym.variables.Get("kp"), esym.variables.Get("kd")
-        kdt, tt = esym.variables.Get("kd_transient"), esym.variables.Get("t_transient")
+        kp, kd = gains.sym_kp[index], gains.sym_kd[index]
+        kdt, tt = gains.sym["kd_transient"], gains.sym["t_transient"]
 
         def uf(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
             x = 1.0 + deltaL / L0
@@ -171,15 +174,15 @@ def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None,
             return stiffness * (f1(x) * f2(v) * a + f3(x))
         return uf
 
-    def uf_py(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force, gains=None):
-        g = gains or _PY_GAINS
+    def uf_py(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
+        g = gains
         x = 1.0 + deltaL / L0
         v = deltaL_t / V0
         if delayed:
             a = min(max(force + damping - DELAY_OFFSET, 0.0), 1.0)
         else:
-            kde = g["kd_transient"] if t < g["t_transient"] else g["kd"]
-            a = min(max(force + g["kp"] * (deltaL / L0 - off) + kde * v, 0.0), 1.0)
+            kde = g.kd_transient if t < g.t_transient else g.kd[index]
+            a = min(max(force + g.kp[index] * (deltaL / L0 - off) + kde * v, 0.0), 1.0)
         return float(stiffness * (f1(x) * f2(v) * a + f3(x)))
     return uf_py
 
@@ -259,23 +262,37 @@ _EP_H = np.array([[(_ep_A(np.eye(4)[k] + np.eye(4)[m]) - _ep_A(np.eye(4)[k] - np
 #: bodies whose inertia warning was already issued in this process
 _INERTIA_WARNED: set = set()
 
-_PY_GAINS = {"kp": 0.0, "kd": 0.0, "kd_transient": 0.0, "t_transient": -1.0}
+class _ReflexGains:
+    """The reflex gains of ONE system: per muscle kp_i = kp s_kp,i and kd_i = kd s_kd,i (s from the
+    model's muscles, ``Muscle.reflex_scale``, set by the case's ``reflex.scale``), and the
+    transient damping gain kd_transient used by every muscle while t < t_transient. Held twice:
+    as numpy arrays (Python user functions, linearisation, delayed-reflex pre-step) and as named
+    Exudyn symbolic variables owned by this system's user functions (``esym.Real(name, value)``:
+    its ``SetValue`` reaches only the expressions that captured it; measured in
+    tests/test_muscle_law.py, two systems with different gains in one process)."""
 
+    def __init__(self, scales):
+        sc = np.asarray(scales, float).reshape(-1, 2)
+        self.scale_kp, self.scale_kd = sc[:, 0].copy(), sc[:, 1].copy()
+        n = len(sc)
+        self.kp, self.kd = np.zeros(n), np.zeros(n)
+        self.kd_transient, self.t_transient = 0.0, -1.0
+        self.base = (0.0, 0.0)
+        self.sym_kp = [esym.Real("kp", 0.0) for _ in range(n)]
+        self.sym_kd = [esym.Real("kd", 0.0) for _ in range(n)]
+        self.sym = {"kd_transient": esym.Real("kd_transient", 0.0), "t_transient": esym.Real("t_transient", -1.0)}
 
-def set_reflex(kp: float, kd: float, kd_transient: float | None = None, t_transient: float = -1.0):
-    """Set the (process-global) reflex gains used by all muscles."""
-    kdt = kd if kd_transient is None else kd_transient
-    for k, v in (("kp", kp), ("kd", kd), ("kd_transient", kdt), ("t_transient", t_transient)):
-        esym.variables.Set(k, float(v))
-        _PY_GAINS[k] = float(v)
-
-
-def _seat_symbols():
-    for k in ("kp", "kd", "kd_transient", "t_transient", "dyn", "ax", "ay", "az"):
-        try:
-            esym.variables.Get(k)
-        except Exception:  # noqa: BLE001 - Exudyn raises a generic error for unknown names
-            esym.variables.Set(k, 0.0)
+    def set(self, kp: float, kd: float, kd_transient: float | None = None, t_transient: float = -1.0):
+        self.base = (float(kp), float(kd))
+        self.kp, self.kd = float(kp) * self.scale_kp, float(kd) * self.scale_kd
+        self.kd_transient = float(kd if kd_transient is None else kd_transient)
+        self.t_transient = float(t_transient)
+        for v, x in zip(self.sym_kp, self.kp.tolist()):
+            v.SetValue(x)
+        for v, x in zip(self.sym_kd, self.kd.tolist()):
+            v.SetValue(x)
+        self.sym["kd_transient"].SetValue(self.kd_transient)
+        self.sym["t_transient"].SetValue(self.t_transient)
 
 
 @dataclass
@@ -323,7 +340,10 @@ class ExudynSystem:
                  gravity: bool = True, excitation: Excitation | None = None, gravity_ramp_s: float = 0.0,
                  poses: dict | None = None, reserve_bodies: tuple = (), reflex_lengths=None,
                  reflex_delay_s: float = 0.0):
-        _seat_symbols()
+        #: seat-excitation gate and sampled acceleration: named symbolic variables of THIS system
+        self._seat = {k: esym.Real(k, 0.0) for k in ("dyn", "ax", "ay", "az")}
+        self.reflex = _ReflexGains([getattr(m, "reflex_scale", (1.0, 1.0)) for m in model.muscles] if muscles
+                                   else np.zeros((0, 2)))
         self.reflex_delay_s = float(reflex_delay_s)
         if self.reflex_delay_s < 0:
             raise ModelError(f"reflex delay: expected >= 0 s, got {reflex_delay_s!r}")
@@ -435,8 +455,8 @@ class ExudynSystem:
 
     def _add_loads(self, g, exc, ramp):
         mbs = self.mbs
-        dyn = esym.variables.Get("dyn")
-        esym.variables.Set("dyn", 0.0)
+        dyn = self._seat["dyn"]
+        dyn.SetValue(0.0)
         gx, gy, gz = map(float, g)
         if exc is not None and exc.kind == "sine":
             A, w = float(exc.amplitude), 2 * math.pi * float(exc.freq_hz)
@@ -452,7 +472,7 @@ class ExudynSystem:
 
             def comp(gc, idx):
                 def f(t):
-                    return gc - dyn * esym.variables.Get("a" + "xyz"[idx])
+                    return gc - dyn * self._seat["a" + "xyz"[idx]]
                 return f
             fx, fy, fz = comp(gx, 0), comp(gy, 1), comp(gz, 2)
         else:
@@ -613,7 +633,8 @@ class ExudynSystem:
         r0 = self.local(b0, p0) if b0 != "base" else np.asarray(p0, float)
         r1 = self.local(b1, p1) if b1 != "base" else np.asarray(p1, float)
         self._muscle_geo.append((b0, r0, b1, r1, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0)))
-        uf = _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0)
+        uf = _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0, gains=self.reflex,
+                        index=len(self.muscle_items))
         co = self.mbs.AddObject(ObjectConnectorSpringDamper(
             name=m.name, markerNumbers=[m0, m1], referenceLength=m.L0, stiffness=m.F0,
             damping=DELAY_OFFSET if self.reflex_delay_s > 0 else 0.0,
@@ -673,6 +694,11 @@ class ExudynSystem:
     def set_activations(self, a):
         for co, ai in zip(self.muscle_items, a):
             self.mbs.SetObjectParameter(co, "force", float(ai))
+
+    def set_reflex(self, kp: float, kd: float, kd_transient: float | None = None, t_transient: float = -1.0):
+        """Reflex gains of THIS system's muscles (times each muscle's ``reflex_scale``); a larger
+        ``kd_transient`` is used while t < ``t_transient`` in direct runs. Other systems keep theirs."""
+        self.reflex.set(kp, kd, kd_transient, t_transient)
 
     def muscle_lengths(self, q) -> np.ndarray:
         out = np.empty(len(self.model.muscles))
@@ -790,7 +816,7 @@ class ExudynSystem:
         _, _, _, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         F0, a0 = self.muscle_parameters()
-        kp, kd = _PY_GAINS["kp"], _PY_GAINS["kd"]
+        kp, kd = self.reflex.kp, self.reflex.kd
         x, v = l / L0, ldot / V0
         a_pre = a0 + kp * (l - l_ref) / L0 + kd * v
         a = np.clip(a_pre, 0.0, 1.0)
@@ -963,7 +989,7 @@ class ExudynSystem:
     def solve_static(self, stage="static equilibrium"):
         """Exudyn static solve from the initial state; result becomes the initial state."""
         self.close_solver()
-        esym.variables.Set("dyn", 0.0)
+        self._seat["dyn"].SetValue(0.0)
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # failures are reported as SolveError
                 ok = self.mbs.SolveStatic(self.static_settings(), updateInitialValues=True)
@@ -1025,16 +1051,16 @@ class ExudynSystem:
         s.linearSolver.solverType = (exu.LinearSolverType.EigenSparse if use_sparse
                                      else exu.LinearSolverType.EXUdense)
         exc = self.excitation
-        esym.variables.Set("dyn", 1.0)
+        self._seat["dyn"].SetValue(1.0)
         hooks = []
         if exc is not None and exc.kind != "sine":
             d = np.asarray(exc.direction, float)
 
             def seat(t):
                 a = float(exc.value(t))
-                esym.variables.Set("ax", a * d[0])
-                esym.variables.Set("ay", a * d[1])
-                esym.variables.Set("az", a * d[2])
+                self._seat["ax"].SetValue(a * d[0])
+                self._seat["ay"].SetValue(a * d[1])
+                self._seat["az"].SetValue(a * d[2])
             hooks.append(seat)
         if self.reflex_delay_s > 0 and self.muscle_items:
             hooks.append(self._delayed_reflex_hook(dt))
@@ -1058,7 +1084,7 @@ class ExudynSystem:
             raise SolveError(f"direct run: Exudyn failed at t = {t_now():.4f} s "
                              f"({str(exc_).splitlines()[0][:120]}); try a smaller dt_s") from None
         finally:
-            esym.variables.Set("dyn", 0.0)
+            self._seat["dyn"].SetValue(0.0)
         if not ok:
             raise SolveError(f"direct run: time integration did not converge at t = {t_now():.4f} s; try a "
                              f"smaller dt_s, a smaller amplitude or a longer gravity ramp")
@@ -1093,7 +1119,7 @@ class ExudynSystem:
         bufL, bufV = np.zeros((cap, nm)), np.zeros((cap, nm))
         state = {"k0": None}
         sd, mbs, items = self.mbs.systemData, self.mbs, self.muscle_items
-        g = _PY_GAINS
+        g = self.reflex
         m_step = tau / dt
 
         def hook(t):
@@ -1110,8 +1136,8 @@ class ExudynSystem:
             fr = pos - i0 if pos - i0 > 1e-9 else 0.0
             Ld = bufL[i0 % cap] if fr == 0.0 else (1 - fr) * bufL[i0 % cap] + fr * bufL[(i0 + 1) % cap]
             Vd = bufV[i0 % cap] if fr == 0.0 else (1 - fr) * bufV[i0 % cap] + fr * bufV[(i0 + 1) % cap]
-            kde = g["kd_transient"] if t + dt < g["t_transient"] else g["kd"]
-            r = g["kp"] * (Ld - l_ref) / L0 + kde * Vd / V0
+            kde = g.kd_transient if t + dt < g.t_transient else g.kd
+            r = g.kp * (Ld - l_ref) / L0 + kde * Vd / V0
             for co, ri in zip(items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
                 mbs.SetObjectParameter(co, "damping", ri)
         return hook

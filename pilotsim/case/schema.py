@@ -216,6 +216,19 @@ class ReflexSpec(Strict):
         "of 20-30 ms for arm muscles, as used in arm-impedance models (e.g. Stroeve 1999, Biol Cybern "
         "80:475-488, doi:10.1007/s004220050577); the number could not be checked against the sources "
         "here, so it is not the default"))
+    scale: dict[str, Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
+        default_factory=dict, description=(
+            "per muscle or muscle group (the model file's muscle 'group', or a muscle name): factors "
+            "[on kp, on kd] of this muscle's reflex gains, e.g. {forearm: [1.5, 1.0]}; default 1. A muscle "
+            "named here takes its own entry over its group's"))
+
+    @field_validator("scale")
+    @classmethod
+    def _scale_nonneg(cls, v):
+        for k, f in v.items():
+            if min(f) < 0 or not all(math.isfinite(x) for x in f):
+                raise ValueError(f"{k}: expected two finite factors >= 0, got {f}")
+        return v
 
 
 class ImpedanceSpec(Strict):

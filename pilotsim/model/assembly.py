@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from pilotsim import paths
 from pilotsim.case.schema import CollectiveSpec, CyclicSpec
-from pilotsim.errors import ModelError
+from pilotsim.errors import CaseError, ModelError
 from pilotsim.model.compose import compose_raw, is_composition
 from pilotsim.model.spec import ModelFile
 from pilotsim.schema import read_raw, validate
@@ -92,6 +92,7 @@ class Muscle:
     L0: float
     V0: float
     group: str = ""
+    reflex_scale: tuple = (1.0, 1.0)   # factors on the system's (kp, kd) for this muscle (case reflex.scale)
 
 
 @dataclass
@@ -490,6 +491,25 @@ def _build_inceptor(spec, model: PilotModel) -> Inceptor:
 
 def build_from_case(case) -> PilotModel:
     c = case.spec
-    return build_model(c.model, side=c.side, origin=c.shoulder_position_m, gravity=c.gravity_m_s2,
-                       pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
-                       extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
+    model = build_model(c.model, side=c.side, origin=c.shoulder_position_m, gravity=c.gravity_m_s2,
+                        pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
+                        extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
+    apply_reflex_scale(model, c.reflex.scale, where=f"{case.path}: reflex.scale")
+    return model
+
+
+def apply_reflex_scale(model: PilotModel, scale: dict, where: str = "reflex.scale") -> None:
+    """Per-muscle reflex factors [on kp, on kd] from a case's ``reflex.scale`` (keys: a muscle
+    name or a muscle group; a muscle's own entry wins over its group's)."""
+    if not scale:
+        return
+    names = {m.name for m in model.muscles}
+    groups = {m.group for m in model.muscles if m.group}
+    unknown = sorted(set(scale) - names - groups)
+    if unknown:
+        raise CaseError(f"{where}: unknown muscle or group {unknown[0]!r} (groups: "
+                        f"{', '.join(sorted(groups)) or 'none'}; muscles: {', '.join(sorted(names)[:8])}, ...)")
+    for m in model.muscles:
+        f = scale.get(m.name) or (scale.get(m.group) if m.group else None)
+        if f is not None:
+            m.reflex_scale = (float(f[0]), float(f[1]))

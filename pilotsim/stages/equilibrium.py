@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pilotsim.backend.exudyn_backend import ExudynSystem, Excitation, set_reflex
+from pilotsim.backend.exudyn_backend import ExudynSystem, Excitation
 from pilotsim.errors import CaseError
 
 
@@ -56,8 +56,8 @@ def build_at(point, *, excitation=None, gravity_ramp_s=0.0, kd_transient=None, t
     for b, tau in point.reserves.items():
         sysm.set_reserve(b, tau)
     sysm.set_activations(point.activations)
-    set_reflex(point.kp if kp is None else kp, point.kd if kd is None else kd,
-               kd_transient=kd_transient, t_transient=t_transient)
+    sysm.set_reflex(point.kp if kp is None else kp, point.kd if kd is None else kd,
+                    kd_transient=kd_transient, t_transient=t_transient)
     return sysm
 
 
@@ -100,7 +100,7 @@ def fixed_activation_point(case, position_pct=None, *, kp=None, kd=None) -> Oper
     kd = (r.kd if r.enabled else 0.0) if kd is None else kd
     sysm = ExudynSystem(model)
     sysm.set_activations(a)
-    set_reflex(0.0, 0.0)
+    sysm.set_reflex(0.0, 0.0)
     q = sysm.get_q()
     from scipy.linalg import null_space
     f, _ = sysm.residual(q)

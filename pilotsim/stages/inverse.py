@@ -42,7 +42,7 @@ from scipy.linalg import null_space, solve_triangular, svd
 from scipy.optimize import minimize, lsq_linear
 from scipy.spatial.transform import Rotation
 
-from pilotsim.backend.exudyn_backend import ExudynSystem, quat_to_matrix_derivatives, set_reflex
+from pilotsim.backend.exudyn_backend import ExudynSystem, quat_to_matrix_derivatives
 from pilotsim.errors import CaseError, SolveError
 from pilotsim.model.assembly import MIRROR
 from pilotsim.model.muscle_law import muscle_force
@@ -692,7 +692,7 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
                         f"'pilotsim fullpilot' (pilotsim.stages.fullpilot)")
     spec = case.spec.activation
     s = _free_arm(model, reserve_bodies(model, spec))
-    set_reflex(0.0, 0.0)
+    s.set_reflex(0.0, 0.0)
     lever_angles = np.atleast_2d(np.asarray(lever_angles, float))
     if lever_angles.shape[0] == 1 and lever_angles.shape[1] > 1 and model.inceptor.kind == "collective":
         lever_angles = lever_angles.T

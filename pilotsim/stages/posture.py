@@ -51,7 +51,7 @@ from pilotsim.errors import CaseError, SolveError
 
 LEVEL_PREFIX = "iv_"
 #: largest accepted static residual, relative to the largest applied force (as in
-#: :func:`pilotsim.stages.fullpilot.static_solve`); the iteration aims at ``tol_rel`` but stops
+#: :func:`pilotsim.numerics.static_solve`); the iteration aims at ``tol_rel`` but stops
 #: below this when it stalls
 ACCEPT_REL = 1e-6
 HEAD, ATLAS, PELVIS = "head", "C1", "pelvis"
@@ -164,7 +164,7 @@ def solve(system, targets: PostureTargets, keys: list[str], *, q0=None, tau0: di
     """Static equilibrium of ``system`` with the posture ``targets`` met by minimum-norm postural
     torques on ``keys`` (the system must have been built with these keys in ``reserve_bodies``).
     Everything else (activations, arm reserves, reflex gains) stays as set in the system."""
-    from pilotsim.stages.fullpilot import lsq_multipliers, null_basis
+    from pilotsim.numerics import lsq_multipliers, null_basis
 
     t0 = time.perf_counter()
     q = system.get_q() if q0 is None else np.array(q0, float)
@@ -228,7 +228,7 @@ def solve(system, targets: PostureTargets, keys: list[str], *, q0=None, tau0: di
     if stalled:
         # finish with the torques frozen (plain Newton on the equilibrium): the targets then hold to
         # the stalled iterate's accuracy, reported in target_residual
-        from pilotsim.stages.fullpilot import static_solve
+        from pilotsim.numerics import static_solve
 
         q, lam, res, _ = static_solve(system, stage=stage, q0=q)
         P = targets.residual(system, q)

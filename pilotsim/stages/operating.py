@@ -1,0 +1,40 @@
+"""The operating point of any case: one entry point for report, bounce, batch and the API.
+
+A case's pilot is either an arm (or limb) hanging from the seat (``base``), whose operating point
+is the inverse chain (:func:`pilotsim.stages.inverse.operating_point`: IK with the ergonomy
+potential, inverse dynamics, activations, TLAM, reflex references), or a pilot composed with a
+torso (:mod:`pilotsim.model.compose`), whose operating point is the seated equilibrium of
+:func:`pilotsim.stages.fullpilot.point_for_case` (torso equilibrium and each arm's inverse chain
+on the thorax, iterated until the shoulders stop moving).
+
+What is unified here is the interface, not yet the algorithm: the composed pilot's point still
+alternates the arms' inverse chains and the torso's static equilibrium (issue 18 asks for one
+joint minimisation; open, docs/status.md). Both kinds of point have the same ``build``
+signature, ``model``, ``poses``, ``activations``, ``l_ref``, ``reserves``, ``kp`` and ``kd``,
+so the linear and direct stages take either.
+"""
+from __future__ import annotations
+
+
+def is_composed(case) -> bool:
+    """True when the case's pilot has a torso (a composed seated pilot): its operating point is
+    the seated equilibrium, not the arm-only inverse chain."""
+    from pilotsim.model.assembly import build_from_case
+
+    return "pelvis" in build_from_case(case).body_names
+
+
+def operating_point(case, position_pct: float | None = None, *, kp: float | None = None,
+                    kd: float | None = None, progress=None):
+    """The operating point of ``case`` (a loaded case) at ``position_pct`` of the collective
+    travel (None: the case's own position): an :class:`~pilotsim.stages.equilibrium.OperatingPoint`
+    for an arm on the seat, a :class:`~pilotsim.stages.fullpilot.FullPilotPoint` for a composed
+    pilot. ``kp``/``kd`` override the case's reflex gains (arm-only points; a composed pilot's
+    point uses the case's gains, override them at ``build(kp=..., kd=...)``)."""
+    if is_composed(case):
+        from pilotsim.stages.fullpilot import point_for_case
+
+        return point_for_case(case, position_pct, progress=progress)
+    from pilotsim.stages.inverse import operating_point as arm_point
+
+    return arm_point(case, position_pct, kp=kp, kd=kd)
