@@ -13,7 +13,7 @@ notes: >-
   gh_left: placed so that the glenohumeral centre is at the clamped case's shoulder_position_m
   [-0.05, 0.22, 0.60] (cases/collective_left_p50.yaml, an EXAMPLE cockpit layout) in the torso's
   seated static equilibrium in gravity without the arm
-  (pilotsim.model.compose.attachment_point_for_seated_position; checked in tests/test_compose.py).
+  (pilotsim.stages.wholebody.attachment_point_for_seated_position; checked in tests/test_compose.py).
 compose:
   torso: torso_spine_kitazaki1997
   limbs:

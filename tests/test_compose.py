@@ -18,7 +18,8 @@ import yaml
 
 from pilotsim.errors import ModelError
 from pilotsim.model.assembly import build_model, load_model_file
-from pilotsim.model.compose import S, attachment_point_for_seated_position, compose_raw
+from pilotsim.model.compose import S, compose_raw
+from pilotsim.stages.wholebody import attachment_point_for_seated_position
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"

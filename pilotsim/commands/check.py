@@ -60,9 +60,9 @@ def _checked_model_files(case):
 
 def _muscle_checks(model_name, where):
     """Warnings for a limb model's muscles: declared function vs moment-arm sign in the model's
-    reference posture, specific tension F0/PCSA (pilotsim.model.validation)."""
+    reference posture, specific tension F0/PCSA (pilotsim.stages.validation)."""
     from pilotsim.model.assembly import build_model, load_model_file
-    from pilotsim.model.validation import reference_posture_checks, specific_tension_warnings
+    from pilotsim.stages.validation import reference_posture_checks, specific_tension_warnings
 
     mf, path = load_model_file(model_name, where)
     specs = mf.muscles

@@ -36,7 +36,7 @@ compare the two):
 Where the attachment point comes from is a modelling choice of the composition file (its
 ``notes``): the shipped pilots place it so that the glenohumeral (or sternoclavicular) centre is at
 the clamped arm-only case's ``shoulder_position_m`` in the torso's seated static equilibrium
-without the arms; :func:`attachment_point_for_seated_position` computes such a point and
+without the arms; :func:`pilotsim.stages.wholebody.attachment_point_for_seated_position` computes such a point and
 ``tests/test_compose.py`` checks the shipped values against it.
 """
 from __future__ import annotations
@@ -295,20 +295,3 @@ def composition_tree(raw: dict, path: Path) -> list[str]:
         lines.append(f"    +- {p.side} limb {p.model} as '{p.prefix}*' on {p.attach.body}:{p.attach.point} "
                      f"{[round(x, 4) for x in p.attach.point_m]}" + (f", grip '{p.grip}'" if p.grip else ""))
     return lines
-
-
-def attachment_point_for_seated_position(torso_model: str, body: str, seated_position_m, *,
-                                         gravity=(0.0, 0.0, -9.81)) -> np.ndarray:
-    """The point of ``body`` (torso reference posture) that is at ``seated_position_m`` in the
-    torso's own seated static equilibrium in gravity, without limbs (about 4 s): the placement
-    rule of the shipped pilots. p_ref = c_ref + R_eq^T (p - c_eq)."""
-    from pilotsim.stages.wholebody import build_seated, static_equilibrium
-
-    s = build_seated(str(torso_model), gravity=gravity)
-    try:
-        q, _, _ = static_equilibrium(s)
-        c_eq, R_eq = s.pose(q, body)
-        c_ref = np.asarray(s.com[body], float)
-    finally:
-        s.close_solver()
-    return c_ref + np.asarray(R_eq).T @ (np.asarray(seated_position_m, float) - np.asarray(c_eq))

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from pilotsim.errors import DataError
-from pilotsim.viz.animation import AnimationData, BodyShape
+from pilotsim.io.animation import AnimationData, BodyShape
 
 #: seconds between static postures in an animation of static inverse samples
 STATIC_STEP_S = 1.0

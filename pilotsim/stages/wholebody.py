@@ -374,3 +374,18 @@ def seated_response_from_case(case_or_path, freqs_hz=DEFAULT_FREQS_HZ, **kw) -> 
     model = build_from_case(case)
     model.inceptor = None
     return seated_response(model, freqs_hz, **kw)
+
+
+def attachment_point_for_seated_position(torso_model: str, body: str, seated_position_m, *,
+                                         gravity=(0.0, 0.0, -9.81)) -> np.ndarray:
+    """The point of ``body`` (torso reference posture) that is at ``seated_position_m`` in the
+    torso's own seated static equilibrium in gravity, without limbs (about 4 s): the placement
+    rule of the shipped pilots. p_ref = c_ref + R_eq^T (p - c_eq)."""
+    s = build_seated(str(torso_model), gravity=gravity)
+    try:
+        q, _, _ = static_equilibrium(s)
+        c_eq, R_eq = s.pose(q, body)
+        c_ref = np.asarray(s.com[body], float)
+    finally:
+        s.close_solver()
+    return c_ref + np.asarray(R_eq).T @ (np.asarray(seated_position_m, float) - np.asarray(c_eq))
