@@ -29,7 +29,7 @@ import pytest
 
 from pilotsim.case.load import load_case
 from pilotsim.model.assembly import build_model, load_model_file
-from pilotsim.model.validation import (PLATEAU_MAX_X, free_arm_at_elbow, max_isometric_moments,
+from pilotsim.stages.validation import (PLATEAU_MAX_X, free_arm_at_elbow, max_isometric_moments,
                                        reference_posture_checks, sign_violations, specific_tension_warnings)
 from pilotsim.stages.inverse import _free_arm, moment_arms, operating_point
 
