@@ -59,6 +59,7 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 # Exudyn's build without parameter range checks is 30-40 % faster on the direct runs; set
@@ -782,7 +783,7 @@ class ExudynSystem:
         if not hessian:
             return l, ldot, B, bv
         P = (np.eye(3)[None] - np.einsum("mi,mj->mij", u, u)) / l[:, None, None]
-        Hb = np.einsum("min,mij,mjk->mnk", dJg, P, dJt)       # dJ_G^T du/dq
+        Hb = np.matmul(dJg.transpose(0, 2, 1), np.matmul(P, dJt))  # dJ_G^T du/dq (batched BLAS, ~10x einsum)
         # d(W^T u)/de at fixed u: dW/de_l = -(dA/de_l) ~r G - A ~r G(e_l)
         Gl = _ep_G(np.eye(4))                                 # (4, 3, 4): G is linear in e
         dW = -(np.einsum("nlij,njk,nkm->nlim", dA, rt, G) + np.einsum("nij,njk,lkm->nlim", A, rt, Gl))
@@ -828,7 +829,7 @@ class ExudynSystem:
         kv_i = F0 * F1 * dF2 * a / V0
         kv_r = F0 * F1 * F2 * g * kd / V0
         # generalised muscle force f = -F b  =>  K = -df/dq = dF/dl b B^T + F db/dq, D = dF/dldot b b^T
-        K_i = bv.T @ (kl_i[:, None] * B) + np.einsum("m,mnk->nk", F, Hb)
+        K_i = bv.T @ (kl_i[:, None] * B) + np.tensordot(F, Hb, axes=1)
         return dict(K_i=K_i, K_r=bv.T @ (kl_r[:, None] * B), D_i=bv.T @ (kv_i[:, None] * bv),
                     D_r=bv.T @ (kv_r[:, None] * bv), g=g, F=F, a_pre=a_pre)
 
@@ -839,8 +840,10 @@ class ExudynSystem:
         try:
             for co in self.muscle_items:
                 self.mbs.SetObjectParameter(co, "stiffness", 0.0)
+            self._muscles_off = True
             yield
         finally:
+            self._muscles_off = False
             for co, f in zip(self.muscle_items, F0):
                 self.mbs.SetObjectParameter(co, "stiffness", float(f))
 
@@ -903,7 +906,9 @@ class ExudynSystem:
             phi = self.phi(q)
             if np.abs(phi).max() < tol:
                 break
-            q = q - np.linalg.lstsq(self.C(q), phi, rcond=None)[0]
+            # minimum-norm step by complete orthogonal factorisation (LAPACK gelsy; the SVD of
+            # numpy's lstsq took 10 ms per step on the two-arm pilot's 185 x 322 Jacobian)
+            q = q - scipy.linalg.lstsq(self.C(q), phi, lapack_driver="gelsy")[0]
         return q
 
     def mass_matrix(self, q) -> np.ndarray:
@@ -918,14 +923,73 @@ class ExudynSystem:
         sol.ComputeJacobianODE2RHS(self.mbs, scalarFactor_ODE2=0.0, scalarFactor_ODE2_t=-1.0, scalarFactor_ODE1=0.0)
         return np.array(sol.GetSystemJacobian())[:self.n, :self.n].copy()
 
-    def _stiffness_fd(self, q, lam, eps) -> np.ndarray:
-        K = np.zeros((self.n, self.n))
-        for j in range(self.n):
-            h = eps * max(1.0, abs(q[j]))
+    def coordinate_coupling(self) -> list[np.ndarray]:
+        """Per ODE2 coordinate j, the coordinates whose residual can depend on it: those that share
+        an Exudyn object (body, joint, connector, muscle) with j (``GetObjectLTGODE2``; loads act on
+        their own body's coordinates). The structural sparsity of the stiffness matrix; inside
+        :meth:`muscles_off` without the muscles."""
+        off = bool(getattr(self, "_muscles_off", False))
+        cache = getattr(self, "_coupling", None)
+        if cache is None:
+            cache = self._coupling = {}
+        if off not in cache:
+            sd = self.mbs.systemData
+            skip = set(self.muscle_items) if off else set()
+            rows = [set([j]) for j in range(self.n)]
+            for i in range(sd.NumberOfObjects()):
+                if i in skip:
+                    continue
+                ltg = [int(k) for k in sd.GetObjectLTGODE2(i) if 0 <= int(k) < self.n]
+                for j in ltg:
+                    rows[j].update(ltg)
+            cache[off] = [np.array(sorted(r), dtype=int) for r in rows]
+        return cache[off]
+
+    def fd_colours(self) -> list[list[int]]:
+        """Groups of coordinates whose residual supports are disjoint (greedy distance-2 colouring
+        of :meth:`coordinate_coupling`): perturbing a whole group at once gives each member's
+        column of the finite-difference stiffness exactly (Curtis, Powell & Reid 1974, J Inst Math
+        Appl 13:117-119). The two-arm pilot: 322 coordinates in 63 groups (42 with the muscles off)."""
+        off = bool(getattr(self, "_muscles_off", False))
+        cache = getattr(self, "_colours", None)
+        if cache is None:
+            cache = self._colours = {}
+        if off not in cache:
+            rows = self.coordinate_coupling()
+            groups, covered = [], []
+            for j in range(self.n):
+                rj = set(rows[j].tolist())
+                for g, cov in zip(groups, covered):
+                    if not (cov & rj):
+                        g.append(j)
+                        cov |= rj
+                        break
+                else:
+                    groups.append([j])
+                    covered.append(set(rj))
+            cache[off] = groups
+        return cache[off]
+
+    def _stiffness_fd(self, q, lam, eps, *, dense: bool = False) -> np.ndarray:
+        """-d r/dq by central differences (step eps max(1, |q_j|)). Columns are perturbed in
+        groups (:meth:`fd_colours`), which gives the same matrix as one column at a time
+        (``dense=True``, the reference; tests/test_numerics.py) with 2 x 69 instead of 2 x 322
+        residual evaluations on the two-arm pilot (2 x 42 with the muscles off)."""
+        n = self.n
+        K = np.zeros((n, n))
+        h_all = eps * np.maximum(1.0, np.abs(q))
+        groups = [[j] for j in range(n)] if dense else self.fd_colours()
+        rows = self.coordinate_coupling()
+        for g in groups:
             qp, qm = q.copy(), q.copy()
-            qp[j] += h
-            qm[j] -= h
-            K[:, j] = -(self.residual(qp, lam=lam)[0] - self.residual(qm, lam=lam)[0]) / (2 * h)
+            qp[g] += h_all[g]
+            qm[g] -= h_all[g]
+            d = self.residual(qp, lam=lam)[0] - self.residual(qm, lam=lam)[0]
+            if dense:
+                K[:, g[0]] = -d / (2 * h_all[g[0]])
+                continue
+            for j in g:
+                K[rows[j], j] = -d[rows[j]] / (2 * h_all[j])
         return K
 
     def linear_parts(self, q, lam, *, qd=None, eps=1e-7, bound_rule: str = BOUND_RULE) -> dict:

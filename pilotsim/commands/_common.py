@@ -36,3 +36,19 @@ def command_line() -> list[str]:
 set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
                           help="override a case key, e.g. --set inceptor.position_pct=10")
 out_option = click.option("--out", default=None, help="result file (default results/<case>/results.h5)")
+
+
+def md_table(head, rows) -> list[str]:
+    """Lines of a markdown table (used by both report chains)."""
+    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + \
+        ["| " + " | ".join(str(x) for x in r) + " |" for r in rows]
+
+
+def save_figure(fig, out):
+    """Write ``fig`` as PNG and SVG next to each other; return both paths."""
+    paths = []
+    for suf in (".png", ".svg"):
+        p = out.with_suffix(suf)
+        fig.savefig(p, dpi=120)
+        paths.append(p)
+    return paths

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pilotsim.commands.report import _md_table, _save
+from pilotsim.commands._common import md_table as _md_table, save_figure as _save
 
 CHECK_FREQS_HZ = (2.0, 5.0)
 QUICK_CHECK_FREQS_HZ = (2.0,)

@@ -25,7 +25,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, set_option
+from pilotsim.commands._common import command_line, md_table as _md_table, save_figure as _save, set_option
 
 QUICK_FREQS_HZ = (1.5, 3.0, 6.0)
 QUICK_SWEEP = {"duration_s": 6.0, "settle_s": 3.0}
@@ -34,15 +34,6 @@ PATH_QUICK = ("10:90:1", 10.0)
 
 
 # ----------------------------------------------------------------------------- figures
-
-def _save(fig, out):
-    """Write ``fig`` as PNG and SVG next to each other; return both paths."""
-    paths = []
-    for suf in (".png", ".svg"):
-        p = out.with_suffix(suf)
-        fig.savefig(p, dpi=120)
-        paths.append(p)
-    return paths
 
 def _bode(result, out: Path, title: str):
     """Linear BDFT (all settings), sweep points, references -> PNG + SVG."""
@@ -100,11 +91,6 @@ def _impedance_figure(imp: dict, out: Path):
 
 
 # ----------------------------------------------------------------------------- markdown
-def _md_table(head, rows) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + \
-        ["| " + " | ".join(str(x) for x in r) + " |" for r in rows]
-
-
 def _num(v, spec):
     v = float(v)
     return "-" if not np.isfinite(v) else format(v, spec)
@@ -243,9 +229,9 @@ def command(ctx, case, out_dir, quick, workers, overrides):
     if result.exists():
         result.unlink()  # a report is one consistent run of the chain
     from pilotsim.commands._fullpilot_report import full_pilot_report
-    from pilotsim.stages.fullpilot import is_full_pilot
+    from pilotsim.stages.operating import is_composed
 
-    if is_full_pilot(c):
+    if is_composed(c):
         md = full_pilot_report(c, out, quick=quick, con=con, command_line=command_line())
         con.print(f"report: {md}")
         con.print(f"results: {result}")

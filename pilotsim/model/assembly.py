@@ -199,15 +199,35 @@ class PilotModel:
         return [a.name for a in self.angles]
 
 
+#: validated model files by (path, mtime_ns, size) of the file and of a composition's parts: the
+#: operating point of a composed pilot builds its model ~10 times, and reading + composing +
+#: validating the 35-body torso and two arms takes ~0.15 s each time (ModelFile is frozen, so the
+#: cached object is shared safely)
+_MODEL_CACHE: dict = {}
+
+
+def _stamp(p: Path) -> tuple:
+    st = Path(p).stat()
+    return (str(p), st.st_mtime_ns, st.st_size)
+
+
 def load_model_file(name_or_path, relative_to: Path | None = None) -> tuple[ModelFile, Path]:
     path = paths.resolve(name_or_path, "models", relative_to=relative_to)
     if path is None:
         raise ModelError(f"{name_or_path}: model file not found (shipped: "
                          f"{', '.join(paths.list_shipped('models')) or 'none'})")
+    hit = _MODEL_CACHE.get(str(path))
+    if hit is not None and all(_stamp(Path(p[0])) == p for p in hit[1]):
+        return hit[0], path
     raw = read_raw(path, error=ModelError)
+    parts = [path]
     if is_composition(raw):   # a pilot composed from a torso and limb files (pilotsim.model.compose)
-        raw = compose_raw(raw, path)
-    return validate(ModelFile, raw, str(path), error=ModelError), path
+        raw, parts = compose_raw(raw, path, with_sources=True)
+    mf = validate(ModelFile, raw, str(path), error=ModelError)
+    if len(_MODEL_CACHE) > 64:
+        _MODEL_CACHE.clear()
+    _MODEL_CACHE[str(path)] = (mf, [_stamp(p) for p in parts])
+    return mf, path
 
 
 def _inertia_matrix(v) -> np.ndarray:

@@ -109,11 +109,13 @@ def _part(name: str, relative_to: Path, where: str) -> tuple[dict, Path]:
     return raw, p
 
 
-def compose_raw(raw: dict, path: Path) -> dict:
-    """The raw model-file dict of a composition file ``raw`` (read from ``path``)."""
+def compose_raw(raw: dict, path: Path, *, with_sources: bool = False):
+    """The raw model-file dict of a composition file ``raw`` (read from ``path``); with
+    ``with_sources`` also the list of files it was made from (the composition file first)."""
     path = Path(path)
     cf = validate(CompositionFile, raw, str(path), error=ModelError)
     torso, torso_path = _part(cf.compose.torso, path.parent, f"{path}: compose.torso")
+    sources = [path, torso_path]
     out_bodies = [dict(b) for b in torso.get("bodies", [])]
     torso_names = {b["name"] for b in out_bodies}
     joints = [dict(j) for j in torso.get("joints", [])]
@@ -127,6 +129,7 @@ def compose_raw(raw: dict, path: Path) -> dict:
     for i, part in enumerate(cf.compose.limbs):
         where = f"{path}: compose.limbs[{i}]"
         limb, limb_path = _part(part.model, path.parent, where + ".model")
+        sources.append(limb_path)
         ref_l = limb.get("reference_subject") or {}
         key = ("sex", "stature_m", "body_mass_kg")
         if tuple(ref_l.get(k) for k in key) != tuple(ref_t.get(k) for k in key):
@@ -199,7 +202,7 @@ def compose_raw(raw: dict, path: Path) -> dict:
         out["grip"] = grip
     if grips:
         out["grips"] = grips
-    return out
+    return (out, sources) if with_sources else out
 
 
 class _Limb:

@@ -260,17 +260,20 @@ def _operating_point(torso_case, arm_case, *, position_pct, kp, kd, max_iter, to
     torso_names = set(torso_poses)
     history = []
     p_sh_prev = None
+    q_prev = None   # warm start of the arm-only IK from the previous iteration's posture
     for it in range(max_iter):
         c3, R3 = torso_poses[ATTACH]
         p_sh = c3 + R3 @ (sh_ref - c3_ref)
         t0 = time.perf_counter()
         if turn_thorax:
             with tempfile.TemporaryDirectory() as tmp:
-                arm_op = arm_operating_point(arm_case_on_thorax(ac, p_sh, R3, tmp), position_pct, kp=kp, kd=kd)
+                arm_op = arm_operating_point(arm_case_on_thorax(ac, p_sh, R3, tmp), position_pct, kp=kp, kd=kd,
+                                             q0=q_prev)
         else:
             arm_op = arm_operating_point(case_with(ac, shoulder_position_m=[float(x) for x in p_sh]),
                                          position_pct, kp=kp, kd=kd)
         t_arm = time.perf_counter() - t0
+        q_prev = arm_op.info["inverse"].q[0] if "inverse" in arm_op.info else None
         poses = dict(torso_poses)
         poses.update(arm_poses_in_composed(arm_op))
         reserves = map_reserves(arm_op.reserves)
@@ -452,7 +455,7 @@ def two_arm_point_6body(case=TWO_ARM_6BODY_CASE, *, max_iter=8, tol_m=2e-5, prog
 
 def two_arm_point(case=TWO_ARM_CASE, left_case=ARM_CASE, right_case=RIGHT_ARM_CASE, *, max_iter=6, tol_m=2e-5,
                   progress=None, attach_points=("gh_left", "gh_right"), backtrack=False,
-                  warm_start=False) -> FullPilotPoint:
+                  warm_start=True) -> FullPilotPoint:
     """Seated pilot with the left hand on the collective and the right hand on the cyclic, both
     shoulders on T3: (a) torso equilibrium, (b) each arm's arm-only inverse chain at its shoulder on
     the thorax turned with T3 (the clamped cases ``left_case``/``right_case`` give the inceptors,
@@ -461,7 +464,8 @@ def two_arm_point(case=TWO_ARM_CASE, left_case=ARM_CASE, right_case=RIGHT_ARM_CA
     left arm's point, ``info['right_arm_op']`` the right one's. ``attach_points``: the points of T3
     where the arm files' origins hang (4-body: glenohumeral centres; 6-body: sternoclavicular
     joints, :data:`SC_POINTS`); ``backtrack``: see :func:`static_solve`; ``warm_start``: start each
-    arm-only IK from the previous iteration's posture (off: from the reference posture, as before)."""
+    arm-only IK from the previous iteration's posture (default since 2026-12-17: the same point to
+    2e-9 in the activations, 1.5 s less on the two-arm pilot; off: from the reference posture)."""
     with single_thread_blas():
         return _two_arm_point(case, left_case, right_case, max_iter=max_iter, tol_m=tol_m, progress=progress,
                               attach_points=attach_points, backtrack=backtrack, warm_start=warm_start)
@@ -540,14 +544,6 @@ def _two_arm_point(case, left_case, right_case, *, max_iter, tol_m, progress, at
     fp.info = {"torso_only_residual_n": res_a, "seconds": time.perf_counter() - t_start,
                "t3_tilt_deg": history[-1]["t3_tilt_deg"], "right_arm_op": ops[1]}
     return fp
-
-
-def is_full_pilot(case) -> bool:
-    """A case on a composed seated-pilot model (torso/spine + arm(s)): its operating point comes
-    from this module, not from the arm-only inverse chain."""
-    from pilotsim.model.assembly import build_from_case
-
-    return "pelvis" in build_from_case(_case(case)).body_names
 
 
 def point_for_case(case, position_pct: float | None = None, *, progress=None) -> FullPilotPoint:

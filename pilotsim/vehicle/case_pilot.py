@@ -77,24 +77,24 @@ def case_pilot(case, position_pct: float | None = None, *, kp: float | None = No
         raise SolveError if the linearised arm itself is unstable (its own poles in the right
         half plane: a gearing margin is then meaningless).
     """
-    from pilotsim.stages import fullpilot as fp
+    from pilotsim.numerics import lsq_multipliers
     from pilotsim.stages.impedance import equilibrium_multipliers
-    from pilotsim.stages.inverse import operating_point
     from pilotsim.stages.linear import linearize, state_space
+    from pilotsim.stages.operating import is_composed, operating_point
 
     spec = case.spec
     if spec.inceptor is None or spec.inceptor.kind != "collective":
         kind = None if spec.inceptor is None else spec.inceptor.kind
         raise CaseError(f"{case.path}: inceptor.kind: --pilot case needs a collective case, got {kind!r}")
     pos = spec.inceptor.position_pct if position_pct is None else float(position_pct)
-    full = fp.is_full_pilot(case)
+    full = is_composed(case)
     if op is None:
-        op = fp.point_for_case(case, pos) if full else operating_point(case, pos)
+        op = operating_point(case, pos)
     kp_ = op.kp if kp is None else float(kp)
     kd_ = op.kd if kd is None else float(kd)
     system = op.build(kp=kp_, kd=kd_)
     q = system.get_q()
-    lam = fp.lsq_multipliers(system, q)[0] if full else equilibrium_multipliers(system, q)
+    lam = lsq_multipliers(system, q)[0] if full else equilibrium_multipliers(system, q)
     lm = linearize(system, q, lam)
     ss_all = state_space(lm, inputs=["z"])
     k = ss_all.output_index[f"theta_{lm.inceptor_names[0]}"]
