@@ -205,3 +205,36 @@ def test_composition_next_to_user_files(tmp_path):
     mf, _ = load_model_file(str(_write(tmp_path, BASE.replace("upper_limb_pennestri2007", "my_arm"))))
     torso, _ = load_model_file("torso_spine_kitazaki1997")
     assert len(mf.muscles) == len(torso.muscles) + 3
+
+
+def test_mixed_limbs_compose_and_build(tmp_path):
+    """A 4-body left arm and a 6-body right limb on one torso (what the generated files could not
+    give without a new tool run): composed, built in Exudyn, each limb's DOF added once."""
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+
+    text = """name: mixed
+compose:
+  torso: torso_spine_kitazaki1997
+  limbs:
+    - model: upper_limb_pennestri2007
+      side: left
+      prefix: l_
+      attach: {body: T3, point: gh_left, point_m: [-0.032753785, 0.22, 0.609005156]}
+      grip: left
+    - model: upper_limb_6body_seth2019
+      side: right
+      prefix: r_
+      attach: {body: T3, point: sc_right, point_m: [0.015163055, -0.09435, 0.631395477]}
+      grip: right
+"""
+    p = tmp_path / "mixed.yaml"
+    p.write_text(text)
+    dof = {}
+    for name in ("torso_spine_kitazaki1997", "upper_limb_pennestri2007", "upper_limb_6body_seth2019", str(p)):
+        s = ExudynSystem(build_model(name), inceptor=False)
+        dof[name] = s.dof()["degreeOfFreedom"]
+        s.close_solver()
+    assert dof[str(p)] == sum(dof[k] for k in list(dof)[:3])
+    mf, _ = load_model_file(str(p))
+    assert set(mf.grips) == {"left", "right"}
+    assert {m.name[:2] for m in mf.muscles if m.name[:2] in ("l_", "r_")} == {"l_", "r_"}
