@@ -1,0 +1,136 @@
+"""``pilotsim emg-spm TRIALS.yaml``: 1-D SPM regression of EMG envelopes on a per-trial score.
+
+TRIALS.yaml (paths relative to it)::
+
+    channel: Biceps            # EMG channel of every trial (a trial may name its own)
+    window_s: [0.5, 4.5]       # time window normalised to 0-100 % (default: the whole trial)
+    alpha: 0.05
+    processing: {band_hz: [20, 450], envelope_hz: 6}
+    trials:
+      - {file: trial01.c3d, score: 3}     # e.g. a Bedford workload rating
+      - {file: trial02.c3d, score: 7, channel: Biceps.EMG4}
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import click
+import numpy as np
+from pydantic import Field
+
+from pilotsim.schema import Strict
+
+
+class _Processing(Strict):
+    band_hz: Annotated[list[float], Field(min_length=2, max_length=2)] = [20.0, 450.0]
+    order: int = Field(4, ge=1, le=8)
+    envelope_hz: float = Field(6.0, gt=0)
+
+
+class _Trial(Strict):
+    file: str
+    score: float = Field(allow_inf_nan=False)
+    channel: str | None = None
+    window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
+
+
+class TrialSet(Strict):
+    channel: str | None = None
+    window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
+    nodes: int = Field(101, ge=11, le=10001)
+    alpha: float = Field(0.05, gt=0, lt=0.5)
+    two_tailed: bool = True
+    processing: _Processing = _Processing()
+    trials: list[_Trial] = Field(min_length=4)
+
+
+def load_trials(path: Path):
+    """(TrialSet, curves (J, nodes), scores (J,)) with every trial's envelope time-normalised."""
+    from pilotsim.errors import CaseError
+    from pilotsim.io.recording import read_recording
+    from pilotsim.schema import read_raw, validate
+    from pilotsim.stages.emg import EmgProcessing, envelope, time_normalise
+
+    ts = validate(TrialSet, read_raw(path), str(path), error=CaseError)
+    proc = EmgProcessing(band_hz=tuple(ts.processing.band_hz), order=ts.processing.order,
+                         envelope_hz=ts.processing.envelope_hz)
+    curves = []
+    for i, tr in enumerate(ts.trials):
+        ch = tr.channel or ts.channel
+        if not ch:
+            raise CaseError(f"{path}: trials[{i}].channel: no channel (give 'channel' for the set or the trial)")
+        f = Path(tr.file) if Path(tr.file).is_absolute() else path.parent / tr.file
+        rec = read_recording(f)
+        e = envelope(rec.channel(ch), rec.analog_rate_hz, proc, where=f"{f}: channel {ch}")
+        win = tr.window_s or ts.window_s
+        try:
+            curves.append(time_normalise(rec.analog_times, e, ts.nodes, win))
+        except Exception as exc:  # noqa: BLE001 - DataError with the window; name the trial
+            raise CaseError(f"{path}: trials[{i}].window_s: {exc}") from None
+    return ts, np.array(curves), np.array([t.score for t in ts.trials])
+
+
+@click.command("emg-spm")
+@click.argument("trials", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="figure: curves coloured by score, SPM{t} with its critical threshold")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="write the result to this HDF5 file (stage 'emg_spm')")
+def command(trials, plot, out):
+    """SPM regression of time-normalised EMG envelopes on the trials' scores (spm1d)."""
+    from pilotsim.stages.emg import spm_regression
+
+    ts, Y, x = load_trials(trials)
+    r = spm_regression(Y, x, alpha=ts.alpha, two_tailed=ts.two_tailed, where=str(trials))
+    click.echo(f"{trials}: {len(x)} trials, scores {x.min():g}-{x.max():g}, {ts.nodes} nodes; SPM{{t}} regression, "
+               f"alpha {ts.alpha:g} ({'two' if ts.two_tailed else 'one'}-tailed): t* = {r.zstar:.3f}, "
+               f"FWHM {r.fwhm:.2f} nodes, df {r.df[1]:g}")
+    if not r.clusters:
+        click.echo("  no supra-threshold cluster: no significant relation of the EMG to the score in any part "
+                   "of the window")
+    else:
+        click.echo(f"  {'cluster %':<16}{'p':>10}{'slope /score':>14}{'r':>7}{'p (linear)':>12}")
+        for c in r.clusters:
+            click.echo(f"  {c.start_pct:5.1f} - {c.end_pct:5.1f}   {c.p:>10.3g}{c.slope:>14.4g}{c.r:>7.3f}{c.p_linear:>12.3g}")
+    if plot is not None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        q = np.linspace(0, 100, Y.shape[1])
+        fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        cmap = plt.get_cmap("viridis")
+        span = max(np.ptp(x), 1e-12)
+        for y, s in zip(Y, x):
+            ax[0].plot(q, y, color=cmap((s - x.min()) / span), lw=1)
+        ax[0].set_ylabel("EMG envelope [1, trial peak]")
+        ax[0].set_title("trials coloured by score (dark: low, light: high)", fontsize=9)
+        ax[1].plot(q, r.z, "k", lw=1.5, label="SPM{t}")
+        for z in ((r.zstar, -r.zstar) if ts.two_tailed else (r.zstar,)):
+            ax[1].axhline(z, color="C3", ls="--", lw=1, label=f"t* = {r.zstar:.2f}" if z > 0 else None)
+        for c in r.clusters:
+            ax[1].axvspan(c.start_pct, c.end_pct, color="C3", alpha=0.15)
+        ax[1].set_xlabel("time [% of window]")
+        ax[1].set_ylabel("SPM{t}")
+        ax[1].legend(fontsize=8)
+        for a in ax:
+            a.grid(True, alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(plot, dpi=120)
+        plt.close(fig)
+        click.echo(f"figure: {plot}")
+    if out is not None:
+        from pilotsim.io.hdf5 import Dataset, write_stage
+
+        data = {"node_pct": Dataset(np.linspace(0, 100, Y.shape[1]), "%", ("node_pct",)),
+                "z": Dataset(r.z, "1", ("node_pct",), "SPM{t} of the regression on the score"),
+                "curves": Dataset(Y, "1", ("trial", "node_pct"), "time-normalised EMG envelopes"),
+                "trial": Dataset(np.arange(len(x)), "1", ("trial",)),
+                "score": Dataset(x, "1", ("trial",)),
+                "cluster_start_pct": Dataset(np.array([c.start_pct for c in r.clusters]), "%"),
+                "cluster_end_pct": Dataset(np.array([c.end_pct for c in r.clusters]), "%"),
+                "cluster_p": Dataset(np.array([c.p for c in r.clusters]), "1")}
+        write_stage(out, "emg_spm", data, {"zstar": r.zstar, "alpha": ts.alpha, "fwhm_nodes": r.fwhm,
+                                           "source": str(trials)})
+        click.echo(f"results: {out}")

@@ -1,0 +1,86 @@
+"""``pilotsim recording FILE``: what a C3D/CSV recording holds, and its EMG envelopes."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+
+def _emg_channels(rec) -> list[str]:
+    """Labelled EMG channels: label mentions EMG and the first part is not a generic sensor name."""
+    out = []
+    for n in rec.analog_names:
+        head = n.split(".")[0]
+        if "EMG" in n.upper() and not head.lower().startswith("sensor"):
+            out.append(n)
+    return out
+
+
+@click.command("recording")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--emg", "channels", multiple=True, help="EMG channel to process (repeatable; default: every "
+              "labelled EMG channel)")
+@click.option("--band", type=(float, float), default=(20.0, 450.0), show_default=True,
+              help="band-pass edges [Hz] (pilotsim.stages.emg: De Luca 2010 high-pass, SENIAM band)")
+@click.option("--envelope-hz", type=float, default=6.0, show_default=True, help="linear-envelope low-pass [Hz]")
+@click.option("--plot", "plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="figure of the normalised EMG envelopes (PNG/SVG/PDF by suffix)")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="write the envelopes to this HDF5 file (stage 'emg_envelopes')")
+def command(file, channels, band, envelope_hz, plot, out):
+    """Markers, analog channels and the EMG envelopes of a recording (C3D or CSV)."""
+    from pilotsim.io.recording import read_recording
+    from pilotsim.stages.emg import EmgProcessing, envelope
+
+    rec = read_recording(file)
+    click.echo(f"{rec.path}: {rec.duration_s:.2f} s")
+    nan = np.isnan(rec.markers[..., 0]).mean() * 100 if rec.markers.size else 0.0
+    click.echo(f"  markers : {len(rec.marker_names)} at {rec.marker_rate_hz:g} Hz ({rec.markers.shape[0]} frames, "
+               f"{nan:.1f} % missing samples)")
+    if rec.marker_names:
+        click.echo("            " + ", ".join(rec.marker_names[:10]) + (", ..." if len(rec.marker_names) > 10 else ""))
+    click.echo(f"  analogs : {len(rec.analog_names)} at {rec.analog_rate_hz:g} Hz")
+    names = list(channels) or _emg_channels(rec)
+    if not names:
+        click.echo("  EMG     : no labelled EMG channel (name one with --emg)")
+        return
+    p = EmgProcessing(band_hz=tuple(band), envelope_hz=envelope_hz)
+    env = {}
+    click.echo(f"  EMG     : {len(names)} channel(s), band {band[0]:g}-{band[1]:g} Hz, envelope {envelope_hz:g} Hz, "
+               f"normalised to the trial's peak")
+    click.echo(f"  {'channel':<22}{'raw RMS':>12}{'peak at s':>11}{'mean env':>10}")
+    t = rec.analog_times
+    for n in names:
+        x = rec.channel(n)
+        e = envelope(x, rec.analog_rate_hz, p, where=f"{rec.path}: channel {n}")
+        env[n] = e
+        unit = rec.analog_units[rec.analog_names.index(n)] if n in rec.analog_names else ""
+        rms = float(np.sqrt(np.nanmean((x - np.nanmean(x)) ** 2)))
+        click.echo(f"  {n:<22}{rms:>10.3g} {unit or '?':<2}{t[int(np.argmax(e))]:>9.2f}{float(e.mean()):>10.3f}")
+    if plot is not None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(8, 0.5 + 0.45 * len(env)))
+        for k, (n, e) in enumerate(env.items()):
+            ax.plot(t, k + 0.9 * e, lw=1)
+        ax.set_yticks(range(len(env)), [n.split(".")[0] for n in env])
+        ax.set_xlabel("time [s]")
+        ax.set_title(f"{rec.path.name}: EMG linear envelopes (each normalised to its peak)", fontsize=9)
+        ax.grid(True, axis="x", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(plot, dpi=120)
+        plt.close(fig)
+        click.echo(f"figure: {plot}")
+    if out is not None:
+        from pilotsim.io.hdf5 import Dataset, write_stage
+
+        data = {"time": Dataset(t, "s", ("time",), "analog time base"),
+                "channel": list(env),
+                "envelope": Dataset(np.array(list(env.values())), "1", ("channel", "time"),
+                                    "EMG linear envelope normalised to the trial's peak")}
+        write_stage(out, "emg_envelopes", data, {"source": str(rec.path), "band_hz": list(band),
+                                                  "envelope_hz": float(envelope_hz), "normalise": "peak"})
+        click.echo(f"results: {out}")

@@ -1,0 +1,194 @@
+"""EMG processing, model activation vs EMG, and 1-D SPM regression of EMG on a workload score.
+
+Processing (:func:`envelope`), each step a documented parameter (:class:`EmgProcessing`):
+
+1. DC removal (the mean of the channel);
+2. band-pass ``band_hz`` (default 20-450 Hz), Butterworth of order ``order`` run forwards and
+   backwards (zero phase, scipy ``sosfiltfilt``). The 20 Hz corner is the high-pass De Luca et
+   al. recommend against movement artefacts and baseline noise (De Luca CJ, Gilmore LD,
+   Kuznetsov M, Roy SH (2010) J Biomech 43(8):1573-1579); the upper edge keeps the surface-EMG
+   band below 500 Hz (SENIAM: Hermens HJ, Freriks B, Disselhorst-Klug C, Rau G (2000)
+   J Electromyogr Kinesiol 10(5):361-374);
+3. full-wave rectification;
+4. linear envelope: low-pass ``envelope_hz`` (default 6 Hz, zero phase), a value inside the
+   3-10 Hz range used for linear envelopes of movement EMG (Winter DA, Biomechanics and Motor
+   Control of Human Movement, Wiley); UNVERIFIED as a recommendation for this task: a parameter;
+5. normalisation: by an MVC value (``mvc``) or by the trial's peak envelope (``peak``);
+6. resampling to the model's time base by linear interpolation.
+
+The sampling rate must exceed twice the upper band edge (else :class:`DataError`).
+
+Model vs EMG (:func:`compare`): Pearson correlation, RMS difference of the normalised curves, the
+lag of the cross-correlation maximum (within ``max_lag_s``), and onset/offset times where each
+curve first/last exceeds ``threshold`` of its own peak (a fraction-of-peak rule, a documented
+choice: baseline-based onset rules need a rest period the trials may not have).
+
+Workload statistics (:func:`spm_regression`): time-normalised curves of a set of trials (101
+points, 0-100 % of the window) regressed on per-trial scores by spm1d's 1-D SPM regression
+(Pataky TC (2012) Comput Methods Biomech Biomed Engin 15(3):295-301; random field theory
+inference), the supra-threshold clusters with their p values, and a linear regression of the
+mean EMG in each cluster on the score (scipy ``linregress``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pilotsim.errors import DataError
+
+
+@dataclass(frozen=True)
+class EmgProcessing:
+    band_hz: tuple = (20.0, 450.0)
+    order: int = 4
+    envelope_hz: float = 6.0
+    normalise: str = "peak"          # 'peak' or 'mvc'
+    mvc: float | None = None          # volts, with normalise='mvc'
+
+
+def envelope(signal, rate_hz: float, p: EmgProcessing = EmgProcessing(), *, where: str = "EMG") -> np.ndarray:
+    """Linear envelope of one raw EMG channel (steps 1-5 of the module docstring)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    x = np.asarray(signal, float)
+    lo, hi = float(p.band_hz[0]), float(p.band_hz[1])
+    if not (0.0 < lo < hi):
+        raise DataError(f"{where}: band_hz: expected 0 < low < high, got {list(p.band_hz)}")
+    if rate_hz <= 2.0 * hi:
+        raise DataError(f"{where}: sampling rate {rate_hz:g} Hz is not above twice the band-pass upper edge "
+                        f"{hi:g} Hz; lower band_hz[1] below {rate_hz / 2:g} Hz")
+    if not 0.0 < p.envelope_hz < rate_hz / 2:
+        raise DataError(f"{where}: envelope_hz: expected 0 < f < {rate_hz / 2:g} Hz, got {p.envelope_hz}")
+    finite = np.isfinite(x)
+    if finite.sum() < 3 * (p.order + 1) * 4:
+        raise DataError(f"{where}: too few finite samples ({int(finite.sum())}) to filter")
+    if not finite.all():   # gaps: linear interpolation before filtering
+        idx = np.arange(len(x))
+        x = np.interp(idx, idx[finite], x[finite])
+    x = x - x.mean()
+    bp = butter(p.order, [lo, hi], btype="bandpass", fs=rate_hz, output="sos")
+    x = np.abs(sosfiltfilt(bp, x))
+    lp = butter(p.order, p.envelope_hz, btype="lowpass", fs=rate_hz, output="sos")
+    e = np.maximum(sosfiltfilt(lp, x), 0.0)
+    if p.normalise == "mvc":
+        if not p.mvc or p.mvc <= 0:
+            raise DataError(f"{where}: normalise: mvc needs a positive 'mvc' value (V)")
+        return e / p.mvc
+    if p.normalise != "peak":
+        raise DataError(f"{where}: normalise: expected 'peak' or 'mvc', got {p.normalise!r}")
+    peak = float(e.max())
+    if peak <= 0:
+        raise DataError(f"{where}: the envelope is zero everywhere (a flat channel?)")
+    return e / peak
+
+
+def resample(t_src, y, t_new) -> np.ndarray:
+    """Linear interpolation onto ``t_new`` (inside the source's time range only)."""
+    t_src, t_new = np.asarray(t_src, float), np.asarray(t_new, float)
+    if t_new.min() < t_src[0] - 1e-12 or t_new.max() > t_src[-1] + 1e-12:
+        raise DataError(f"resample: target times {t_new.min():g}-{t_new.max():g} s outside the recording "
+                        f"{t_src[0]:g}-{t_src[-1]:g} s")
+    return np.interp(t_new, t_src, np.asarray(y, float))
+
+
+def _on_off(t, y, threshold):
+    above = np.nonzero(y >= threshold * y.max())[0]
+    return (float(t[above[0]]), float(t[above[-1]])) if above.size else (float("nan"), float("nan"))
+
+
+@dataclass
+class Agreement:
+    r: float                 # Pearson correlation
+    rms: float               # RMS of (model - emg), both normalised to their peak
+    lag_s: float             # lag of the cross-correlation maximum (> 0: EMG leads the model)
+    onset_s: tuple           # (model, emg)
+    offset_s: tuple          # (model, emg)
+
+
+def compare(t, model, emg, *, max_lag_s: float = 0.2, threshold: float = 0.2) -> Agreement:
+    """Agreement of a model activation and an EMG envelope on one time base ``t``."""
+    t = np.asarray(t, float)
+    a, e = np.asarray(model, float), np.asarray(emg, float)
+    if a.shape != t.shape or e.shape != t.shape:
+        raise DataError(f"compare: model ({a.shape}) and EMG ({e.shape}) must be sampled at the {t.shape} times")
+    an = a / a.max() if a.max() > 0 else a
+    en = e / e.max() if e.max() > 0 else e
+    r = float(np.corrcoef(an, en)[0, 1]) if an.std() > 0 and en.std() > 0 else float("nan")
+    dt = float(np.mean(np.diff(t)))
+    k = max(1, int(round(max_lag_s / dt)))
+    x, y = an - an.mean(), en - en.mean()
+    lags = np.arange(-k, k + 1)
+    cc = [np.sum(x[max(0, -l):len(x) - max(0, l)] * y[max(0, l):len(y) - max(0, -l)]) for l in lags]
+    lag = -float(lags[int(np.argmax(cc))]) * dt
+    on_m, off_m = _on_off(t, an, threshold)
+    on_e, off_e = _on_off(t, en, threshold)
+    return Agreement(r, float(np.sqrt(np.mean((an - en) ** 2))), lag, (on_m, on_e), (off_m, off_e))
+
+
+def time_normalise(t, y, n: int = 101, window=None) -> np.ndarray:
+    """``y(t)`` on ``n`` points from 0 to 100 % of ``window`` (default: the whole of ``t``)."""
+    t = np.asarray(t, float)
+    t0, t1 = (float(t[0]), float(t[-1])) if window is None else (float(window[0]), float(window[1]))
+    if not (t[0] - 1e-12 <= t0 < t1 <= t[-1] + 1e-12):
+        raise DataError(f"time_normalise: window {t0:g}-{t1:g} s outside the trial {t[0]:g}-{t[-1]:g} s")
+    return np.interp(np.linspace(t0, t1, n), t, np.asarray(y, float))
+
+
+@dataclass
+class Cluster:
+    start_pct: float
+    end_pct: float
+    p: float
+    slope: float = float("nan")      # of the cluster-mean EMG on the score (per score unit)
+    r: float = float("nan")
+    p_linear: float = float("nan")
+
+
+@dataclass
+class SpmRegression:
+    z: np.ndarray            # SPM{t} over 0-100 %
+    zstar: float             # critical threshold at alpha
+    alpha: float
+    fwhm: float
+    df: tuple
+    clusters: list = field(default_factory=list)
+    beta: np.ndarray | None = None   # regression slope of the curves on the score, per node
+
+
+def spm_regression(curves, scores, *, alpha: float = 0.05, two_tailed: bool = True,
+                   where: str = "trials") -> SpmRegression:
+    """1-D SPM linear regression of ``curves`` (J trials x Q nodes) on ``scores`` (J) by spm1d,
+    with a linear regression of each cluster's mean on the score."""
+    import warnings
+
+    import spm1d
+    from scipy.stats import linregress
+
+    Y = np.asarray(curves, float)
+    x = np.asarray(scores, float)
+    if Y.ndim != 2 or Y.shape[0] != x.shape[0]:
+        raise DataError(f"{where}: expected one score per trial curve, got {Y.shape[0] if Y.ndim == 2 else '?'} "
+                        f"curves and {x.shape[0]} scores")
+    if Y.shape[0] < 4:
+        raise DataError(f"{where}: a regression needs at least 4 trials, got {Y.shape[0]}")
+    if not np.isfinite(Y).all() or not np.isfinite(x).all():
+        raise DataError(f"{where}: curves and scores must be finite (missing score or sample?)")
+    if np.ptp(x) == 0:
+        raise DataError(f"{where}: all scores are equal: nothing to regress on")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t = spm1d.stats.regress(Y, x)
+        ti = t.inference(alpha=alpha, two_tailed=two_tailed)
+    q = Y.shape[1]
+    out = SpmRegression(np.asarray(t.z, float), float(ti.zstar), alpha, float(t.fwhm), tuple(float(d) for d in t.df),
+                        beta=np.asarray(t.beta[1] if np.ndim(t.beta) == 2 else t.beta, float))
+    for c in ti.clusters:
+        a, b = (float(v) for v in c.endpoints)
+        cl = Cluster(100.0 * a / (q - 1), 100.0 * b / (q - 1), float(c.P))
+        i0, i1 = int(np.floor(a)), int(np.ceil(b))
+        m = Y[:, i0:i1 + 1].mean(axis=1)
+        lr = linregress(x, m)
+        cl.slope, cl.r, cl.p_linear = float(lr.slope), float(lr.rvalue), float(lr.pvalue)
+        out.clusters.append(cl)
+    return out

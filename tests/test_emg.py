@@ -1,0 +1,192 @@
+"""Recordings and EMG (issue 17, first part): C3D/CSV reading, EMG envelopes, model vs EMG
+agreement, and the 1-D SPM regression of EMG on a workload score.
+
+Known answers: C3D and CSV files written here (ezc3d) from known markers and signals; an
+amplitude-modulated noise carrier whose envelope is known; a lagged copy; spm1d's own shipped
+regression example (SpeedGRF, Pataky et al. 2008) through pilotsim's wrapper equals spm1d called
+directly; synthetic trial sets with and without a planted score effect. The real recording of
+../shared/reference/emg/ is read when present (skip otherwise)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from pilotsim.errors import DataError
+from pilotsim.io.recording import read_recording
+from pilotsim.stages import emg
+
+ezc3d = pytest.importorskip("ezc3d")
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
+
+
+def _modulation(t, T):
+    return 0.2 + 0.8 * np.sin(np.pi * t / T) ** 2
+
+
+def write_c3d(path, *, markers_m=None, names=("ACRO", "EPIC"), rate=100.0, analog_rate=2000.0,
+              channels=None, duration=2.0):
+    """A C3D with markers (stored in mm) and analog channels {label: signal}."""
+    c = ezc3d.c3d()
+    T = int(round(duration * rate))
+    if markers_m is None:
+        t = np.arange(T) / rate
+        markers_m = np.stack([np.column_stack([0.1 * k + 0.01 * t, 0.2 + 0 * t, 1.0 - 0.05 * t])
+                              for k in range(len(names))], axis=1)
+    pts = np.ones((4, len(names), T))
+    pts[:3] = np.transpose(markers_m * 1000.0, (2, 1, 0))
+    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
+    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
+    c.add_parameter("POINT", "UNITS", ["mm"])
+    c["data"]["points"] = pts
+    if channels:
+        c["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate]
+        c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(channels)
+        c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple("V" for _ in channels)
+        c["data"]["analogs"] = np.array(list(channels.values()))[None, :, :]
+    c.write(str(path))
+    return markers_m
+
+
+def _emg_signal(n, rate, T, seed=0, scale=1e-4):
+    t = np.arange(n) / rate
+    return scale * _modulation(t, T) * np.random.default_rng(seed).standard_normal(n)
+
+
+def test_c3d_round_trip(tmp_path):
+    sig = _emg_signal(4000, 2000.0, 2.0)
+    mk = write_c3d(tmp_path / "a.c3d", channels={"Biceps.EMG1": sig, "Sensor 2.EMG2": 0 * sig})
+    rec = read_recording(tmp_path / "a.c3d")
+    assert rec.marker_names == ["ACRO", "EPIC"] and rec.marker_rate_hz == 100.0
+    np.testing.assert_allclose(rec.markers, mk, atol=1e-6)          # mm -> m
+    assert rec.analog_rate_hz == 2000.0
+    np.testing.assert_allclose(rec.channel("Biceps"), sig, rtol=1e-6, atol=1e-12)  # label up to the suffix
+    with pytest.raises(DataError, match="analog channel 'Triceps' not in the recording"):
+        rec.channel("Triceps")
+
+
+def test_csv_round_trip(tmp_path):
+    t = np.arange(200) / 100.0
+    p = tmp_path / "r.csv"
+    rows = ["time [s],ACRO_x [mm],ACRO_y [mm],ACRO_z [mm],Biceps [V]"]
+    rows += [f"{a},{1000 * a},{2.0},{3.0},{np.sin(a)}" for a in t]
+    p.write_text("\n".join(rows) + "\n")
+    rec = read_recording(p)
+    np.testing.assert_allclose(rec.marker("ACRO")[:, 0], t, atol=1e-12)
+    np.testing.assert_allclose(rec.channel("Biceps"), np.sin(t), atol=1e-12)
+    assert rec.analog_units == ["V"]
+    p.write_text("t,Biceps\n0,1\n0.01,2\n0.02,3\n")
+    with pytest.raises(DataError, match=r"column 1 't': expected 'name \[unit\]'"):
+        read_recording(p)
+
+
+def test_envelope_recovers_a_known_modulation():
+    rate, T = 2000.0, 4.0
+    n = int(rate * T)
+    e = emg.envelope(_emg_signal(n, rate, T, seed=3), rate)
+    m = _modulation(np.arange(n) / rate, T)
+    assert e.max() == pytest.approx(1.0)
+    assert np.corrcoef(e, m)[0, 1] > 0.97
+    # Nyquist: a 450 Hz band edge needs more than 900 Hz
+    with pytest.raises(DataError, match="not above twice the band-pass upper edge 450 Hz"):
+        emg.envelope(np.ones(1000), 800.0, where="x.c3d: channel Biceps")
+
+
+def test_compare_finds_the_lag_and_onsets():
+    t = np.linspace(0, 4, 801)
+    model = np.exp(-((t - 2.0) / 0.3) ** 2)
+    emg_env = np.exp(-((t - 1.95) / 0.3) ** 2)       # EMG 50 ms before the model
+    a = emg.compare(t, model, emg_env)
+    assert a.lag_s == pytest.approx(0.05, abs=0.006)
+    assert a.r > 0.95
+    assert a.onset_s[0] - a.onset_s[1] == pytest.approx(0.05, abs=0.006)
+    same = emg.compare(t, model, model)
+    assert same.r == pytest.approx(1.0) and same.rms == 0.0 and same.lag_s == 0.0
+
+
+def test_spm_regression_equals_spm1d_on_its_shipped_example():
+    """spm1d's regression example (SpeedGRF) through the wrapper: the same SPM{t}, threshold and
+    clusters as spm1d called directly."""
+    spm1d = pytest.importorskip("spm1d")
+    Y, x = spm1d.data.uv1d.regress.SpeedGRF().get_data()
+    r = emg.spm_regression(Y, x)
+    t = spm1d.stats.regress(Y, x)
+    ti = t.inference(alpha=0.05, two_tailed=True)
+    np.testing.assert_array_equal(r.z, t.z)
+    assert r.zstar == ti.zstar and len(r.clusters) == len(ti.clusters) == 4
+    for c, d in zip(r.clusters, ti.clusters):
+        assert c.start_pct == pytest.approx(100 * d.endpoints[0] / (Y.shape[1] - 1))
+        assert c.p == d.P
+    # the walking-speed effect on the vertical GRF is large: the first three clusters have p < 1e-3
+    assert all(c.p < 1e-3 for c in r.clusters[:3])
+
+
+def _trial_set(effect, n_trials=20, q=101, seed=11):
+    rng = np.random.default_rng(seed)
+    s = np.linspace(1, 10, n_trials)
+    node = np.linspace(0, 100, q)
+    bump = np.exp(-((node - 50) / 8) ** 2)
+    base = 0.5 + 0.3 * np.sin(np.pi * node / 100)
+    noise = np.array([np.convolve(rng.standard_normal(q + 20), np.ones(9) / 9, mode="same")[10:-10]
+                      for _ in s]) * 0.15
+    return base + effect * s[:, None] * bump + noise, s
+
+
+def test_spm_finds_a_planted_effect_and_none_without_it():
+    Y, s = _trial_set(effect=0.05)
+    r = emg.spm_regression(Y, s)
+    assert len(r.clusters) == 1
+    c = r.clusters[0]
+    assert 30 < c.start_pct < 50 < c.end_pct < 70 and c.p < 0.05
+    assert c.slope > 0 and c.p_linear < 0.05
+    Y0, s0 = _trial_set(effect=0.0)
+    assert emg.spm_regression(Y0, s0).clusters == []
+    with pytest.raises(DataError, match="one score per trial"):
+        emg.spm_regression(Y, s[:-1])
+
+
+def _cli(*args):
+    from pilotsim.cli import main
+    return CliRunner().invoke(main, list(args))
+
+
+def test_recording_and_emg_spm_commands(tmp_path):
+    rate, T = 2000.0, 2.0
+    n = int(rate * T)
+    lines = ["channel: Biceps", "trials:"]
+    for k, score in enumerate(np.linspace(1, 10, 8)):
+        sig = _emg_signal(n, rate, T, seed=k) * (1 + 0.1 * score)
+        write_c3d(tmp_path / f"t{k}.c3d", channels={"Biceps.EMG1": sig})
+        lines.append(f"  - {{file: t{k}.c3d, score: {score}}}")
+    r = _cli("recording", str(tmp_path / "t0.c3d"))
+    assert r.exit_code == 0, r.output
+    assert "Biceps.EMG1" in r.output and "2 at 100 Hz" in r.output
+    (tmp_path / "trials.yaml").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "spm.h5"
+    r = _cli("emg-spm", str(tmp_path / "trials.yaml"), "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert "t* =" in r.output and out.exists()
+    # peak-normalised envelopes remove a pure gain: no relation to the score may be found
+    assert "no supra-threshold cluster" in r.output
+    # bad input: one line, exit 2, nothing written
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("\n".join(lines[:-1] + ["  - {file: t7.c3d}"]) + "\n")
+    out2 = tmp_path / "bad.h5"
+    r = _cli("emg-spm", str(bad), "--out", str(out2))
+    assert r.exit_code == 2 and str(bad) in r.output and "score" in r.output and "Traceback" not in r.output
+    assert not out2.exists()
+    bad.write_text("\n".join(lines).replace("channel: Biceps", "channel: Triceps") + "\n")
+    r = _cli("emg-spm", str(bad), "--out", str(out2))
+    assert r.exit_code == 2 and "t0.c3d" in r.output and "Triceps" in r.output and not out2.exists()
+    assert len(r.output.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(not SHARED.is_file(), reason="../shared/reference/emg/ not available")
+def test_the_real_recording():
+    rec = read_recording(SHARED)
+    assert len(rec.marker_names) == 51 and rec.marker_rate_hz == 100.0 and rec.analog_rate_hz == 2000.0
+    assert 0.5 < np.nanmax(np.abs(rec.marker("ACRO_tip"))) < 3.0        # metres, not mm
+    e = emg.envelope(rec.channel("Biceps"), rec.analog_rate_hz)
+    assert np.isfinite(e).all() and e.max() == pytest.approx(1.0)
