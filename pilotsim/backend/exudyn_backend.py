@@ -74,7 +74,7 @@ with contextlib.redirect_stdout(io.StringIO()):  # Exudyn announces the fast bui
 from exudyn.advancedUtilities import CreateSymbolicUserFunction  # noqa: E402
 from exudyn.utilities import (  # noqa: E402
     LoadMassProportional, LoadTorqueVector, MarkerBodyMass, MarkerBodyPosition, MarkerBodyRigid,
-    ObjectConnectorRigidBodySpringDamper, ObjectConnectorSpringDamper, SensorBody, SensorObject,
+    ObjectConnectorRigidBodySpringDamper, ObjectConnectorSpringDamper, ObjectGenericODE2, SensorBody, SensorObject,
     RigidBodyInertia,
 )
 
@@ -259,6 +259,177 @@ _EP_H = np.array([[(_ep_A(np.eye(4)[k] + np.eye(4)[m]) - _ep_A(np.eye(4)[k] - np
                    for m in range(4)] for k in range(4)])
 
 
+class _PathKinematics:
+    """Numpy kinematics of a set of muscle paths (any number of points on any bodies).
+
+    ``paths``: per muscle a list of path points (idx, ref, loc): ``idx`` the 7 Euler-parameter
+    node coordinates of the point's body in a coordinate vector of size ``n`` (None: the point is
+    fixed in the base, ``loc`` its position), ``ref`` the node's reference coordinates, ``loc`` the
+    body-fixed position. Segment s runs from point a_s to point b_s of one muscle; the muscle
+    length is the sum of its segment lengths and the same tension acts along every segment, so
+    the generalised force is -F b with b = sum_s u_s^T (J_G(b_s) - J_G(a_s)) (a via point is
+    pulled along the bisector of its two segments). Positions use Exudyn's unnormalised A(e)
+    (:func:`_ep_A`), so B = dl/dq and the Hessians are exact in the node coordinates."""
+
+    def __init__(self, paths, n: int):
+        pts, sa, sb, sm = [], [], [], []
+        for i, path in enumerate(paths):
+            base = len(pts)
+            pts.extend(path)
+            for k in range(len(path) - 1):
+                sa.append(base + k)
+                sb.append(base + k + 1)
+                sm.append(i)
+        self.n, self.nm, self.ns = n, len(paths), len(sa)
+        npt = len(pts)
+        self.idx = np.full((npt, 7), n, dtype=int)
+        self.ref = np.zeros((npt, 7))
+        self.ref[:, 3] = 1.0
+        self.loc = np.zeros((npt, 3))
+        for r, (ix, rf, lc) in enumerate(pts):
+            if ix is None:
+                self.ref[r, :3] = lc
+            else:
+                self.idx[r], self.ref[r], self.loc[r] = ix, rf, lc
+        self.a, self.b, self.m = np.array(sa, int), np.array(sb, int), np.array(sm, int)
+        self.S = np.zeros((self.nm, self.ns))
+        self.S[self.m, np.arange(self.ns)] = 1.0
+        self.rt = _skew(self.loc)
+
+    def _points(self, q):
+        qx = np.append(np.asarray(q, float), 0.0)
+        C = self.ref + qx[self.idx]
+        e = C[:, 3:7]
+        A = _ep_A(e)
+        p = C[:, :3] + np.einsum("kij,kj->ki", A, self.loc)
+        W = -np.einsum("nij,njk,nkl->nil", A, self.rt, _ep_G(e))  # dv/d(edot) (npt, 3, 4)
+        return e, A, p, W
+
+    def state(self, q, qd=None):
+        """(l, ldot, segment lengths, segment unit vectors, W) at (q, qd)."""
+        e, A, p, W = self._points(q)
+        d = p[self.b] - p[self.a]
+        ls = np.sqrt(np.einsum("si,si->s", d, d))
+        u = d / ls[:, None]
+        l = np.bincount(self.m, ls, minlength=self.nm)
+        if qd is None:
+            ld = np.zeros(self.nm)
+        else:
+            Cd = np.append(np.asarray(qd, float), 0.0)[self.idx]
+            pd = Cd[:, :3] + np.einsum("nil,nl->ni", W, Cd[:, 3:7])
+            ld = np.bincount(self.m, np.einsum("si,si->s", u, pd[self.b] - pd[self.a]), minlength=self.nm)
+        return l, ld, (e, A, ls, u, W)
+
+    def generalised_force(self, cache, F) -> np.ndarray:
+        """-sum_m F_m b_m (n,): the tension F (nm,) along every segment, applied at the points."""
+        e, A, ls, u, W = cache
+        fs = F[self.m][:, None] * u                      # force on point a (towards b); -fs on b
+        fp = np.zeros((len(self.loc), 3))
+        np.add.at(fp, self.a, fs)
+        np.add.at(fp, self.b, -fs)
+        gen = np.zeros(self.n + 1)
+        np.add.at(gen, self.idx[:, :3], fp)
+        np.add.at(gen, self.idx[:, 3:7], np.einsum("nil,ni->nl", W, fp))
+        return gen[:self.n]
+
+    # -- lean evaluation for the force user function (component-wise numpy: einsum and cross are
+    #    slow on arrays this small)
+    def _prep_fast(self):
+        self._rc = (self.loc[:, 0].copy(), self.loc[:, 1].copy(), self.loc[:, 2].copy())
+        npt = len(self.loc)
+        self._inc = np.zeros((npt, self.ns))            # point <- segment force incidence
+        self._inc[self.a, np.arange(self.ns)] += 1.0
+        self._inc[self.b, np.arange(self.ns)] -= 1.0
+        self._flat = self.idx.ravel()
+        self._buf = np.zeros(self.n + 1)
+
+    def fast_state(self, q, qd):
+        """(l, ldot, cache) with the same values as :meth:`state` (ldot = b qd)."""
+        if not hasattr(self, "_rc"):
+            self._prep_fast()
+        buf = self._buf
+        buf[:self.n] = q
+        C = self.ref + buf[self.idx]
+        e0, e1, e2, e3 = C[:, 3], C[:, 4], C[:, 5], C[:, 6]
+        rx, ry, rz = self._rc
+        # A(e) r = r + 2 e0 (w x r) + 2 w x (w x r), w = (e1, e2, e3) (Exudyn's unnormalised A)
+        tx, ty, tz = e2 * rz - e3 * ry, e3 * rx - e1 * rz, e1 * ry - e2 * rx
+        sx, sy, sz = e2 * tz - e3 * ty, e3 * tx - e1 * tz, e1 * ty - e2 * tx
+        px, py, pz = C[:, 0] + rx + 2 * (e0 * tx + sx), C[:, 1] + ry + 2 * (e0 * ty + sy), C[:, 2] + rz + 2 * (e0 * tz + sz)
+        a, b = self.a, self.b
+        dx, dy, dz = px[b] - px[a], py[b] - py[a], pz[b] - pz[a]
+        ls = np.sqrt(dx * dx + dy * dy + dz * dz)
+        ux, uy, uz = dx / ls, dy / ls, dz / ls
+        l = self.S @ ls
+        buf[:self.n] = qd
+        Cd = buf[self.idx]
+        d0, d1, d2, d3 = Cd[:, 3], Cd[:, 4], Cd[:, 5], Cd[:, 6]
+        # body angular velocity G(e) edot, then v = cdot + A (omega x r)
+        ox = 2 * (-e1 * d0 + e0 * d1 + e3 * d2 - e2 * d3)
+        oy = 2 * (-e2 * d0 - e3 * d1 + e0 * d2 + e1 * d3)
+        oz = 2 * (-e3 * d0 + e2 * d1 - e1 * d2 + e0 * d3)
+        vx, vy, vz = oy * rz - oz * ry, oz * rx - ox * rz, ox * ry - oy * rx
+        tx, ty, tz = e2 * vz - e3 * vy, e3 * vx - e1 * vz, e1 * vy - e2 * vx
+        sx, sy, sz = e2 * tz - e3 * ty, e3 * tx - e1 * tz, e1 * ty - e2 * tx
+        wx, wy, wz = Cd[:, 0] + vx + 2 * (e0 * tx + sx), Cd[:, 1] + vy + 2 * (e0 * ty + sy), Cd[:, 2] + vz + 2 * (e0 * tz + sz)
+        ld = self.S @ (ux * (wx[b] - wx[a]) + uy * (wy[b] - wy[a]) + uz * (wz[b] - wz[a]))
+        return l, ld, (e0, e1, e2, e3, ux, uy, uz)
+
+    def fast_force(self, cache, F) -> np.ndarray:
+        """-sum_m F_m b_m (n,) from :meth:`fast_state`'s cache (equal to :meth:`generalised_force`)."""
+        e0, e1, e2, e3, ux, uy, uz = cache
+        Fs = F[self.m]
+        inc = self._inc
+        fx, fy, fz = inc @ (Fs * ux), inc @ (Fs * uy), inc @ (Fs * uz)
+        # A^T f = f - 2 e0 (w x f) + 2 w x (w x f); local moment m = r x (A^T f); EP force G^T m
+        tx, ty, tz = e2 * fz - e3 * fy, e3 * fx - e1 * fz, e1 * fy - e2 * fx
+        sx, sy, sz = e2 * tz - e3 * ty, e3 * tx - e1 * tz, e1 * ty - e2 * tx
+        gx, gy, gz = fx + 2 * (sx - e0 * tx), fy + 2 * (sy - e0 * ty), fz + 2 * (sz - e0 * tz)
+        rx, ry, rz = self._rc
+        mx, my, mz = ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx
+        G7 = np.column_stack([fx, fy, fz, 2 * (-e1 * mx - e2 * my - e3 * mz), 2 * (e0 * mx - e3 * my + e2 * mz),
+                              2 * (e3 * mx + e0 * my - e1 * mz), 2 * (-e2 * mx + e1 * my + e0 * mz)])
+        return np.bincount(self._flat, weights=G7.ravel(), minlength=self.n + 1)[:self.n]
+
+    def full(self, q, qd=None, *, hessian=False):
+        """(l, ldot, B, b[, Hb]) as :meth:`ExudynSystem.muscle_kinematics`."""
+        n, nm = self.n, self.nm
+        l, ld, (e, A, ls, u, W) = self.state(q, qd)
+        npt = len(self.loc)
+        idx = self.idx
+        dA = np.einsum("klij,nl->nkij", _EP_H, e)            # dA/de_k (npt, 4, 3, 3)
+        dpe = np.einsum("nkij,nj->nik", dA, self.loc)         # dp/de_k (npt, 3, 4)
+        rows = np.arange(npt)
+        Jt = np.zeros((npt, 3, n + 1))
+        Jg = np.zeros((npt, 3, n + 1))
+        for c in range(3):
+            np.add.at(Jt[:, c, :], (rows, idx[:, c]), 1.0)
+            np.add.at(Jg[:, c, :], (rows, idx[:, c]), 1.0)
+        for k in range(4):
+            np.add.at(Jt, (rows, slice(None), idx[:, 3 + k]), dpe[:, :, k])
+            np.add.at(Jg, (rows, slice(None), idx[:, 3 + k]), W[:, :, k])
+        dJt = (Jt[self.b] - Jt[self.a])[:, :, :n]
+        dJg = (Jg[self.b] - Jg[self.a])[:, :, :n]
+        B = self.S @ np.einsum("si,sin->sn", u, dJt)
+        bv = self.S @ np.einsum("si,sin->sn", u, dJg)
+        if not hessian:
+            return l, ld, B, bv
+        P = (np.eye(3)[None] - np.einsum("si,sj->sij", u, u)) / ls[:, None, None]
+        Hs = np.einsum("sin,sij,sjk->snk", dJg, P, dJt)        # dJ_G^T du/dq per segment
+        # d(W^T u)/de at fixed u: dW/de_l = -(dA/de_l) ~r G - A ~r G(e_l)
+        Gl = _ep_G(np.eye(4))                                  # (4, 3, 4): G is linear in e
+        G = _ep_G(e)
+        dW = -(np.einsum("nlij,njk,nkm->nlim", dA, self.rt, G) + np.einsum("nij,njk,lkm->nlim", A, self.rt, Gl))
+        for pts, sign in ((self.b, 1.0), (self.a, -1.0)):
+            T = sign * np.einsum("si,slik->skl", u, dW[pts])  # T[k, l] = d(W^T u)_k / de_l
+            ie = idx[pts, 3:7]
+            for s in range(self.ns):
+                if ie[s, 0] < n:
+                    Hs[s][np.ix_(ie[s], ie[s])] += T[s]
+        Hb = np.einsum("ms,snk->mnk", self.S, Hs)
+        return l, ld, B, bv, Hb
+
+
 #: bodies whose inertia warning was already issued in this process
 _INERTIA_WARNED: set = set()
 
@@ -347,8 +518,11 @@ class ExudynSystem:
         self.reflex_delay_s = float(reflex_delay_s)
         if self.reflex_delay_s < 0:
             raise ModelError(f"reflex delay: expected >= 0 s, got {reflex_delay_s!r}")
-        #: per muscle: (body0, local0, body1, local1, l_ref, L0, V0) for the numpy kinematics
+        #: per muscle: ([(body, body-fixed point), ...], l_ref, L0, V0) for the numpy kinematics
         self._muscle_geo: list[tuple] = []
+        #: indices of the multi-point muscles (forces from :meth:`_add_path_object`)
+        self._via: list[int] = []
+        self.path_object = None
         self._geo = None
         self.model = model
         self.symbolic = symbolic
@@ -393,6 +567,8 @@ class ExudynSystem:
         if muscles:
             for i, m in enumerate(model.muscles):
                 self._add_muscle(m, None if reflex_lengths is None else float(reflex_lengths[i]))
+            if self._via:
+                self._add_path_object()
         # reserve torques (constant, global axes) between a joint's parent and child
         self.reserve_loads: dict[str, tuple] = {}
         for key in reserve_bodies:
@@ -625,27 +801,120 @@ class ExudynSystem:
         return [float(matrix_to_rotvec(Rg) @ inc.axes[0]), float(matrix_to_rotvec(Rg.T @ dR) @ inc.axes[1])]
 
     def _add_muscle(self, m, l_ref=None):
-        if len(m.path) != 2:
-            raise ModelError(f"muscle {m.name}: via points are not supported by the Exudyn backend yet "
-                             f"(straight-line muscles only)")
-        (b0, p0), (b1, p1) = m.path
+        """Two-point muscle: a spring-damper connector with the muscle's (symbolic) user function.
+        Multi-point path: a parameter holder (an inactive connector between the first and last
+        point, carrying F0, a0 and the delayed reflex term like the others) plus a share of the
+        one user-load object of all multi-point muscles (:meth:`_add_path_object`)."""
+        for b, _p in m.path:
+            if b != "base" and b not in self.bodies:
+                raise ModelError(f"muscle {m.name}: path point on unknown body '{b}' "
+                                 f"(bodies: {', '.join(['base', *self.bodies])})")
+        pts = [(b, self.local(b, p) if b != "base" else np.asarray(p, float)) for b, p in m.path]
+        self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0)))
+        (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)
-        r0 = self.local(b0, p0) if b0 != "base" else np.asarray(p0, float)
-        r1 = self.local(b1, p1) if b1 != "base" else np.asarray(p1, float)
-        self._muscle_geo.append((b0, r0, b1, r1, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0)))
-        uf = _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0, gains=self.reflex,
-                        index=len(self.muscle_items))
+        via = len(m.path) > 2
+        uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0,
+                                         gains=self.reflex, index=len(self.muscle_items))
         co = self.mbs.AddObject(ObjectConnectorSpringDamper(
             name=m.name, markerNumbers=[m0, m1], referenceLength=m.L0, stiffness=m.F0,
             damping=DELAY_OFFSET if self.reflex_delay_s > 0 else 0.0,
-            force=0.0, springForceUserFunction=uf if not self.symbolic else 0,
+            force=0.0, springForceUserFunction=uf if (uf is not None and not self.symbolic) else 0,
+            activeConnector=not via,
             visualization={"show": False, "drawSize": -1.0, "color": [-1.0, -1.0, -1.0, -1.0]}))
-        if self.symbolic:
+        if self.symbolic and not via:
             sf = CreateSymbolicUserFunction(self.mbs, uf, "springForceUserFunction", co)
             self.mbs.SetObjectParameter(co, "springForceUserFunction", sf)
             self._keep.append(sf)
+        if via:
+            self._via.append(len(self.muscle_items))
         self.muscle_items.append(co)
         self.muscle_markers.append((m0, m1))
+
+    def _add_path_object(self):
+        """One ``ObjectGenericODE2`` (no mass, stiffness or damping matrices) on the nodes of the
+        bodies the multi-point muscles touch, whose Python force user function applies every
+        multi-point muscle's tension along each of its segments (vectorised numpy,
+        :class:`_PathKinematics`) and whose Jacobian user function returns the analytic stiffness
+        and damping (B^T dF/dl B + F d2l/dq2, b^T dF/dldot b; incl. the reflex where the
+        activation is not clipped), so Newton and the static solver see the exact tangent.
+
+        Why this and not one connector per segment: a segment connector's user function sees only
+        its own length, while the Hill force depends on the total path length and rate; with
+        segment connectors the other segments' lengths would have to be frozen per step (explicit
+        coupling, no Jacobian across segments) or read back through ``mbs`` in Python for every
+        segment (measured in tests/test_via_paths.py's timing note and docs/osim_import.md). One
+        object per system evaluates all paths in a single Python call per residual."""
+        via = self._via
+        bodies = []
+        for i in via:
+            for b, _ in self._muscle_geo[i][0]:
+                if b != "base" and b not in bodies:
+                    bodies.append(b)
+        nodes = [self.nodes[b] for b in bodies]
+        n_loc = 7 * len(nodes)
+        col = {b: np.arange(7 * k, 7 * k + 7) for k, b in enumerate(bodies)}
+        paths = []
+        for i in via:
+            path = []
+            for b, loc in self._muscle_geo[i][0]:
+                if b == "base":
+                    path.append((None, None, loc))
+                else:
+                    ref = np.array(self.mbs.GetNode(self.nodes[b])["referenceCoordinates"], float)
+                    path.append((col[b], ref, loc))
+            paths.append(path)
+        pk = _PathKinematics(paths, n_loc)
+        par = np.array([self._muscle_geo[i][1:4] for i in via], float).reshape(-1, 3)
+        l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
+        cos = [self.muscle_items[i] for i in via]
+        g, mbs_, delayed = self.reflex, self.mbs, self.reflex_delay_s > 0
+        via_idx = np.array(via, int)
+        from pilotsim.model.muscle_law import f1, f2, f3, law_derivatives
+
+        def params():
+            F0 = np.array([mbs_.GetObjectParameter(co, "stiffness") for co in cos], float)
+            a0 = np.array([mbs_.GetObjectParameter(co, "force") for co in cos], float)
+            if delayed:
+                r = np.array([mbs_.GetObjectParameter(co, "damping") for co in cos], float) - DELAY_OFFSET
+                return F0, a0, r, None
+            return F0, a0, None, None
+
+        def activation(t, l, ld, a0, r):
+            if delayed:
+                pre = a0 + r
+                return np.clip(pre, 0.0, 1.0), pre, 0.0, 0.0
+            kp = g.kp[via_idx]
+            kd = np.full(len(via), g.kd_transient) if t < g.t_transient else g.kd[via_idx]
+            pre = a0 + kp * (l - l_ref) / L0 + kd * ld / V0
+            return np.clip(pre, 0.0, 1.0), pre, kp, kd
+
+        def force_uf(mbs, t, itemNumber, q, q_t):
+            F0, a0, r, _ = params()
+            l, ld, cache = pk.fast_state(q, q_t)
+            a, _, _, _ = activation(t, l, ld, a0, r)
+            x, v = l / L0, ld / V0
+            F = F0 * (f1(x) * f2(v) * a + f3(x))
+            return pk.fast_force(cache, F)
+
+        def jac_uf(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
+            F0, a0, r, _ = params()
+            l, ld, B, bv, Hb = pk.full(q, q_t, hessian=True)
+            a, pre, kp, kd = activation(t, l, ld, a0, r)
+            inside = ((pre > 0.0) & (pre < 1.0)).astype(float)
+            F1, F2, F3, dF1, dF2, dF3 = law_derivatives(l / L0, ld / V0)
+            F = F0 * (F1 * F2 * a + F3)
+            kl = F0 * (F2 * (dF1 * a + F1 * kp * inside) + dF3) / L0
+            kv = F0 * F1 * (dF2 * a + F2 * kd * inside) / V0
+            K = bv.T @ (kl[:, None] * B) + np.einsum("m,mnk->nk", F, Hb)
+            D = bv.T @ (kv[:, None] * bv)
+            return fODE2 * K + fODE2_t * D
+
+        z = np.zeros((n_loc, n_loc))
+        self.path_object = self.mbs.AddObject(ObjectGenericODE2(
+            nodeNumbers=nodes, massMatrix=z, stiffnessMatrix=z, dampingMatrix=z,
+            forceUserFunction=force_uf, jacobianUserFunction=jac_uf))
+        self._path_uf = (force_uf, jac_uf, pk)
 
     # ------------------------------------------------------------------ state access
     @property
@@ -701,99 +970,57 @@ class ExudynSystem:
         self.reflex.set(kp, kd, kd_transient, t_transient)
 
     def muscle_lengths(self, q) -> np.ndarray:
+        """Path length of every model muscle (sum of its segments) at ODE2 coordinates ``q``."""
         out = np.empty(len(self.model.muscles))
         for i, m in enumerate(self.model.muscles):
-            (b0, p0), (b1, p1) = m.path
-            out[i] = np.linalg.norm(self.point(q, b1, p1) - self.point(q, b0, p0))
+            P = [self.point(q, b, p) for b, p in m.path]
+            out[i] = sum(float(np.linalg.norm(P[k + 1] - P[k])) for k in range(len(P) - 1))
+        return out
+
+    def lengths_from_poses(self, body_pos, body_rot, muscles=None) -> np.ndarray:
+        """Muscle path lengths (T, nm) from stored body poses (T, nb, 3) / (T, nb, 3, 3) in the
+        order of :attr:`bodies` (the direct run's sensors); ``muscles``: indices (default all)."""
+        names = list(self.bodies)
+        sel = range(len(self._muscle_geo)) if muscles is None else muscles
+        out = np.zeros((body_pos.shape[0], len(sel)))
+        for j, i in enumerate(sel):
+            P = []
+            for b, loc in self._muscle_geo[i][0]:
+                if b == "base":
+                    P.append(np.broadcast_to(loc, (body_pos.shape[0], 3)))
+                else:
+                    k = names.index(b)
+                    P.append(body_pos[:, k] + np.einsum("tij,j->ti", body_rot[:, k], loc))
+            for k in range(len(P) - 1):
+                out[:, j] += np.linalg.norm(P[k + 1] - P[k], axis=1)
         return out
 
     # ------------------------------------------------------------------ muscle kinematics (numpy)
     def _geo_arrays(self):
-        """Endpoint arrays of all muscles (end 0 of every muscle, then end 1): indices of each
-        endpoint body's 7 coordinates into [q, 0] (base: the appended zero), reference
-        coordinates (base: the fixed point, unit EPs) and body-local positions (base: 0)."""
+        """(path kinematics of all muscles in the system's coordinates, parameters (nm, 3):
+        l_ref, L0, V0)."""
         if self._geo is None:
-            nm = len(self._muscle_geo)
-            idx = np.full((2 * nm, 7), self.n, dtype=int)
-            ref = np.zeros((2 * nm, 7))
-            ref[:, 3] = 1.0
-            loc = np.zeros((2 * nm, 3))
-            for i, (b0, r0, b1, r1, *_rest) in enumerate(self._muscle_geo):
-                for k, (b, r) in enumerate(((b0, r0), (b1, r1))):
-                    row = i + k * nm
-                    if b == "base":
-                        ref[row, :3] = r
-                    else:
-                        idx[row] = self.ltg[b]
-                        ref[row] = self.ref[b]
-                        loc[row] = r
-            par = np.array([g[4:7] for g in self._muscle_geo]).reshape(-1, 3)
-            self._geo = (idx, ref, loc, par)
+            paths = [[(None, None, loc) if b == "base" else (self.ltg[b], self.ref[b], loc) for b, loc in pts]
+                     for pts, *_ in self._muscle_geo]
+            par = np.array([g[1:4] for g in self._muscle_geo], float).reshape(-1, 3)
+            self._geo = (_PathKinematics(paths, self.n), par)
         return self._geo
 
     def muscle_kinematics(self, q, qd=None, *, jacobian=False, hessian=False):
-        """Muscle lengths and rates at (q, qd) with Exudyn's Euler-parameter kinematics (numpy).
+        """Muscle lengths and rates at (q, qd) with Exudyn's Euler-parameter kinematics (numpy),
+        for paths of any number of points (:class:`_PathKinematics`).
 
         Returns (l, ldot) [m, m/s]; with ``jacobian`` also (B, b): B = dl/dq (nm, n), the gradient
         of the length (Exudyn's positions use the unnormalised quadratic A(e)), and
-        b = J_G^T u (nm, n), the virtual-work vector Exudyn applies the connector force with
-        (velocity Jacobian with the EP matrix G: it differs from B only along the EP-normalisation
-        directions, which the constraint removes; ldot = b qd); with ``hessian`` also
-        db/dq (nm, n, n) in closed form."""
-        idx, ref, loc, _ = self._geo_arrays()
-        nm = idx.shape[0] // 2
-        n = self.n
-        qx = np.append(np.asarray(q, float), 0.0)
-        C = ref + qx[idx]
-        e = C[:, 3:7]
-        A = _ep_A(e)
-        p = C[:, :3] + np.einsum("kij,kj->ki", A, loc)
-        dvec = p[nm:] - p[:nm]
-        l = np.linalg.norm(dvec, axis=1)
-        u = dvec / l[:, None]
-        # W = dv/d(edot) = -A ~r G(e)  (2nm, 3, 4)
-        rt = _skew(loc)
-        G = _ep_G(e)
-        W = -np.einsum("nij,njk,nkl->nil", A, rt, G)
-        if qd is None:
-            ldot = np.zeros(nm)
-        else:
-            qdx = np.append(np.asarray(qd, float), 0.0)
-            Cd = qdx[idx]
-            pd = Cd[:, :3] + np.einsum("nil,nl->ni", W, Cd[:, 3:7])
-            ldot = np.einsum("mi,mi->m", u, pd[nm:] - pd[:nm])
+        b = sum over segments of J_G^T u (nm, n), the virtual-work vector the muscle force is
+        applied with (velocity Jacobian with the EP matrix G: it differs from B only along the
+        EP-normalisation directions, which the constraint removes; ldot = b qd); with ``hessian``
+        also db/dq (nm, n, n) in closed form (the path-curvature terms of every segment)."""
+        pk, _ = self._geo_arrays()
         if not (jacobian or hessian):
-            return l, ldot
-        dA = np.einsum("klij,nl->nkij", _EP_H, e)            # dA/de_k (2nm, 4, 3, 3)
-        dpe = np.einsum("nkij,nj->nik", dA, loc)             # dp/de_k (2nm, 3, 4)
-        rows = np.arange(2 * nm)
-        Jt = np.zeros((2 * nm, 3, n + 1))
-        Jg = np.zeros((2 * nm, 3, n + 1))
-        for c in range(3):
-            np.add.at(Jt[:, c, :], (rows, idx[:, c]), 1.0)
-            np.add.at(Jg[:, c, :], (rows, idx[:, c]), 1.0)
-        for k in range(4):
-            np.add.at(Jt, (rows, slice(None), idx[:, 3 + k]), dpe[:, :, k])
-            np.add.at(Jg, (rows, slice(None), idx[:, 3 + k]), W[:, :, k])
-        dJt = (Jt[nm:] - Jt[:nm])[:, :, :n]
-        dJg = (Jg[nm:] - Jg[:nm])[:, :, :n]
-        B = np.einsum("mi,min->mn", u, dJt)
-        bv = np.einsum("mi,min->mn", u, dJg)
-        if not hessian:
-            return l, ldot, B, bv
-        P = (np.eye(3)[None] - np.einsum("mi,mj->mij", u, u)) / l[:, None, None]
-        Hb = np.einsum("min,mij,mjk->mnk", dJg, P, dJt)       # dJ_G^T du/dq
-        # d(W^T u)/de at fixed u: dW/de_l = -(dA/de_l) ~r G - A ~r G(e_l)
-        Gl = _ep_G(np.eye(4))                                 # (4, 3, 4): G is linear in e
-        dW = -(np.einsum("nlij,njk,nkm->nlim", dA, rt, G) + np.einsum("nij,njk,lkm->nlim", A, rt, Gl))
-        for end, sign in ((1, 1.0), (0, -1.0)):
-            sl = slice(end * nm, (end + 1) * nm)
-            T = sign * np.einsum("mi,mlik->mkl", u, dW[sl])   # T[k, l] = d(W^T u)_k / de_l
-            ie = idx[sl, 3:7]
-            for m_ in range(nm):
-                if ie[m_, 0] < n:
-                    Hb[m_][np.ix_(ie[m_], ie[m_])] += T[m_]
-        return l, ldot, B, bv, Hb
+            l, ld, _ = pk.state(q, qd)
+            return l, ld
+        return pk.full(q, qd, hessian=hessian)
 
     def muscle_parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """(F0, a0) per muscle as set in the connectors [N, 1]."""
@@ -813,7 +1040,7 @@ class ExudynSystem:
         from pilotsim.model.muscle_law import law_derivatives
 
         l, ldot, B, bv, Hb = self.muscle_kinematics(q, qd, hessian=True)
-        _, _, _, par = self._geo_arrays()
+        _, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         F0, a0 = self.muscle_parameters()
         kp, kd = self.reflex.kp, self.reflex.kd
@@ -1101,6 +1328,8 @@ class ExudynSystem:
         out["body_rot"] = np.stack([mbs.GetSensorStoredData(x)[:, 1:].reshape(-1, 3, 3) for x in rot_s], axis=1)
         if "t" not in out:
             out["t"] = mbs.GetSensorStoredData(pose_s[0])[:, 0]
+        if self._via and out["muscle_length"] is not None:  # their connector spans only the end points
+            out["muscle_length"][:, self._via] = self.lengths_from_poses(out["body_pos"], out["body_rot"], self._via)
         return out
 
     def _delayed_reflex_hook(self, dt: float):
@@ -1112,7 +1341,7 @@ class ExudynSystem:
         if tau < dt * (1 - 1e-9):
             raise ModelError(f"reflex.delay_s = {tau:g} s is shorter than the time step {dt:g} s: a delayed "
                              f"reflex needs delay_s = 0 or >= dt_s")
-        _, _, _, par = self._geo_arrays()
+        _, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         cap = int(math.ceil(tau / dt)) + 3
         nm = len(self.muscle_items)
