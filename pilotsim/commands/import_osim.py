@@ -10,7 +10,7 @@ from pilotsim.errors import ModelError
 @click.argument("file")
 @click.option("--out", required=True, help="model file to write (YAML)")
 @click.option("--straight-lines", is_flag=True,
-              help="keep only origin and insertion of each muscle (the Exudyn backend needs straight lines)")
+              help="keep only origin and insertion of each muscle (L0 rescaled by line/path length at the pose)")
 @click.option("--base", default=None, help="body that becomes pilotsim's base (default: ground and bodies welded to it)")
 @click.option("--origin", default=None, help="joint whose centre is the model origin (default: the base attachment)")
 @click.option("--coord", "coords", multiple=True, metavar="NAME=VALUE",
@@ -42,5 +42,3 @@ def command(file, out, straight_lines, base, origin, coords):
     for line in rep.lines():
         if not line.startswith("mapped"):
             click.echo(f"  {line}")
-    if not straight_lines and any(m.get("via") for m in model["muscles"]):
-        click.echo("  note: muscles with via points; the Exudyn backend needs --straight-lines to build this model")

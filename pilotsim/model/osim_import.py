@@ -604,10 +604,24 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         centre = _r(P(joint_centre[j.name]))
         jd = {"name": j.name, "parent": bname(j.parent.body), "child": j.child.body, "position_m": centre}
         free_rot, axes_F = [], []
+        locked = [c for c in j.coords if osim.coord_locked.get(c, False)]
+        for c in locked:
+            rep.mapped.append(f"joint {j.name}: coordinate {c} is locked in the source: held at {q[c]:.6g} "
+                              f"(its axis is fixed in the pilotsim joint)")
+        if locked and j.type in ("PinJoint", "BallJoint", "UniversalJoint") and set(locked) == set(j.coords):
+            jd.update(type="weld")
+            rep.mapped.append(f"joint {j.name} ({j.type}, all coordinates locked) -> weld at the pose")
+            joints.append(jd)
+            continue
+        if locked and j.type in ("BallJoint", "UniversalJoint"):
+            rep.not_mapped.append(f"joint {j.name} ({j.type}): only some coordinates locked "
+                                  f"({', '.join(locked)}): the pilotsim joint leaves them FREE")
         if j.type == "CustomJoint":
             _, axes_F = osim.joint_transform(j, q)
-            free_rot = [k for k in range(3) if not j.funcs[k].is_constant and j.axis_coords[k]]
-            free_tr = [k for k in range(3, 6) if not j.funcs[k].is_constant and j.axis_coords[k]]
+            free_rot = [k for k in range(3) if not j.funcs[k].is_constant and j.axis_coords[k]
+                        and not osim.coord_locked.get(j.axis_coords[k][0], False)]
+            free_tr = [k for k in range(3, 6) if not j.funcs[k].is_constant and j.axis_coords[k]
+                       and not osim.coord_locked.get(j.axis_coords[k][0], False)]
             for k in range(6):
                 if j.funcs[k].approx:
                     rep.approximated.append(f"joint {j.name}: {j.funcs[k].approx}")
@@ -740,6 +754,11 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             else:
                 md["via"] = [att(p, x) for p, x in pts[1:-1]]
         L0 = mu.Lopt * math.cos(mu.pennation) + mu.Lts
+        if len(pts) > 2 and straight_lines:
+            # the line is shorter than the path: keep x = l / L0 of the pose (same operating range)
+            L0 *= Ls / Lp
+            rep.approximated.append(f"muscle {mu.name}: L0 rescaled by the line/path length ratio {Ls / Lp:.4f} "
+                                    f"(x = l / L0 as on the path at the pose)")
         md.update(F0_N=round(mu.F0, 4), L0_m=round(L0, 6), V0_m_s=round(mu.vmax * mu.Lopt, 6),
                   group=_group(mu, pts))
         muscles.append(md)
