@@ -80,6 +80,7 @@ from exudyn.utilities import (  # noqa: E402
 
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
 from pilotsim.model.muscle_law import make_law  # noqa: E402
+from pilotsim.model.wrapping import cylinder_wrap  # noqa: E402
 
 esym = exu.symbolic
 CUR = exu.ConfigurationType.Current
@@ -271,10 +272,17 @@ class _PathKinematics:
     pulled along the bisector of its two segments). Positions use Exudyn's unnormalised A(e)
     (:func:`_ep_A`), so B = dl/dq and the Hessians are exact in the node coordinates."""
 
-    def __init__(self, paths, n: int):
+    def __init__(self, paths, n: int, wraps=None):
         pts, sa, sb, sm = [], [], [], []
+        #: per muscle: wrap surfaces (idx | None, ref, centre in the body, wrap axes in the body,
+        #: radius, quadrant, range); muscles with any are evaluated by :meth:`_wrap_eval`
+        self.wraps = list(wraps) if wraps is not None else [[] for _ in paths]
+        self.wrapped = [i for i, w in enumerate(self.wraps) if w]
+        self._first, self._count = [], []
         for i, path in enumerate(paths):
             base = len(pts)
+            self._first.append(base)
+            self._count.append(len(path))
             pts.extend(path)
             for k in range(len(path) - 1):
                 sa.append(base + k)
@@ -307,6 +315,7 @@ class _PathKinematics:
 
     def state(self, q, qd=None):
         """(l, ldot, segment lengths, segment unit vectors, W) at (q, qd)."""
+        self._last_q = np.asarray(q, float)
         e, A, p, W = self._points(q)
         d = p[self.b] - p[self.a]
         ls = np.sqrt(np.einsum("si,si->s", d, d))
@@ -318,19 +327,26 @@ class _PathKinematics:
             Cd = np.append(np.asarray(qd, float), 0.0)[self.idx]
             pd = Cd[:, :3] + np.einsum("nil,nl->ni", W, Cd[:, 3:7])
             ld = np.bincount(self.m, np.einsum("si,si->s", u, pd[self.b] - pd[self.a]), minlength=self.nm)
+        for i in self.wrapped:
+            l[i], ld[i], _ = self._wrap_eval(i, q, qd)
         return l, ld, (e, A, ls, u, W)
 
     def generalised_force(self, cache, F) -> np.ndarray:
         """-sum_m F_m b_m (n,): the tension F (nm,) along every segment, applied at the points."""
         e, A, ls, u, W = cache
-        fs = F[self.m][:, None] * u                      # force on point a (towards b); -fs on b
+        Fw = np.array(F, float)
+        Fw[self.wrapped] = 0.0
+        fs = Fw[self.m][:, None] * u                     # force on point a (towards b); -fs on b
         fp = np.zeros((len(self.loc), 3))
         np.add.at(fp, self.a, fs)
         np.add.at(fp, self.b, -fs)
         gen = np.zeros(self.n + 1)
         np.add.at(gen, self.idx[:, :3], fp)
         np.add.at(gen, self.idx[:, 3:7], np.einsum("nil,ni->nl", W, fp))
-        return gen[:self.n]
+        out = gen[:self.n]
+        for i in self.wrapped:
+            out -= F[i] * self._wrap_eval(i, self._last_q)[2]
+        return out
 
     # -- lean evaluation for the force user function (component-wise numpy: einsum and cross are
     #    slow on arrays this small)
@@ -373,12 +389,18 @@ class _PathKinematics:
         sx, sy, sz = e2 * tz - e3 * ty, e3 * tx - e1 * tz, e1 * ty - e2 * tx
         wx, wy, wz = Cd[:, 0] + vx + 2 * (e0 * tx + sx), Cd[:, 1] + vy + 2 * (e0 * ty + sy), Cd[:, 2] + vz + 2 * (e0 * tz + sz)
         ld = self.S @ (ux * (wx[b] - wx[a]) + uy * (wy[b] - wy[a]) + uz * (wz[b] - wz[a]))
-        return l, ld, (e0, e1, e2, e3, ux, uy, uz)
+        wb = {}
+        for i in self.wrapped:
+            l[i], ld[i], wb[i] = self._wrap_eval(i, q, qd)
+        return l, ld, (e0, e1, e2, e3, ux, uy, uz, wb)
 
     def fast_force(self, cache, F) -> np.ndarray:
         """-sum_m F_m b_m (n,) from :meth:`fast_state`'s cache (equal to :meth:`generalised_force`)."""
-        e0, e1, e2, e3, ux, uy, uz = cache
+        e0, e1, e2, e3, ux, uy, uz, wb = cache
         Fs = F[self.m]
+        if wb:
+            Fs = Fs.copy()
+            Fs[np.isin(self.m, list(wb))] = 0.0
         inc = self._inc
         fx, fy, fz = inc @ (Fs * ux), inc @ (Fs * uy), inc @ (Fs * uz)
         # A^T f = f - 2 e0 (w x f) + 2 w x (w x f); local moment m = r x (A^T f); EP force G^T m
@@ -389,7 +411,90 @@ class _PathKinematics:
         mx, my, mz = ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx
         G7 = np.column_stack([fx, fy, fz, 2 * (-e1 * mx - e2 * my - e3 * mz), 2 * (e0 * mx - e3 * my + e2 * mz),
                               2 * (e3 * mx + e0 * my - e1 * mz), 2 * (-e2 * mx + e1 * my + e0 * mz)])
-        return np.bincount(self._flat, weights=G7.ravel(), minlength=self.n + 1)[:self.n]
+        out = np.bincount(self._flat, weights=G7.ravel(), minlength=self.n + 1)[:self.n]
+        for i, bi in wb.items():
+            out -= F[i] * bi
+        return out
+
+    # -- wrapped paths (pilotsim.model.wrapping): evaluated per muscle; the tangent points are
+    #    held in the wrap body for the force direction b (the length is stationary in them), B and
+    #    db/dq are central differences of l and b (step WRAP_FD_STEP)
+    def _pose(self, qx, idx, ref):
+        if idx is None:
+            return np.zeros(3), np.eye(3), None, np.eye(3)
+        C = ref + qx[idx]
+        e = C[3:7]
+        return C[:3], _ep_A(e), e, quat_to_matrix(e)
+
+    def _wrap_eval(self, i, q, qd=None):
+        """(l, ldot, b) of wrapped muscle i."""
+        n = self.n
+        qx = np.append(np.asarray(q, float), 0.0)
+        r0 = self._first[i]
+        eff = []   # (position label, idx | None, ref, loc, world position)
+        for k in range(self._count[i]):
+            r = r0 + k
+            ix = None if self.idx[r, 0] == n else self.idx[r]
+            c, A, e, _ = self._pose(qx, ix, self.ref[r])
+            eff.append([k + 1.0, ix, self.ref[r], self.loc[r], c + A @ self.loc[r] if ix is not None else self.ref[r, :3]])
+        arcs = set()    # index j: the piece eff[j] -> eff[j + 1] is an arc
+        arc_len = 0.0
+        for (wix, wref, wc, wM, R, quad, rng) in self.wraps[i]:
+            c, A, e, Rn = self._pose(qx, wix, wref)
+            o = c + (A @ wc if wix is not None else wc)
+            M = Rn @ wM if wix is not None else wM
+            lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
+            for j in range(len(eff) - 1):
+                if j in arcs or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
+                    continue
+                res = cylinder_wrap(M.T @ (eff[j][4] - o), M.T @ (eff[j + 1][4] - o), R, quad)
+                if res is None:
+                    continue
+                T1, T2 = o + M @ res.T1, o + M @ res.T2
+                ins = []
+                for T in (T1, T2):
+                    loc = Rn.T @ (T - c) if wix is not None else T
+                    ins.append([eff[j][0] + 0.5, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T])
+                eff[j + 1:j + 1] = ins
+                arcs = {a + 2 if a > j else a for a in arcs} | {j + 1}
+                arc_len += res.arc
+                break
+        l, gen = arc_len, np.zeros(n + 1)
+        for j in range(len(eff) - 1):
+            if j in arcs:
+                continue
+            d = eff[j + 1][4] - eff[j][4]
+            lj = float(np.sqrt(d @ d))
+            l += lj
+            u = d / lj
+            for sign, pt in ((1.0, eff[j + 1]), (-1.0, eff[j])):
+                ix = pt[1]
+                if ix is None:
+                    continue
+                C = pt[2] + qx[ix]
+                e = C[3:7]
+                W = -_ep_A(e) @ _skew(pt[3]) @ _ep_G(e)
+                gen[ix[:3]] += sign * u
+                gen[ix[3:7]] += sign * (W.T @ u)
+        b = gen[:n]
+        ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
+        return l, ld, b
+
+    def _wrap_full(self, i, q, qd, hessian):
+        l, ld, b = self._wrap_eval(i, q, qd)
+        h = WRAP_FD_STEP
+        B = np.zeros(self.n)
+        H = np.zeros((self.n, self.n)) if hessian else None
+        for j in range(self.n):
+            qp, qm = np.array(q, float), np.array(q, float)
+            qp[j] += h
+            qm[j] -= h
+            lp, _, bp = self._wrap_eval(i, qp)
+            lm, _, bm = self._wrap_eval(i, qm)
+            B[j] = (lp - lm) / (2 * h)
+            if hessian:
+                H[:, j] = (bp - bm) / (2 * h)
+        return l, ld, B, b, H
 
     def full(self, q, qd=None, *, hessian=False):
         """(l, ldot, B, b[, Hb]) as :meth:`ExudynSystem.muscle_kinematics`."""
@@ -412,6 +517,9 @@ class _PathKinematics:
         dJg = (Jg[self.b] - Jg[self.a])[:, :, :n]
         B = self.S @ np.einsum("si,sin->sn", u, dJt)
         bv = self.S @ np.einsum("si,sin->sn", u, dJg)
+        wr = {i: self._wrap_full(i, q, qd, hessian) for i in self.wrapped}
+        for i, (li, ldi, Bi, bi, _) in wr.items():
+            l[i], ld[i], B[i], bv[i] = li, ldi, Bi, bi
         if not hessian:
             return l, ld, B, bv
         P = (np.eye(3)[None] - np.einsum("si,sj->sij", u, u)) / ls[:, None, None]
@@ -427,8 +535,13 @@ class _PathKinematics:
                 if ie[s, 0] < n:
                     Hs[s][np.ix_(ie[s], ie[s])] += T[s]
         Hb = np.einsum("ms,snk->mnk", self.S, Hs)
+        for i, (*_, Hi) in wr.items():
+            Hb[i] = Hi
         return l, ld, B, bv, Hb
 
+
+#: central-difference step of the wrapped paths' B and db/dq [coordinate units]
+WRAP_FD_STEP = 1e-6
 
 #: bodies whose inertia warning was already issued in this process
 _INERTIA_WARNED: set = set()
@@ -810,10 +923,19 @@ class ExudynSystem:
                 raise ModelError(f"muscle {m.name}: path point on unknown body '{b}' "
                                  f"(bodies: {', '.join(['base', *self.bodies])})")
         pts = [(b, self.local(b, p) if b != "base" else np.asarray(p, float)) for b, p in m.path]
-        self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0)))
+        wraps = []
+        for w in getattr(m, "wraps", ()) or ():
+            if w.body != "base" and w.body not in self.bodies:
+                raise ModelError(f"muscle {m.name}: wrap surface {w.name or ''} on unknown body '{w.body}'")
+            if w.body == "base":
+                wraps.append((w.body, np.asarray(w.center, float), w.frame(), float(w.radius), w.quadrant, w.range))
+            else:
+                wraps.append((w.body, self.local(w.body, w.center), self.model_frame[w.body][1].T @ w.frame(),
+                              float(w.radius), w.quadrant, w.range))
+        self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0), wraps))
         (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)
-        via = len(m.path) > 2
+        via = len(m.path) > 2 or bool(wraps)
         uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0,
                                          gains=self.reflex, index=len(self.muscle_items))
         co = self.mbs.AddObject(ObjectConnectorSpringDamper(
@@ -848,7 +970,7 @@ class ExudynSystem:
         via = self._via
         bodies = []
         for i in via:
-            for b, _ in self._muscle_geo[i][0]:
+            for b in [b for b, _ in self._muscle_geo[i][0]] + [w[0] for w in self._muscle_geo[i][4]]:
                 if b != "base" and b not in bodies:
                     bodies.append(b)
         nodes = [self.nodes[b] for b in bodies]
@@ -864,7 +986,10 @@ class ExudynSystem:
                     ref = np.array(self.mbs.GetNode(self.nodes[b])["referenceCoordinates"], float)
                     path.append((col[b], ref, loc))
             paths.append(path)
-        pk = _PathKinematics(paths, n_loc)
+        refs = {b: np.array(self.mbs.GetNode(self.nodes[b])["referenceCoordinates"], float) for b in bodies}
+        wraps = [[(None if w[0] == "base" else col[w[0]], None if w[0] == "base" else refs[w[0]], *w[1:])
+                  for w in self._muscle_geo[i][4]] for i in via]
+        pk = _PathKinematics(paths, n_loc, wraps)
         par = np.array([self._muscle_geo[i][1:4] for i in via], float).reshape(-1, 3)
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         cos = [self.muscle_items[i] for i in via]
@@ -975,6 +1100,12 @@ class ExudynSystem:
         for i, m in enumerate(self.model.muscles):
             P = [self.point(q, b, p) for b, p in m.path]
             out[i] = sum(float(np.linalg.norm(P[k + 1] - P[k])) for k in range(len(P) - 1))
+        if any(getattr(m, "wraps", None) for m in self.model.muscles):
+            if len(self._muscle_geo) != len(self.model.muscles):
+                raise ModelError("muscle lengths of wrapped paths need a system built with its muscles")
+            pk, _ = self._geo_arrays()
+            for i in pk.wrapped:
+                out[i] = pk._wrap_eval(i, q)[0]
         return out
 
     def lengths_from_poses(self, body_pos, body_rot, muscles=None) -> np.ndarray:
@@ -993,6 +1124,19 @@ class ExudynSystem:
                     P.append(body_pos[:, k] + np.einsum("tij,j->ti", body_rot[:, k], loc))
             for k in range(len(P) - 1):
                 out[:, j] += np.linalg.norm(P[k + 1] - P[k], axis=1)
+        wrapped = [(j, i) for j, i in enumerate(sel) if self._muscle_geo[i][4]]
+        if wrapped:  # coordinates from the poses, then the wrapped path per sample
+            pk, _ = self._geo_arrays()
+            for t in range(body_pos.shape[0]):
+                q = np.zeros(self.n)
+                for k, b in enumerate(names):
+                    ep = matrix_to_quat(body_rot[t, k])
+                    ref = self.ref[b]
+                    if ep @ ref[3:7] < 0:
+                        ep = -ep
+                    q[self.ltg[b]] = np.concatenate([body_pos[t, k], ep]) - ref
+                for j, i in wrapped:
+                    out[t, j] = pk._wrap_eval(i, q)[0]
         return out
 
     # ------------------------------------------------------------------ muscle kinematics (numpy)
@@ -1002,8 +1146,10 @@ class ExudynSystem:
         if self._geo is None:
             paths = [[(None, None, loc) if b == "base" else (self.ltg[b], self.ref[b], loc) for b, loc in pts]
                      for pts, *_ in self._muscle_geo]
+            wraps = [[(None if w[0] == "base" else self.ltg[w[0]], None if w[0] == "base" else self.ref[w[0]], *w[1:])
+                      for w in g[4]] for g in self._muscle_geo]
             par = np.array([g[1:4] for g in self._muscle_geo], float).reshape(-1, 3)
-            self._geo = (_PathKinematics(paths, self.n), par)
+            self._geo = (_PathKinematics(paths, self.n, wraps), par)
         return self._geo
 
     def muscle_kinematics(self, q, qd=None, *, jacobian=False, hessian=False):

@@ -85,6 +85,24 @@ class Angle:
 
 
 @dataclass
+class Wrap:
+    """A cylinder a muscle path wraps over (seat frame, reference posture; pilotsim.model.wrapping)."""
+
+    name: str
+    body: str
+    center: np.ndarray
+    axis: np.ndarray       # unit, z of the wrap frame
+    x_axis: np.ndarray     # unit, orthogonal to axis
+    radius: float
+    quadrant: str = "all"
+    range: tuple | None = None   # 1-based path-point range (OpenSim), None: all
+
+    def frame(self) -> np.ndarray:
+        """Columns x, y, z of the wrap frame (right-handed)."""
+        return np.column_stack([self.x_axis, np.cross(self.axis, self.x_axis), self.axis])
+
+
+@dataclass
 class Muscle:
     name: str
     path: list[tuple[str, np.ndarray]]  # (body, point in the seat frame, reference posture)
@@ -93,6 +111,7 @@ class Muscle:
     V0: float
     group: str = ""
     reflex_scale: tuple = (1.0, 1.0)   # factors on the system's (kp, kd) for this muscle (case reflex.scale)
+    wraps: list = field(default_factory=list)   # Wrap surfaces, applied in order
 
 
 @dataclass
@@ -367,7 +386,21 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
     for m in mf.muscles:
         pathpts = [(att.body, point(att.body, att.point_m, f"muscles.{m.name}"))
                    for att in [m.origin, *m.via, m.insertion]]
-        muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, m.L0_m * kL, m.V0_m_s, m.group))
+        wraps = []
+        for w in m.wrap:
+            where = f"{src}: muscles.{m.name}.wrap.{w.name or w.kind}"
+            ax, xa = S @ np.asarray(w.axis, float), S @ np.asarray(w.x_axis, float)
+            if np.linalg.norm(ax) == 0 or np.linalg.norm(xa - (xa @ ax) / (ax @ ax) * ax) < 1e-9:
+                raise ModelError(f"{where}: axis and x_axis must be non-zero and not parallel")
+            ax = ax / np.linalg.norm(ax)
+            xa = xa - (xa @ ax) * ax
+            xa /= np.linalg.norm(xa)
+            quad = w.quadrant
+            if side != mf.side and quad[1:] == "y":  # y = z x x flips in a mirror
+                quad = ("-" if quad[0] == "+" else "+") + "y"
+            rng = None if w.range is None or w.range[0] < 1 else (int(w.range[0]), int(w.range[1]))
+            wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, w.radius_m * kL, quad, rng))
+        muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, m.L0_m * kL, m.V0_m_s, m.group, wraps=wraps))
 
     markers = {mk.name: (mk.body, point(mk.body, mk.point_m, f"markers.{mk.name}")) for mk in mf.markers}
     grip_body = grip_point = None

@@ -192,6 +192,7 @@ class OsimMuscle:
     vmax: float
     points: list[PathPt]
     wraps: list[str]
+    wrap_ranges: list[tuple[int, int]] = field(default_factory=list)
 
 
 class OsimModel:
@@ -245,6 +246,22 @@ class OsimModel:
         for owner, f in self._pending:
             fr = self._offset_frame(f, owner)
             self.frames[f"{owner}/{f.get('name')}"] = fr
+
+        #: wrap objects by name: kind (WrapCylinder, WrapEllipsoid, ...), body, X (wrap frame in the
+        #: body: body-fixed X-Y-Z rotation, translation), radius, quadrant, dimensions, active
+        self.wrap_objects: dict[str, dict] = {}
+        owners = [(b.get("name"), b) for b in m.findall("BodySet/objects/Body")]
+        if m.find("Ground") is not None:
+            owners.append(("ground", m.find("Ground")))
+        for bname_, b in owners:
+            for w in b.findall("WrapObjectSet/objects/*"):
+                self.wrap_objects[w.get("name")] = {
+                    "kind": w.tag, "body": bname_,
+                    "X": Xf(_rot_xyz(_vec(w.findtext("xyz_body_rotation") or "0 0 0", 3)),
+                            _vec(w.findtext("translation") or "0 0 0", 3)),
+                    "radius": float(w.findtext("radius") or 0.0), "quadrant": (w.findtext("quadrant") or "all").strip(),
+                    "dimensions": _vec(w.findtext("dimensions") or ""),
+                    "active": (w.findtext("active") or "true").strip() != "false"}
 
         self.coord_default: dict[str, float] = {}
         self.coord_range: dict[str, tuple[float, float]] = {}
@@ -335,12 +352,14 @@ class OsimModel:
                 elif p.tag not in ("PathPoint", "MovingPathPoint"):
                     raise ValueError(f"muscle {f.get('name')}: unsupported path point <{p.tag}>")
                 pts.append(pp)
-            wraps = [w.findtext("wrap_object").strip() for w in gp.findall("PathWrapSet/objects/PathWrap")]
+            pws = gp.findall("PathWrapSet/objects/PathWrap")
+            wraps = [w.findtext("wrap_object").strip() for w in pws]
+            wrap_ranges = [tuple(int(x) for x in _vec(w.findtext("range") or "-1 -1", 2)) for w in pws]
             self.muscles.append(OsimMuscle(
                 f.get("name"), f.tag, float(f.findtext("max_isometric_force")),
                 float(f.findtext("optimal_fiber_length")), float(f.findtext("tendon_slack_length") or 0.0),
                 float(f.findtext("pennation_angle_at_optimal") or 0.0),
-                float(f.findtext("max_contraction_velocity") or 10.0), pts, wraps))
+                float(f.findtext("max_contraction_velocity") or 10.0), pts, wraps, wrap_ranges))
 
     def _offset_frame(self, f, owner) -> Frame:
         parent = (f.findtext("socket_parent") or "").strip()
@@ -736,8 +755,32 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                                         f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
         if "MovingPathPoint" in kinds:
             rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
-        if mu.wraps:
-            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(mu.wraps)} ignored")
+        wrap_specs, ignored = [], []
+        for wname, wr in zip(mu.wraps, mu.wrap_ranges or [(-1, -1)] * len(mu.wraps)):
+            wo = osim.wrap_objects.get(wname)
+            if wo is None or not wo["active"]:
+                ignored.append(f"{wname} ({'not found' if wo is None else 'inactive'})")
+                continue
+            if wo["kind"] != "WrapCylinder":
+                ignored.append(f"{wname} ({wo['kind']}: not supported by the backend)")
+                continue
+            quad = wo["quadrant"].lower()
+            quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
+            if quad not in ("all", "+x", "-x", "+y", "-y"):
+                rep.approximated.append(f"muscle {mu.name}: wrap {wname}: quadrant {wo['quadrant']!r} taken as 'all'")
+                quad = "all"
+            Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
+            spec = {"name": wname, "body": bname(wo["body"]), "kind": "cylinder", "center_m": _r(P(Xw.p)),
+                    "axis": _r(V(Xw.R[:, 2])), "x_axis": _r(V(Xw.R[:, 0])), "radius_m": round(wo["radius"], 8),
+                    "quadrant": quad}
+            if wr[0] >= 1:
+                spec["range"] = [int(wr[0]), int(wr[1])]
+            wrap_specs.append(spec)
+        if ignored:
+            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored")
+        if wrap_specs and not straight_lines:
+            rep.mapped.append(f"muscle {mu.name}: wrap cylinders {', '.join(w['name'] for w in wrap_specs)} "
+                              f"(infinite cylinders; OpenSim's wrapping method and cylinder length not used)")
         if len(pts) < 2:
             rep.not_mapped.append(f"muscle {mu.name}: fewer than 2 active path points")
             continue
@@ -759,6 +802,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             L0 *= Ls / Lp
             rep.approximated.append(f"muscle {mu.name}: L0 rescaled by the line/path length ratio {Ls / Lp:.4f} "
                                     f"(x = l / L0 as on the path at the pose)")
+        if wrap_specs and not straight_lines:
+            md["wrap"] = wrap_specs
+        elif wrap_specs:
+            rep.approximated.append(f"muscle {mu.name}: wrap cylinders dropped with --straight-lines")
         md.update(F0_N=round(mu.F0, 4), L0_m=round(L0, 6), V0_m_s=round(mu.vmax * mu.Lopt, 6),
                   group=_group(mu, pts))
         muscles.append(md)

@@ -165,11 +165,28 @@ class Attachment(Strict):
     point_m: Vec3 | str
 
 
+class WrapSpec(Strict):
+    """A wrap surface of a muscle path (issue 15.3; OpenSim's WrapCylinder): an infinite cylinder
+    fixed in ``body``, given in the model frame at the reference posture."""
+
+    name: str = ""
+    body: str
+    kind: Literal["cylinder"]
+    center_m: Vec3
+    axis: Vec3 = Field(description="cylinder axis (z of the wrap frame)")
+    x_axis: Vec3 = Field(description="x of the wrap frame (orthogonalised to axis); the quadrant refers to it")
+    radius_m: float = Field(gt=0)
+    quadrant: Literal["all", "+x", "-x", "+y", "-y"] = "all"
+    range: Annotated[list[int], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="path points (1-based, OpenSim's PathWrap range; -1 -1 or none: all) whose segments may wrap")
+
+
 class MuscleSpec(Strict):
     name: str
     origin: Attachment
     via: list[Attachment] = Field(default_factory=list)
     insertion: Attachment
+    wrap: list[WrapSpec] = Field(default_factory=list, description="wrap surfaces, applied in this order")
     F0_N: float = Field(gt=0)
     L0_m: float = Field(gt=0)
     V0_m_s: float = Field(2.5, gt=0)
@@ -245,6 +262,8 @@ class ModelFile(Strict):
         for m in self.muscles:
             for att in [m.origin, *m.via, m.insertion]:
                 chk(f"muscle {m.name}", att.body)
+            for w in m.wrap:
+                chk(f"muscle {m.name}.wrap {w.name}", w.body)
         for mk in self.markers:
             chk(f"marker {mk.name}", mk.body)
         if self.grip:
