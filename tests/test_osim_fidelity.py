@@ -1,0 +1,111 @@
+"""Import fidelity against OpenSim 4.6 on arm26 (issue 15.4) and wrapped-path derivatives.
+
+Needs ../shared/reference/opensim/arm26.osim (skips without it); the OpenSim comparison also
+needs the ``opensim`` wheel (optional extra; skips without it). Targets (issue 15): musculotendon
+length within 1 mm and moment arm within 2 mm where OpenSim's computeMomentArm equals -dl/dq of
+its own length, no sign flips. Muscles whose OpenSim path uses a surface the backend does not do
+(arm26: the humeral-head ellipsoids of TRIlong and BIClong) are checked to be reported by the
+importer and are held to the targets only at poses where OpenSim does not wrap them there
+(measured table: docs/osim_import.md)."""
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.linalg import null_space
+
+from pilotsim.backend.exudyn_backend import ExudynSystem
+from pilotsim.model.assembly import build_model
+from pilotsim.model.osim_fidelity import opensim_table, pilotsim_table, revolute_chain_q
+from pilotsim.model.osim_import import import_osim
+
+REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim"
+ARM26 = REF / "arm26.osim"
+if not ARM26.exists():
+    pytest.skip("../shared/reference/opensim is absent", allow_module_level=True)
+COORDS = ["r_shoulder_elev", "r_elbow_flex"]
+#: arm26 coordinate ranges: shoulder -90..180 deg, elbow 0..130 deg (the .osim file)
+GRID = [dict(zip(COORDS, v)) for v in itertools.product([-0.5, 0.0, 0.5, 1.0, 1.5], [0.05, 0.5, 1.0, 1.5, 2.0, 2.25])]
+ELLIPSOID_ONLY = {"TRIlong", "BIClong"}
+
+
+@pytest.fixture(scope="module")
+def arm26(tmp_path_factory):
+    d, rep = import_osim(ARM26)
+    f = tmp_path_factory.mktemp("arm26") / "arm26.yaml"
+    f.write_text(yaml.safe_dump(d, sort_keys=False))
+    return build_model(str(f), side="right", gravity=(0.0, 0.0, 0.0)), d, rep
+
+
+def test_import_keeps_via_points_and_cylinders_and_reports_the_rest(arm26):
+    model, d, rep = arm26
+    mus = {m["name"]: m for m in d["muscles"]}
+    assert {w["name"] for w in mus["TRIlong"]["wrap"]} == {"TRI", "TRIlongglen"}
+    assert all(w["kind"] == "cylinder" for m in d["muscles"] for w in m.get("wrap", []))
+    assert any(len(m.path) > 2 for m in model.muscles)
+    txt = "\n".join(rep.lines())
+    for n, surf in (("TRIlong", "TRIlonghh"), ("BIClong", "BIClonghh")):
+        assert f"muscle {n}: wrap objects {surf} (WrapEllipsoid: not supported by the backend) ignored" in txt
+
+
+def test_wrapped_moment_arms_and_stiffness_are_consistent(arm26):
+    """Wrapped paths: moment arm -dl/dtheta equals the force Exudyn applies per unit tension
+    (N^T b), and the analytic muscle stiffness equals central differences of the forces."""
+    model = arm26[0]
+    s = ExudynSystem(model, inceptor=False, gravity=False)
+    names = [m.name for m in model.muscles]
+    i = names.index("TRIlat")
+    q = revolute_chain_q(s, model, {"r_shoulder_elev": 0.3, "r_elbow_flex": 2.0})   # TRI cylinder wraps here
+    pk, _ = s._geo_arrays()
+    assert i in pk.wrapped
+    l, _, B, bv = s.muscle_kinematics(q, jacobian=True)
+    N = null_space(s.C(q))
+    h = 1e-6
+    for k in range(N.shape[1]):
+        dl = (s.muscle_lengths(s.project(q + h * N[:, k])) - s.muscle_lengths(s.project(q - h * N[:, k]))) / (2 * h)
+        np.testing.assert_allclose(bv @ N[:, k], dl, atol=1e-7)
+        np.testing.assert_allclose(B @ N[:, k], dl, atol=1e-7)
+    # the arc is in the path: longer than the straight via-point path
+    straight = ExudynSystem(type(model)(**{**model.__dict__, "muscles": [
+        type(m)(**{**m.__dict__, "wraps": []}) for m in model.muscles]}), inceptor=False, gravity=False)
+    assert l[i] > straight.muscle_lengths(q)[i] + 5e-4
+    s.set_activations(np.full(len(names), 0.3))
+    z = np.zeros(s.n)
+    p = s.muscle_linear_parts(q, z)
+
+    def fm(qq):
+        f = s.forces(qq, z)
+        with s.muscles_off():
+            return f - s.forces(qq, z)
+    Kfd = np.zeros((s.n, s.n))
+    for j in range(s.n):
+        e = np.zeros(s.n)
+        e[j] = 1e-6
+        Kfd[:, j] = -(fm(q + e) - fm(q - e)) / 2e-6
+    K = p["K_i"] + p["K_r"]
+    np.testing.assert_allclose(N.T @ K @ N, N.T @ Kfd @ N, atol=1e-5 * np.abs(N.T @ K @ N).max())
+
+
+def test_lengths_and_moment_arms_match_opensim(arm26):
+    pytest.importorskip("opensim")
+    model = arm26[0]
+    names = [m.name for m in model.muscles]
+    Lp, Rp, _ = pilotsim_table(model, COORDS, GRID, {c: 0.0 for c in COORDS})
+    Lo, Ro, Rfd, _ = opensim_table(ARM26, names, COORDS, GRID)
+    valid = np.abs(Ro - Rfd) < 1e-4                      # OpenSim's moment arm = -dl/dq of its length
+    assert valid.mean() > 0.9
+    for j, n in enumerate(names):
+        if n in ELLIPSOID_ONLY:
+            continue
+        assert np.abs(Lp[:, j] - Lo[:, j]).max() < 1e-3, n
+        v = valid[:, j]
+        assert np.abs(Rp[:, j][v] - Ro[:, j][v]).max() < 2e-3, n
+        big = np.abs(Ro[:, j]) > 1e-3
+        assert np.all(np.sign(Rp[:, j][big & v]) == np.sign(Ro[:, j][big & v])), n
+    # the ellipsoid muscles: within the targets at the elbow (the ellipsoids sit at the shoulder)
+    for n in ELLIPSOID_ONLY:
+        j = names.index(n)
+        assert np.abs(Rp[:, j, 1] - Ro[:, j, 1])[valid[:, j, 1]].max() < 2e-3, n
