@@ -51,7 +51,12 @@ def test_arm26_bodies_muscles_and_parameters():
         assert m["F0_N"] == pytest.approx(float(mt[n]["max_isometric_force_N"]))
         L0 = float(mt[n]["optimal_fiber_length_m"]) * np.cos(float(mt[n]["pennation_at_optimal_rad"])) \
             + float(mt[n]["tendon_slack_length_m"])
-        assert m["L0_m"] == pytest.approx(L0, abs=1e-6)
+        # straight lines: L0 scaled by line/path length at the pose (issue 15), x = l/L0 kept
+        om = OsimModel(ARM26)
+        mu = om.muscle(n)
+        q = om.coordinates()
+        ratio = om.path_length(mu, q, straight=True) / om.path_length(mu, q)
+        assert m["L0_m"] == pytest.approx(L0 * ratio, abs=1e-6)
         assert "via" not in m
     assert [j["type"] for j in model["joints"]] == ["revolute", "revolute"]
     assert any("BIClong: 7 via point(s) dropped" in x for x in rep.approximated)
@@ -92,7 +97,11 @@ def test_thoracoscapular_model_import():
         {r["muscle"]: float(r["max_isometric_force_N"]) for r in mt})
     types = {j["name"]: j["type"] for j in model["joints"]}
     assert types == {"sternoclavicular": "universal", "scapulothoracic": "bushing", "GlenoHumeral": "spherical",
-                     "elbow": "revolute", "radioulnar": "revolute", "rc": "weld", "AC": "spherical"}
+                     "elbow": "weld", "radioulnar": "weld", "rc": "weld", "AC": "spherical"}
+    # elbow_flexion and pro_sup are locked in this model: held at their default values (issue 15)
+    for c in ("elbow_flexion", "pro_sup"):
+        assert osim.coord_locked[c]
+        assert any(f"coordinate {c} is locked in the source" in x for x in rep.mapped)
     # own forward kinematics incl. the scapulothoracic ellipsoid: the model's acromioclavicular
     # point constraint closes at the default pose
     assert any("PointConstraint clavicle-scapula" in x and "gap at the pose 0.00 mm" in x for x in rep.mapped)
