@@ -26,10 +26,14 @@ constraint itself is not represented), ``PointConstraint`` -> spherical (closes 
 Everything else (coupled translations, other joint types, other constraints, coordinate
 couplers) is welded at the pose or skipped, and listed in the report.
 
-Muscles: ``PathPoint`` as is; ``ConditionalPathPoint`` kept if active at the pose;
-``MovingPathPoint`` evaluated (frozen) at the pose; wrap objects ignored. All of these are listed
-as approximations. ``straight_lines=True`` keeps only the first and the last point (the Exudyn
-backend supports straight-line muscles only). Muscle parameters: ``F0_N`` =
+Muscles: ``PathPoint`` as is (via points, built by the Exudyn backend); ``ConditionalPathPoint``
+kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``
+uses written as ``wrap`` entries (infinite cylinder, quadrant, range; pilotsim.model.wrapping);
+other wrap surfaces (ellipsoids, spheres, tori) ignored. All approximations are listed in the
+report. Locked coordinates are held at their default value (their axis fixed; a joint whose
+coordinates are all locked becomes a weld) and reported. ``straight_lines=True`` keeps only the
+first and the last point and scales L0 by the line/path length ratio at the pose (x = l / L0 as
+on the path). Muscle parameters: ``F0_N`` =
 max_isometric_force; ``L0_m`` = optimal_fiber_length * cos(pennation_at_optimal) +
 tendon_slack_length (length of the whole musculotendon path with the fibre at its optimal length
 and a rigid tendon: pilotsim's law has no tendon, x = l / L0 of the line); ``V0_m_s`` =
