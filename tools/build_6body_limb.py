@@ -76,8 +76,10 @@ def build(coords: dict | None = None):
     seth = OsimModel(SETH)
     arm = OsimModel(ARM26)
     pose = dict(POSE, **(coords or {}))
+    # free_locked / rescale_l0=False: the import as the shipped model file was generated (Seth 2019 locks
+    # elbow_flexion and pro_sup; its straight-line L0 not rescaled); issue 15 changed both defaults
     model, rep = to_model_dict(seth, coords=pose, straight_lines=True, base="thorax", origin="sternoclavicular",
-                               name="upper_limb_6body_seth2019")
+                               name="upper_limb_6body_seth2019", free_locked=True, rescale_l0=False)
     q = seth.coordinates(pose)
     poses = seth.forward_kinematics(q)
     O = seth.frame_pose(poses, next(j for j in seth.joints if j.name == "sternoclavicular").child).p

@@ -527,14 +527,23 @@ def _orthonormal_frame(a1, a2=None) -> np.ndarray:
 
 def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines: bool = False,
                   base: str | None = None, origin: str | None = None, name: str | None = None,
-                  st_stiffness=None, st_damping=None) -> tuple[dict, ImportReport]:
+                  st_stiffness=None, st_damping=None, free_locked: bool = False,
+                  rescale_l0: bool = True) -> tuple[dict, ImportReport]:
     """pilotsim model-file dict of ``osim`` at the pose ``coords`` (defaults + overrides).
 
     ``base``: body that becomes pilotsim's ``base`` (default: ground and every body welded to it);
     ``origin``: name of a joint whose centre is the model origin (default: the first joint whose
-    parent is the base, i.e. the base attachment).
+    parent is the base, i.e. the base attachment); ``free_locked``: treat locked coordinates as
+    free (reported as FREED), e.g. to build a limb whose elbow the source model locks;
+    ``rescale_l0``: with ``straight_lines``, scale L0 by the line/path length ratio at the pose
+    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did).
     """
     rep = ImportReport()
+    if free_locked:
+        locked_src = sorted(c for c, v in osim.coord_locked.items() if v)
+        osim = _copy_unlocked(osim)
+        for c in locked_src:
+            rep.approximated.append(f"coordinate {c} is locked in the source: FREED (free_locked)")
     q = osim.coordinates(coords)
     poses = osim.forward_kinematics(q)
 
@@ -801,7 +810,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             else:
                 md["via"] = [att(p, x) for p, x in pts[1:-1]]
         L0 = mu.Lopt * math.cos(mu.pennation) + mu.Lts
-        if len(pts) > 2 and straight_lines:
+        if len(pts) > 2 and straight_lines and not rescale_l0:
+            rep.approximated.append(f"muscle {mu.name}: L0 of the path kept on the shorter line (x = l / L0 "
+                                    f"{Ls / Lp:.4f} of the path's at the pose)")
+        elif len(pts) > 2 and straight_lines:
             # the line is shorter than the path: keep x = l / L0 of the pose (same operating range)
             L0 *= Ls / Lp
             rep.approximated.append(f"muscle {mu.name}: L0 rescaled by the line/path length ratio {Ls / Lp:.4f} "
@@ -834,6 +846,13 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
     return _plain(model), rep
+
+
+def _copy_unlocked(osim: OsimModel) -> OsimModel:
+    import copy
+    o = copy.copy(osim)
+    o.coord_locked = {c: False for c in osim.coord_locked}
+    return o
 
 
 def _plain(x):
