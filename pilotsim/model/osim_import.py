@@ -26,10 +26,14 @@ constraint itself is not represented), ``PointConstraint`` -> spherical (closes 
 Everything else (coupled translations, other joint types, other constraints, coordinate
 couplers) is welded at the pose or skipped, and listed in the report.
 
-Muscles: ``PathPoint`` as is; ``ConditionalPathPoint`` kept if active at the pose;
-``MovingPathPoint`` evaluated (frozen) at the pose; wrap objects ignored. All of these are listed
-as approximations. ``straight_lines=True`` keeps only the first and the last point (the Exudyn
-backend supports straight-line muscles only). Muscle parameters: ``F0_N`` =
+Muscles: ``PathPoint`` as is (via points, built by the Exudyn backend); ``ConditionalPathPoint``
+kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``
+uses written as ``wrap`` entries (infinite cylinder, quadrant, range; pilotsim.model.wrapping);
+other wrap surfaces (ellipsoids, spheres, tori) ignored. All approximations are listed in the
+report. Locked coordinates are held at their default value (their axis fixed; a joint whose
+coordinates are all locked becomes a weld) and reported. ``straight_lines=True`` keeps only the
+first and the last point and scales L0 by the line/path length ratio at the pose (x = l / L0 as
+on the path). Muscle parameters: ``F0_N`` =
 max_isometric_force; ``L0_m`` = optimal_fiber_length * cos(pennation_at_optimal) +
 tendon_slack_length (length of the whole musculotendon path with the fibre at its optimal length
 and a rigid tendon: pilotsim's law has no tendon, x = l / L0 of the line); ``V0_m_s`` =
@@ -192,6 +196,7 @@ class OsimMuscle:
     vmax: float
     points: list[PathPt]
     wraps: list[str]
+    wrap_ranges: list[tuple[int, int]] = field(default_factory=list)
 
 
 class OsimModel:
@@ -245,6 +250,22 @@ class OsimModel:
         for owner, f in self._pending:
             fr = self._offset_frame(f, owner)
             self.frames[f"{owner}/{f.get('name')}"] = fr
+
+        #: wrap objects by name: kind (WrapCylinder, WrapEllipsoid, ...), body, X (wrap frame in the
+        #: body: body-fixed X-Y-Z rotation, translation), radius, quadrant, dimensions, active
+        self.wrap_objects: dict[str, dict] = {}
+        owners = [(b.get("name"), b) for b in m.findall("BodySet/objects/Body")]
+        if m.find("Ground") is not None:
+            owners.append(("ground", m.find("Ground")))
+        for bname_, b in owners:
+            for w in b.findall("WrapObjectSet/objects/*"):
+                self.wrap_objects[w.get("name")] = {
+                    "kind": w.tag, "body": bname_,
+                    "X": Xf(_rot_xyz(_vec(w.findtext("xyz_body_rotation") or "0 0 0", 3)),
+                            _vec(w.findtext("translation") or "0 0 0", 3)),
+                    "radius": float(w.findtext("radius") or 0.0), "quadrant": (w.findtext("quadrant") or "all").strip(),
+                    "dimensions": _vec(w.findtext("dimensions") or ""),
+                    "active": (w.findtext("active") or "true").strip() != "false"}
 
         self.coord_default: dict[str, float] = {}
         self.coord_range: dict[str, tuple[float, float]] = {}
@@ -335,12 +356,14 @@ class OsimModel:
                 elif p.tag not in ("PathPoint", "MovingPathPoint"):
                     raise ValueError(f"muscle {f.get('name')}: unsupported path point <{p.tag}>")
                 pts.append(pp)
-            wraps = [w.findtext("wrap_object").strip() for w in gp.findall("PathWrapSet/objects/PathWrap")]
+            pws = gp.findall("PathWrapSet/objects/PathWrap")
+            wraps = [w.findtext("wrap_object").strip() for w in pws]
+            wrap_ranges = [tuple(int(x) for x in _vec(w.findtext("range") or "-1 -1", 2)) for w in pws]
             self.muscles.append(OsimMuscle(
                 f.get("name"), f.tag, float(f.findtext("max_isometric_force")),
                 float(f.findtext("optimal_fiber_length")), float(f.findtext("tendon_slack_length") or 0.0),
                 float(f.findtext("pennation_angle_at_optimal") or 0.0),
-                float(f.findtext("max_contraction_velocity") or 10.0), pts, wraps))
+                float(f.findtext("max_contraction_velocity") or 10.0), pts, wraps, wrap_ranges))
 
     def _offset_frame(self, f, owner) -> Frame:
         parent = (f.findtext("socket_parent") or "").strip()
@@ -504,14 +527,23 @@ def _orthonormal_frame(a1, a2=None) -> np.ndarray:
 
 def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines: bool = False,
                   base: str | None = None, origin: str | None = None, name: str | None = None,
-                  st_stiffness=None, st_damping=None) -> tuple[dict, ImportReport]:
+                  st_stiffness=None, st_damping=None, free_locked: bool = False,
+                  rescale_l0: bool = True) -> tuple[dict, ImportReport]:
     """pilotsim model-file dict of ``osim`` at the pose ``coords`` (defaults + overrides).
 
     ``base``: body that becomes pilotsim's ``base`` (default: ground and every body welded to it);
     ``origin``: name of a joint whose centre is the model origin (default: the first joint whose
-    parent is the base, i.e. the base attachment).
+    parent is the base, i.e. the base attachment); ``free_locked``: treat locked coordinates as
+    free (reported as FREED), e.g. to build a limb whose elbow the source model locks;
+    ``rescale_l0``: with ``straight_lines``, scale L0 by the line/path length ratio at the pose
+    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did).
     """
     rep = ImportReport()
+    if free_locked:
+        locked_src = sorted(c for c, v in osim.coord_locked.items() if v)
+        osim = _copy_unlocked(osim)
+        for c in locked_src:
+            rep.approximated.append(f"coordinate {c} is locked in the source: FREED (free_locked)")
     q = osim.coordinates(coords)
     poses = osim.forward_kinematics(q)
 
@@ -604,10 +636,24 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         centre = _r(P(joint_centre[j.name]))
         jd = {"name": j.name, "parent": bname(j.parent.body), "child": j.child.body, "position_m": centre}
         free_rot, axes_F = [], []
+        locked = [c for c in j.coords if osim.coord_locked.get(c, False)]
+        for c in locked:
+            rep.mapped.append(f"joint {j.name}: coordinate {c} is locked in the source: held at {q[c]:.6g} "
+                              f"(its axis is fixed in the pilotsim joint)")
+        if locked and j.type in ("PinJoint", "BallJoint", "UniversalJoint") and set(locked) == set(j.coords):
+            jd.update(type="weld")
+            rep.mapped.append(f"joint {j.name} ({j.type}, all coordinates locked) -> weld at the pose")
+            joints.append(jd)
+            continue
+        if locked and j.type in ("BallJoint", "UniversalJoint"):
+            rep.not_mapped.append(f"joint {j.name} ({j.type}): only some coordinates locked "
+                                  f"({', '.join(locked)}): the pilotsim joint leaves them FREE")
         if j.type == "CustomJoint":
             _, axes_F = osim.joint_transform(j, q)
-            free_rot = [k for k in range(3) if not j.funcs[k].is_constant and j.axis_coords[k]]
-            free_tr = [k for k in range(3, 6) if not j.funcs[k].is_constant and j.axis_coords[k]]
+            free_rot = [k for k in range(3) if not j.funcs[k].is_constant and j.axis_coords[k]
+                        and not osim.coord_locked.get(j.axis_coords[k][0], False)]
+            free_tr = [k for k in range(3, 6) if not j.funcs[k].is_constant and j.axis_coords[k]
+                       and not osim.coord_locked.get(j.axis_coords[k][0], False)]
             for k in range(6):
                 if j.funcs[k].approx:
                     rep.approximated.append(f"joint {j.name}: {j.funcs[k].approx}")
@@ -722,8 +768,32 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                                         f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
         if "MovingPathPoint" in kinds:
             rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
-        if mu.wraps:
-            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(mu.wraps)} ignored")
+        wrap_specs, ignored = [], []
+        for wname, wr in zip(mu.wraps, mu.wrap_ranges or [(-1, -1)] * len(mu.wraps)):
+            wo = osim.wrap_objects.get(wname)
+            if wo is None or not wo["active"]:
+                ignored.append(f"{wname} ({'not found' if wo is None else 'inactive'})")
+                continue
+            if wo["kind"] != "WrapCylinder":
+                ignored.append(f"{wname} ({wo['kind']}: not supported by the backend)")
+                continue
+            quad = wo["quadrant"].lower()
+            quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
+            if quad not in ("all", "+x", "-x", "+y", "-y"):
+                rep.approximated.append(f"muscle {mu.name}: wrap {wname}: quadrant {wo['quadrant']!r} taken as 'all'")
+                quad = "all"
+            Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
+            spec = {"name": wname, "body": bname(wo["body"]), "kind": "cylinder", "center_m": _r(P(Xw.p)),
+                    "axis": _r(V(Xw.R[:, 2])), "x_axis": _r(V(Xw.R[:, 0])), "radius_m": round(wo["radius"], 8),
+                    "quadrant": quad}
+            if wr[0] >= 1:
+                spec["range"] = [int(wr[0]), int(wr[1])]
+            wrap_specs.append(spec)
+        if ignored:
+            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored")
+        if wrap_specs and not straight_lines:
+            rep.mapped.append(f"muscle {mu.name}: wrap cylinders {', '.join(w['name'] for w in wrap_specs)} "
+                              f"(infinite cylinders; OpenSim's wrapping method and cylinder length not used)")
         if len(pts) < 2:
             rep.not_mapped.append(f"muscle {mu.name}: fewer than 2 active path points")
             continue
@@ -740,6 +810,18 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             else:
                 md["via"] = [att(p, x) for p, x in pts[1:-1]]
         L0 = mu.Lopt * math.cos(mu.pennation) + mu.Lts
+        if len(pts) > 2 and straight_lines and not rescale_l0:
+            rep.approximated.append(f"muscle {mu.name}: L0 of the path kept on the shorter line (x = l / L0 "
+                                    f"{Ls / Lp:.4f} of the path's at the pose)")
+        elif len(pts) > 2 and straight_lines:
+            # the line is shorter than the path: keep x = l / L0 of the pose (same operating range)
+            L0 *= Ls / Lp
+            rep.approximated.append(f"muscle {mu.name}: L0 rescaled by the line/path length ratio {Ls / Lp:.4f} "
+                                    f"(x = l / L0 as on the path at the pose)")
+        if wrap_specs and not straight_lines:
+            md["wrap"] = wrap_specs
+        elif wrap_specs:
+            rep.approximated.append(f"muscle {mu.name}: wrap cylinders dropped with --straight-lines")
         md.update(F0_N=round(mu.F0, 4), L0_m=round(L0, 6), V0_m_s=round(mu.vmax * mu.Lopt, 6),
                   group=_group(mu, pts))
         muscles.append(md)
@@ -764,6 +846,13 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
     return _plain(model), rep
+
+
+def _copy_unlocked(osim: OsimModel) -> OsimModel:
+    import copy
+    o = copy.copy(osim)
+    o.coord_locked = {c: False for c in osim.coord_locked}
+    return o
 
 
 def _plain(x):
