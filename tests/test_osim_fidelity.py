@@ -19,7 +19,7 @@ from scipy.linalg import null_space
 
 from pilotsim.backend.exudyn_backend import ExudynSystem
 from pilotsim.model.assembly import build_model
-from pilotsim.model.osim_fidelity import opensim_table, pilotsim_table, revolute_chain_q
+from pilotsim.stages.osim_fidelity import opensim_table, pilotsim_table, revolute_chain_q
 from pilotsim.model.osim_import import import_osim
 
 REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim"
