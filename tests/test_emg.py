@@ -190,3 +190,68 @@ def test_the_real_recording():
     assert 0.5 < np.nanmax(np.abs(rec.marker("ACRO_tip"))) < 3.0        # metres, not mm
     e = emg.envelope(rec.channel("Biceps"), rec.analog_rate_hz)
     assert np.isfinite(e).all() and e.max() == pytest.approx(1.0)
+
+
+# ---------------------------------------------------------------------------- model on a recording
+def _synthetic_collective_recording(tmp_path, rate_model=12.5, T=2.0):
+    """A recording made from the model itself: the default case's inverse chain along a smooth
+    10 -> 90 -> 10 % collective motion in 2 s; the lever position as an analog channel and, for the
+    three muscles whose activation varies most, 'EMG' = activation x a noise carrier (2000 Hz)."""
+    import yaml
+
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.inverse import lever_path_angles, run_inverse
+
+    case = load_case("collective_left_p50")
+    model = model_at(case, None)
+    t = np.arange(int(round(T * rate_model))) / rate_model
+    pct = 50 - 40 * np.cos(2 * np.pi * t / T)
+    res = run_inverse(case, model, np.array([lever_path_angles(model, p) for p in pct]), t)
+    # the three muscles whose activation varies most relative to its mean (and is not ~0): an
+    # envelope of a noise carrier has a relative scatter of ~0.2 at 6 Hz, so weakly modulated
+    # muscles cannot correlate well, whatever the model
+    A = res.activation
+    cv = np.where(A.mean(axis=0) > 0.005, A.std(axis=0) / np.maximum(A.mean(axis=0), 1e-12), 0.0)
+    top = np.argsort(-cv)[:3]
+    assert cv[top].min() > 0.3
+    fa = 2000.0
+    ta = np.arange(int(round(T * fa))) / fa
+    rng = np.random.default_rng(5)
+    channels = {"Lever": np.interp(ta, t, pct)}
+    mapping = {}
+    for k, i in enumerate(top):
+        ch = f"M{k}"
+        channels[f"{ch}.EMG{k}"] = 1e-4 * np.interp(ta, t, res.activation[:, i]) * rng.standard_normal(len(ta))
+        mapping[ch] = [model.muscle_names[i]]
+    write_c3d(tmp_path / "task.c3d", channels=channels, duration=T, analog_rate=fa)
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "cases" / "collective_left_p50.yaml").read_text())
+    raw["model"] = "upper_limb_pennestri2007"
+    raw["recording"] = {"file": "task.c3d", "lever": {"channel": "Lever", "unit": "pct"}, "emg": mapping,
+                        "rate_hz": rate_model}
+    (tmp_path / "task_case.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    return tmp_path / "task_case.yaml", res, top
+
+
+def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
+    from pilotsim.case.load import load_case
+
+    case_file, res, top = _synthetic_collective_recording(tmp_path)
+    tr = emg.track_collective(load_case(str(case_file)))
+    # the chain along the recorded lever reproduces the generating run's activations
+    for k, i in enumerate(top):
+        np.testing.assert_allclose(tr.activation[f"M{k}"], res.activation[:, i], atol=1e-6)
+    for ch, a in tr.agreement.items():
+        assert a.r > 0.85, (ch, a)
+        assert abs(a.lag_s) <= 0.08
+    # the command: table, figure, HDF5; bad mapping -> one line, exit 2, nothing written
+    out = tmp_path / "cmp.h5"
+    r = _cli("emg-compare", str(case_file), "--out", str(out), "--plot", str(tmp_path / "cmp.png"))
+    assert r.exit_code == 0, r.output
+    assert "M0" in r.output and out.exists() and (tmp_path / "cmp.png").exists()
+    out2 = tmp_path / "bad.h5"
+    r = _cli("emg-compare", str(case_file), "--set", "recording.emg={M0: [NoSuchMuscle]}", "--out", str(out2))
+    assert r.exit_code == 2 and "recording.emg" in r.output and "NoSuchMuscle" in r.output, r.output
+    assert not out2.exists() and "Traceback" not in r.output
+    r = _cli("emg-compare", str(case_file), "--set", "recording.lever.scale=3", "--out", str(out2))
+    assert r.exit_code == 2 and "outside 0-100 %" in r.output and not out2.exists()

@@ -309,6 +309,35 @@ class SeatSpec(Strict):
         return tuple(k for k in ("backrest", "belt") if getattr(self, k))
 
 
+class EmgProcessingSpec(Strict):
+    """EMG processing of pilotsim.stages.emg.EmgProcessing (defaults and their sources there)."""
+
+    band_hz: Annotated[list[float], Field(min_length=2, max_length=2)] = [20.0, 450.0]
+    order: int = Field(4, ge=1, le=8)
+    envelope_hz: float = Field(6.0, gt=0)
+
+
+class LeverSignalSpec(Strict):
+    channel: str = Field(description="analog channel holding the collective's position over time")
+    unit: Literal["pct", "deg", "rad"] = Field("pct", description="pct: % of the case's collective travel; "
+                                                "deg/rad: the lever angle as the model defines it")
+    scale: float = Field(1.0, description="value = scale * raw + offset (in 'unit')")
+    offset: float = 0.0
+
+
+class RecordingSpec(Strict):
+    """A recorded collective task: the lever position drives the model's inverse chain and the EMG
+    channels are compared with the model's activations (pilotsim emg-compare, docs/recordings.md)."""
+
+    file: str = Field(description="C3D or CSV recording, relative to the case file")
+    lever: LeverSignalSpec
+    emg: dict[str, list[str]] = Field(default_factory=dict, description="EMG channel -> model muscle(s) it "
+                                      "records (their activations are combined weighted by F0)")
+    window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
+    rate_hz: float = Field(50.0, gt=0, le=1000, description="model time base of the inverse chain [Hz]")
+    processing: EmgProcessingSpec = EmgProcessingSpec()
+
+
 class OutputSpec(Strict):
     dir: str = "results"
     animation: bool = True
@@ -334,6 +363,8 @@ class CaseFile(Strict):
     multisine: MultisineSpec = MultisineSpec()
     compare: CompareSpec = CompareSpec()
     output: OutputSpec = OutputSpec()
+    recording: RecordingSpec | None = Field(None, description="a recorded collective task (lever position "
+                                            "and EMG) to run the model on and compare with")
     posture: PostureSpec | None = Field(None, description="postural control of the torso (full-pilot models "
                                                           "only); null: the torso posture is its passive "
                                                           "static equilibrium")

@@ -192,3 +192,85 @@ def spm_regression(curves, scores, *, alpha: float = 0.05, two_tailed: bool = Tr
         cl.slope, cl.r, cl.p_linear = float(lr.slope), float(lr.rvalue), float(lr.pvalue)
         out.clusters.append(cl)
     return out
+
+
+# ---------------------------------------------------------------------------- model on a recording
+@dataclass
+class Tracking:
+    """The inverse chain along a recorded collective motion and its EMG comparison."""
+
+    t: np.ndarray                      # model time base [s]
+    lever_angle: np.ndarray            # (T,) rad
+    activation: dict                   # channel -> F0-weighted activation of its muscles (T,)
+    envelope: dict                     # channel -> EMG envelope on t (T,), normalised to its peak
+    agreement: dict                    # channel -> Agreement
+    objective: str = ""
+    info: dict = field(default_factory=dict)
+
+
+def _lever_signal(case, rec, model):
+    """Lever angle [rad] over the recording's analog time base from ``recording.lever``."""
+    spec = case.spec.recording.lever
+    raw = rec.channel(spec.channel)
+    v = spec.scale * raw + spec.offset
+    inc = model.inceptor
+    if inc is None or inc.kind != "collective":
+        raise DataError(f"{case.path}: recording.lever: the case needs a collective inceptor")
+    if spec.unit == "pct":
+        lo, hi = inc.travel[0]
+        if np.nanmin(v) < -1e-9 or np.nanmax(v) > 100 + 1e-9:
+            raise DataError(f"{case.path}: recording.lever: channel '{spec.channel}' gives {np.nanmin(v):.3g}-"
+                            f"{np.nanmax(v):.3g} %, outside 0-100 % of the travel (check scale/offset)")
+        return lo + (hi - lo) * v / 100.0
+    return np.radians(v) if spec.unit == "deg" else v
+
+
+def track_collective(case, *, objective: str | None = None, progress=None) -> Tracking:
+    """Run the case's inverse chain along the recorded lever motion of ``case.spec.recording``
+    (resampled to ``rate_hz`` inside ``window_s``) and compare each mapped EMG channel with the
+    F0-weighted activation of its muscles (:func:`compare`). ``objective`` overrides the case's
+    activation objective (min_norm, min_total_activation, metabolic, min_force)."""
+    from pilotsim.errors import CaseError
+    from pilotsim.io.recording import read_recording
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.inverse import run_inverse
+
+    spec = case.spec.recording
+    if spec is None:
+        raise CaseError(f"{case.path}: recording: the case has no recording section")
+    if objective is not None:
+        act = case.spec.activation.model_copy(update={"objective": objective})
+        case = type(case)(spec=case.spec.model_copy(update={"activation": act}), path=case.path,
+                          resolved_text=case.resolved_text)
+    from pathlib import Path
+
+    f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
+    rec = read_recording(f)
+    model = model_at(case, None)
+    unknown = sorted({m for ms in spec.emg.values() for m in ms} - set(model.muscle_names))
+    if unknown:
+        raise CaseError(f"{case.path}: recording.emg: unknown muscle '{unknown[0]}' (model muscles: "
+                        f"{', '.join(model.muscle_names[:8])}, ...)")
+    ta = rec.analog_times
+    t0, t1 = (ta[0], ta[-1]) if spec.window_s is None else spec.window_s
+    if not (ta[0] - 1e-9 <= t0 < t1 <= ta[-1] + 1e-9):
+        raise CaseError(f"{case.path}: recording.window_s: {[t0, t1]} is outside the recording "
+                        f"{ta[0]:g}-{ta[-1]:g} s")
+    t = np.arange(t0, t1 + 0.5 / spec.rate_hz, 1.0 / spec.rate_hz)
+    t = t[t <= t1 + 1e-12]
+    lever = resample(ta, _lever_signal(case, rec, model), t)
+    proc = EmgProcessing(band_hz=tuple(spec.processing.band_hz), order=spec.processing.order,
+                         envelope_hz=spec.processing.envelope_hz)
+    env = {ch: resample(ta, envelope(rec.channel(ch), rec.analog_rate_hz, proc, where=f"{f}: channel {ch}"), t)
+           for ch in spec.emg}
+    res = run_inverse(case, model, lever[:, None], t, progress=progress)
+    F0 = np.array([m.F0 for m in model.muscles])
+    act, agr = {}, {}
+    for ch, muscles in spec.emg.items():
+        idx = [model.muscle_names.index(m) for m in muscles]
+        act[ch] = res.activation[:, idx] @ F0[idx] / F0[idx].sum()
+        agr[ch] = compare(t, act[ch], env[ch])
+    return Tracking(t, lever, act, {k: v / v.max() for k, v in env.items()}, agr,
+                    case.spec.activation.objective,
+                    {"source": f, "max_constraint_residual_m": float(res.constraint_residual.max()),
+                     "max_torque_residual_n_m": float(res.torque_residual.max())})

@@ -1,0 +1,82 @@
+"""``pilotsim emg-compare CASE``: the model on a recorded collective task against the recorded EMG."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from pilotsim.commands._common import command_line, set_option
+
+OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
+
+
+@click.command("emg-compare")
+@click.argument("case")
+@click.option("--objective", "objectives", multiple=True, type=click.Choice(OBJECTIVES + ("all",)),
+              help="activation objective(s) to run the chain with (repeatable; 'all': the four; default: the case's)")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="figure: model activation and EMG envelope per channel on one time axis")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="write the comparison to this HDF5 file (stage 'emg_compare')")
+@set_option
+def command(case, objectives, plot, out, overrides):
+    """Inverse chain along the case's recorded lever motion; model activations vs EMG envelopes."""
+    from rich.progress import Progress
+
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.emg import track_collective
+
+    c = load_case(case, overrides)
+    objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or [None])
+    runs = []
+    with Progress(transient=True) as prog:
+        for o in objs:
+            task = prog.add_task(f"inverse chain on the recording ({o or c.spec.activation.objective})", total=None)
+            runs.append(track_collective(c, objective=o, progress=lambda k, task=task: prog.update(task, completed=k + 1)))
+    tr0 = runs[0]
+    click.echo(f"{c.path}: recording {tr0.info['source']}, {tr0.t[0]:.2f}-{tr0.t[-1]:.2f} s at "
+               f"{1 / np.mean(np.diff(tr0.t)):g} Hz; lever {np.degrees(tr0.lever_angle.min()):.2f} to "
+               f"{np.degrees(tr0.lever_angle.max()):.2f} deg")
+    click.echo(f"  {'channel':<16}{'objective':<22}{'r':>7}{'RMS':>7}{'lag s':>8}{'onset model/EMG s':>20}")
+    for tr in runs:
+        for ch, a in tr.agreement.items():
+            click.echo(f"  {ch:<16}{tr.objective:<22}{a.r:>7.3f}{a.rms:>7.3f}{a.lag_s:>8.3f}"
+                       f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}")
+    if plot is not None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        chans = list(tr0.agreement)
+        fig, axes = plt.subplots(len(chans), 1, figsize=(8, 1.2 + 1.6 * len(chans)), sharex=True, squeeze=False)
+        for ax, ch in zip(axes[:, 0], chans):
+            ax.plot(tr0.t, tr0.envelope[ch], "k--", lw=1.2, label="EMG envelope (recorded)")
+            for k, tr in enumerate(runs):
+                a = tr.activation[ch]
+                ax.plot(tr.t, a / a.max() if a.max() > 0 else a, color=f"C{k}", lw=1.2,
+                        label=f"model, {tr.objective}: r {tr.agreement[ch].r:.2f}")
+            ax.set_ylabel(f"{ch}\n[1, peak]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right")
+        axes[-1, 0].set_xlabel("time [s]")
+        fig.suptitle(f"{c.name}: model activation vs EMG (each normalised to its peak)", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(plot, dpi=120)
+        plt.close(fig)
+        click.echo(f"figure: {plot}")
+    if out is not None:
+        from pilotsim.io.hdf5 import Dataset, write_stage
+
+        data = {"time": Dataset(tr0.t, "s", ("time",)), "lever_angle": Dataset(tr0.lever_angle, "rad", ("time",)),
+                "channel": list(tr0.agreement)}
+        for tr in runs:
+            data[tr.objective] = {
+                "activation": Dataset(np.array([tr.activation[ch] for ch in tr.agreement]), "1", ()),
+                "envelope": Dataset(np.array([tr.envelope[ch] for ch in tr.agreement]), "1", ()),
+                "r": Dataset(np.array([a.r for a in tr.agreement.values()]), "1"),
+                "rms": Dataset(np.array([a.rms for a in tr.agreement.values()]), "1"),
+                "lag_s": Dataset(np.array([a.lag_s for a in tr.agreement.values()]), "s")}
+        write_stage(out, "emg_compare", data, {"source": tr0.info["source"]}, case_text=c.resolved_text,
+                    command_line=command_line())
+        click.echo(f"results: {out}")
