@@ -162,3 +162,25 @@ def test_direct_run_starts_in_equilibrium(comparison):
     assert max(dth) < 1e-6
     k = s.body_names.index(fpm.ATTACH)
     assert np.abs(out["body_pos"][:, k] - out["body_pos"][0, k]).max() < 1e-7
+
+
+def test_reflex_delay_reaches_the_composed_pilot():
+    """A case's reflex.delay_s is carried by the composed pilot's point into its systems and
+    linear model (it was silently 0 before 2026-12-17); the delay changes the BDFT, not J."""
+    from pilotsim.stages.impedance import equilibrium_multipliers
+    from pilotsim.stages.linear import linearize
+
+    out = {}
+    for tau in (0.0, 0.025):
+        p = fpm.operating_point(load_case("collective_left_p50_torso", [f"reflex.delay_s={tau}"]),
+                                "collective_left_p50")
+        assert p.reflex_delay_s == tau
+        s = p.build()
+        assert s.reflex_delay_s == tau
+        q = s.get_q()
+        lm = linearize(s, q, equilibrium_multipliers(s, q))
+        assert lm.delay_s == tau
+        out[tau] = fpm.linear_bdft(s, label=str(tau), freqs_hz=np.array([1.0, 3.0]))
+        s.close_solver()
+    assert out[0.025].J == pytest.approx(out[0.0].J, rel=1e-9)
+    assert abs(abs(out[0.025].H[1]) / abs(out[0.0].H[1]) - 1.0) > 1e-3

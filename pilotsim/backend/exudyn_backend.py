@@ -1092,8 +1092,19 @@ class ExudynSystem:
 
     def set_reflex(self, kp: float, kd: float, kd_transient: float | None = None, t_transient: float = -1.0):
         """Reflex gains of THIS system's muscles (times each muscle's ``reflex_scale``); a larger
-        ``kd_transient`` is used while t < ``t_transient`` in direct runs. Other systems keep theirs."""
+        ``kd_transient`` is used while t < ``t_transient`` in direct runs. Other systems keep theirs.
+        A delayed-reflex system gets the reflex term of its built (static) state written into the
+        muscles' ``damping`` parameters, so that its static residual and linearisation see the
+        steady-state reflex (a delay does not change a steady state) until a direct run's pre-step
+        takes over; before 2026-12-17 they saw no reflex at all, which is exact only when every
+        muscle sits at its reflex reference length (the arm-only points, not a composed pilot)."""
         self.reflex.set(kp, kd, kd_transient, t_transient)
+        if self.reflex_delay_s > 0 and self.muscle_items:
+            _, par = self._geo_arrays()
+            l, _ = self.muscle_kinematics(self.get_q(INI))
+            r = self.reflex.kp * (l - par[:, 0]) / par[:, 1]
+            for co, ri in zip(self.muscle_items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
+                self.mbs.SetObjectParameter(co, "damping", ri)
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Path length of every model muscle (sum of its segments) at ODE2 coordinates ``q``."""
