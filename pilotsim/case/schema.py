@@ -14,6 +14,24 @@ from pydantic import Field, field_validator, model_validator
 from pilotsim.schema import Strict
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+#: a lever position [% of travel]
+Pct = Annotated[float, Field(ge=0, le=100)]
+#: a frequency [Hz]
+Hz = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+#: names used in file names (results/<name>/...): letters, digits, '_', '.', '+', '-', not starting
+#: with '.' or '-' (so no path separators, no '..')
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,127}$"
+
+
+def _band(v):
+    """[lo, hi] with 0 < lo < hi (a frequency band)."""
+    if not 0 < v[0] < v[1]:
+        raise ValueError("expected a band [lo, hi] in Hz with 0 < lo < hi")
+    return v
+
+
+Band = Annotated[list[float], Field(min_length=2, max_length=2)]
 
 #: RPC test-bed collective variants (METHODS.md section 6)
 COLLECTIVE_PRESETS = {
@@ -155,6 +173,13 @@ class CyclicSpec(Strict):
         None, description="stick [roll, pitch] [deg] at which hand_rotation_deg is given (the hand's seat-frame "
         "orientation there); None: position_deg")
 
+    @field_validator("travel_deg")
+    @classmethod
+    def _travel(cls, v):
+        if not v[0] < v[1]:
+            raise ValueError("expected [min, max] with min < max")
+        return v
+
     @property
     def hand_reference_angles(self) -> list[float]:
         """Stick [roll, pitch] [rad] at which ``hand_rotation_deg`` is the hand's seat-frame orientation."""
@@ -192,9 +217,9 @@ InceptorSpec = Annotated[Union[CollectiveSpec, CyclicSpec], Field(discriminator=
 
 class ActivationSpec(Strict):
     objective: Literal["min_total_activation", "metabolic", "min_force", "min_norm"] = "min_norm"
-    weights: dict[str, float] = Field(default_factory=dict, description="per-muscle weight (default 1)")
+    weights: dict[str, NonNeg] = Field(default_factory=dict, description="per-muscle weight (default 1), >= 0")
     tlam_level: float = Field(0.0, ge=0, description="K_TLAM: 0 = no torque-less co-contraction")
-    tlam_weights: dict[str, float] = Field(default_factory=dict,
+    tlam_weights: dict[str, NonNeg] = Field(default_factory=dict,
                                            description="per muscle or group weight in W''' (smaller = favoured)")
     min_activation: float = Field(0.0, ge=0, lt=1)
     shoulder_reserve: bool = Field(False, description="allow constant reserve torques at the motor joints "
@@ -232,17 +257,20 @@ class ReflexSpec(Strict):
 
 
 class ImpedanceSpec(Strict):
-    positions_pct: list[float] = [10.0, 50.0, 90.0]
-    kp_values: list[float] | None = None
-    kd_values: list[float] | None = None
-    band_hz: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.5, 10.0]
+    positions_pct: list[Pct] = Field([10.0, 50.0, 90.0], min_length=1, max_length=1000)
+    kp_values: list[NonNeg] | None = Field(None, min_length=1, max_length=1000)
+    kd_values: list[NonNeg] | None = Field(None, min_length=1, max_length=1000)
+    band_hz: Band = [0.5, 10.0]
+
+    _band = field_validator("band_hz")(_band)
     n_freq: int = Field(200, ge=10, le=5000)
     input: Literal["acceleration", "displacement"] = "acceleration"
 
 
 class SweepSpec(Strict):
     axis: Literal["x", "y", "z", "roll", "pitch", "yaw"] = "z"
-    freqs_hz: list[float] = Field(default_factory=lambda: [1.0 + 0.5 * i for i in range(15)])
+    freqs_hz: list[Hz] = Field(default_factory=lambda: [1.0 + 0.5 * i for i in range(15)], min_length=1,
+                               max_length=10000)
     displacement_amplitude_at_1hz_m: float = Field(0.0101, gt=0, description="sets A = d (2 pi 1 Hz)^2")
     amplitude_m_s2: float | None = Field(None, gt=0, description="overrides the above")
     duration_s: float = Field(10.0, gt=1)
@@ -252,22 +280,38 @@ class SweepSpec(Strict):
     dt_s: float = Field(1e-3, gt=0, le=0.01)
     workers: int = Field(0, ge=0, description="0 = all cores")
 
+    @model_validator(mode="after")
+    def _times(self):
+        if not self.settle_s < self.duration_s:
+            raise ValueError(f"settle_s {self.settle_s} must be < duration_s {self.duration_s}")
+        if not self.gravity_ramp_s < self.duration_s:
+            raise ValueError(f"gravity_ramp_s {self.gravity_ramp_s} must be < duration_s {self.duration_s}")
+        return self
+
 
 class MultisineSpec(Strict):
-    band_hz: Annotated[list[float], Field(min_length=2, max_length=2)] = [1.0, 7.5]
-    rms_m_s2: dict[str, float] = Field(default_factory=lambda: {"z": 1.0, "y": 0.5, "x": 1.5})
+    band_hz: Band = [1.0, 7.5]
+    rms_m_s2: dict[Literal["x", "y", "z"], NonNeg] = Field(default_factory=lambda: {"z": 1.0, "y": 0.5, "x": 1.5})
     axis: Literal["x", "y", "z"] = "z"
     duration_s: float = Field(40.0, gt=2)
     settle_s: float = Field(4.0, ge=0)
     dt_s: float = Field(1e-3, gt=0, le=0.01)
     seed: int = 1
 
+    _band = field_validator("band_hz")(_band)
+
+    @model_validator(mode="after")
+    def _times(self):
+        if not self.settle_s < self.duration_s:
+            raise ValueError(f"settle_s {self.settle_s} must be < duration_s {self.duration_s}")
+        return self
+
 
 class ReferenceSpec(Strict):
     name: str
     citation: str
-    num: list[float]
-    den: list[float]
+    num: list[float] = Field(min_length=1, max_length=50)
+    den: list[float] = Field(min_length=1, max_length=50)
     kind: Literal["lever_rotation", "hand_acceleration_ratio"] = "lever_rotation"
     require_stable: bool = True
 
@@ -275,8 +319,10 @@ class ReferenceSpec(Strict):
 class CompareSpec(Strict):
     references: list[str] = ["mayo-meso", "mayo-ecto"]
     user_references: list[ReferenceSpec] = Field(default_factory=list)
-    band_hz: Annotated[list[float], Field(min_length=2, max_length=2)] = [1.0, 8.0]
+    band_hz: Band = [1.0, 8.0]
     integrator_poles_rad_s: Annotated[list[float], Field(min_length=2, max_length=2)] = [-0.05, -0.1]
+
+    _band = field_validator("band_hz")(_band)
 
 
 class PostureSpec(Strict):
@@ -315,7 +361,8 @@ class OutputSpec(Strict):
 
 
 class CaseFile(Strict):
-    name: str
+    name: str = Field(pattern=NAME_PATTERN, description="case name (results/<name>/...): letters, digits, "
+                      "'_', '.', '+', '-'; no path separators")
     description: str = ""
     model: str = Field(description="shipped model name or a path relative to the case file")
     side: Literal["left", "right"] = "left"

@@ -548,7 +548,41 @@ def build_from_case(case) -> PilotModel:
                         pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
                         extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
     apply_reflex_scale(model, c.reflex.scale, where=f"{case.path}: reflex.scale")
+    check_case_against_model(case, model)
     return model
+
+
+def check_case_against_model(case, model: PilotModel) -> None:
+    """Cross-field checks of a case on its model (one-line :class:`CaseError` naming the case file
+    and key): every muscle (or group) the case names exists, ``posture:`` only on a model with a
+    torso (intervertebral ``iv_*`` joints)."""
+    c = case.spec
+    names = [m.name for m in model.muscles]
+    groups = {m.group for m in model.muscles if m.group}
+
+    def hint():
+        return f"the model '{model.name}' has {len(names)} muscles" + (
+            f", e.g. {', '.join(names[:4])}" if names else "")
+    if c.muscle_activation:
+        unknown = sorted(set(c.muscle_activation) - set(names))
+        if unknown:
+            raise CaseError(f"{case.path}: muscle_activation: unknown muscle {unknown[0]!r} ({hint()})")
+    for key, table in (("activation.weights", c.activation.weights),
+                       ("activation.tlam_weights", c.activation.tlam_weights)):
+        unknown = sorted(set(table) - set(names) - groups)
+        if unknown:
+            raise CaseError(f"{case.path}: {key}: unknown muscle or group {unknown[0]!r} ({hint()}; groups: "
+                            f"{', '.join(sorted(groups)) or 'none'})")
+    if len(model.grips) > 1 and c.inceptor is not None:
+        held = {getattr(sp, "hand", None) for sp in [c.inceptor, *c.extra_inceptors]}
+        free = sorted(set(model.grips) - held)
+        if free:
+            raise CaseError(f"{case.path}: extra_inceptors: the model '{c.model}' has the hands "
+                            f"{', '.join(sorted(model.grips))}; hand '{free[0]}' holds no inceptor (give it "
+                            f"one under extra_inceptors with hand: {free[0]})")
+    if c.posture is not None and not any(j.name.startswith("iv_") for j in getattr(model, "joints", [])):
+        raise CaseError(f"{case.path}: posture: the model '{c.model}' has no torso (no intervertebral iv_* "
+                        f"joints); postural control needs a torso/spine model, or remove 'posture:'")
 
 
 def apply_reflex_scale(model: PilotModel, scale: dict, where: str = "reflex.scale") -> None:

@@ -121,8 +121,15 @@ class BushingJoint(_JointBase):
     rotations about the model axes at the joint centre."""
 
     type: Literal["bushing"]
-    stiffness: Vec6 = Field(description="[N/m]*3 + [N m/rad]*3")
-    damping: Vec6 = Field(description="[N s/m]*3 + [N m s/rad]*3")
+    stiffness: Vec6 = Field(description="[N/m]*3 + [N m/rad]*3, each >= 0")
+    damping: Vec6 = Field(description="[N s/m]*3 + [N m s/rad]*3, each >= 0")
+
+    @field_validator("stiffness", "damping")
+    @classmethod
+    def _nonneg(cls, v):
+        if min(v) < 0:
+            raise ValueError("expected 6 values >= 0")
+        return v
     contact: Literal["backrest", "belt"] | None = Field(
         None, description="optional seat contact: the element is built only when the case enables this "
         "contact (case key 'seat: {backrest: true, belt: true}'); untagged elements are always built")

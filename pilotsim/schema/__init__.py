@@ -20,38 +20,144 @@ from pilotsim.errors import CaseError
 class Strict(BaseModel):
     """Base of every schema model: unknown keys rejected, frozen after validation."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=False)
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=False, allow_inf_nan=False)
+
+
+#: largest case/model/grid file read [bytes] (the largest shipped model is ~40 kB)
+MAX_FILE_BYTES = 1_000_000
+#: deepest nesting of mappings/lists accepted in an input file (shipped files: <= 6)
+MAX_DEPTH = 64
+
+
+class InputError(ValueError):
+    """A structural problem of an input text (alias, duplicate key, too deep); ``read_raw`` and
+    ``apply_overrides`` turn it into the caller's one-line error."""
+
+
+def _strict_loader(base):
+    """A loader class on ``base`` that rejects YAML aliases (so an alias bomb is never
+    expanded) and duplicate mapping keys (instead of silently keeping the last one)."""
+
+    class _Strict(base):
+        def construct_object(self, node, deep=False):
+            if node in self.constructed_objects:   # a node met a second time: an alias (*name)
+                raise InputError(f"line {node.start_mark.line + 1}: the value anchored there (&name) is used "
+                                 f"again by an alias (*name); aliases and merge keys (<<) are not "
+                                 f"supported, write the values out")
+            return super().construct_object(node, deep=deep)
+
+        def construct_mapping(self, node, deep=False):
+            if isinstance(node, yaml.MappingNode):
+                self.flatten_mapping(node)
+                seen = {}
+                for key_node, _ in node.value:
+                    if not isinstance(key_node, yaml.ScalarNode):
+                        continue   # a complex key: no duplicate check (pydantic rejects it anyway)
+                    k = key_node.value
+                    if k in seen:
+                        raise InputError(f"line {key_node.start_mark.line + 1}: duplicate key "
+                                         f"{_short_repr(k)} (first at line {seen[k]})")
+                    seen[k] = key_node.start_mark.line + 1
+            return super().construct_mapping(node, deep=deep)
+
+    return _Strict
+
+
+_PyLoader = _strict_loader(yaml.SafeLoader)
+_CLoader = _strict_loader(yaml.CSafeLoader) if getattr(yaml, "__with_libyaml__", False) else None
+
+
+def _short_repr(value, width: int = 60) -> str:
+    """``repr`` of ``value`` cut to ``width`` characters without formatting the whole of a big
+    value (reprlib limits every level), always one line."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxstring = r.maxother = width
+    r.maxlist = r.maxtuple = r.maxdict = r.maxset = 6
+    r.maxlevel = 3
+    text = " ".join(r.repr(value).split())
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def data_depth(data) -> int:
+    """Nesting depth of dicts/lists in ``data`` (iterative: no recursion limit)."""
+    best, stack = 0, [(data, 1)]
+    while stack:
+        node, d = stack.pop()
+        if isinstance(node, dict):
+            children = node.values()
+        elif isinstance(node, (list, tuple)):
+            children = node
+        else:
+            continue
+        best = max(best, d)
+        if best > MAX_DEPTH:
+            return best
+        stack += [(c, d + 1) for c in children]
+    return best
 
 
 def yaml_load(text: str):
-    """``yaml.safe_load`` with libyaml's parser when PyYAML has it (the same SafeLoader
+    """YAML text -> data with the strict loader (aliases and duplicate keys rejected, with
+    :class:`InputError`), using libyaml's parser when PyYAML has it (the same SafeLoader
     constructors and resolvers; ~10x faster: the model files are read at every full-pilot
     iteration). A text libyaml rejects is re-read by the pure-Python loader, so that errors carry
-    its messages."""
-    if getattr(yaml, "__with_libyaml__", False):
+    its messages (except for too deep nesting, which libyaml reports itself)."""
+    if _CLoader is not None:
         try:
-            return yaml.load(text, Loader=yaml.CSafeLoader)  # noqa: S506 - the safe loader
-        except yaml.YAMLError:
-            pass
-    return yaml.safe_load(text)
+            return yaml.load(text, Loader=_CLoader)  # noqa: S506 - a safe loader
+        except yaml.YAMLError as exc:
+            if "nesting depth" in str(exc):
+                raise InputError(f"nested deeper than {MAX_DEPTH} levels") from None
+    try:
+        return yaml.load(text, Loader=_PyLoader)  # noqa: S506 - a safe loader
+    except RecursionError:
+        raise InputError(f"nested deeper than {MAX_DEPTH} levels") from None
 
 
 def read_raw(path: Path, error=CaseError) -> dict[str, Any]:
-    """Read a YAML or TOML file into a plain dict (one-line error when unreadable)."""
+    """Read a YAML or TOML file into a plain dict; every problem is ONE line of ``error``: not a
+    file, unreadable (OS error), larger than :data:`MAX_FILE_BYTES`, not UTF-8, not valid
+    YAML/TOML, aliases, duplicate keys, deeper than :data:`MAX_DEPTH`, not a mapping."""
     path = Path(path)
-    if not path.is_file():
-        raise error(f"{path}: file not found")
-    text = path.read_text(encoding="utf-8")
+    kind = "TOML" if path.suffix == ".toml" else "YAML"
     try:
-        data = tomllib.loads(text) if path.suffix == ".toml" else yaml_load(text)
+        if not path.is_file():
+            raise error(f"{path}: file not found" + (" (it is a folder)" if path.is_dir() else ""))
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise error(f"{path}: file of {size} bytes; expected at most {MAX_FILE_BYTES} bytes "
+                        f"(pilotsim.schema.MAX_FILE_BYTES)")
+        with open(path, "rb") as fh:
+            blob = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise error(f"{path}: cannot read the file ({exc.strerror or type(exc).__name__})") from None
+    if len(blob) > MAX_FILE_BYTES:
+        raise error(f"{path}: larger than {MAX_FILE_BYTES} bytes (pilotsim.schema.MAX_FILE_BYTES)")
+    try:
+        text = blob.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start}: 0x{blob[exc.start]:02x}); "
+                    f"expected a UTF-8 {kind} file") from None
+    if "\x00" in text:
+        raise error(f"{path}: contains NUL bytes (a binary file?); expected a UTF-8 {kind} file")
+    try:
+        data = tomllib.loads(text) if kind == "TOML" else yaml_load(text)
+    except InputError as exc:
+        raise error(f"{path}: not accepted {kind}: {exc}") from None
+    except RecursionError:
+        raise error(f"{path}: not accepted {kind}: nested deeper than {MAX_DEPTH} levels") from None
     except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
         first = str(exc).strip().splitlines()
-        raise error(f"{path}: not valid {'TOML' if path.suffix == '.toml' else 'YAML'}: "
-                    f"{' '.join(s.strip() for s in first[:3])}") from None
+        msg = " ".join(s.strip() for s in first[:3])
+        raise error(f"{path}: not valid {kind}: {msg[:200]}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise error(f"{path}: expected a mapping of keys at the top level, got {type(data).__name__}")
+    if data_depth(data) > MAX_DEPTH:
+        raise error(f"{path}: not accepted {kind}: nested deeper than {MAX_DEPTH} levels")
     return data
 
 
@@ -154,11 +260,10 @@ def format_validation_error(exc: ValidationError, source: str, model_cls: type[B
         return msg
     if typ == "missing":
         return f"{source}: missing required key '{key}'"
-    got = err.get("input")
-    got_s = repr(got)
-    if len(got_s) > 60:
-        got_s = got_s[:57] + "..."
-    text = err["msg"].replace("Value error, ", "")
+    got_s = _short_repr(err.get("input"))
+    text = " ".join(err["msg"].replace("Value error, ", "").split())
+    if len(text) > 300:
+        text = text[:297] + "..."
     return f"{source}: {key}: {text} (got {got_s})"
 
 
@@ -167,6 +272,8 @@ def validate(model_cls: type[BaseModel], data: dict, source: str, error=CaseErro
         return model_cls.model_validate(data)
     except ValidationError as exc:
         raise error(format_validation_error(exc, source, model_cls)) from None
+    except RecursionError:
+        raise error(f"{source}: nested deeper than the schema allows") from None
 
 
 def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...], source: str = "--set",
@@ -176,17 +283,25 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...], source: 
         if "=" not in item:
             raise error(f"{source} {item!r}: expected KEY.PATH=VALUE")
         key, value = item.split("=", 1)
+        if len(item) > 10_000:
+            raise error(f"{source} {key.strip()[:60]}: value of {len(value)} characters; expected at most 10000")
         try:
-            val = yaml.safe_load(value)
+            val = yaml_load(value)
+        except InputError as exc:
+            raise error(f"{source} {key.strip()}: {exc}") from None
         except yaml.YAMLError:
             val = value
+        if data_depth(val) > MAX_DEPTH:
+            raise error(f"{source} {key.strip()}: nested deeper than {MAX_DEPTH} levels")
         parts = key.strip().split(".")
+        if not all(parts):
+            raise error(f"{source} {item[:60]!r}: expected KEY.PATH=VALUE with non-empty key parts")
         node = data
         for p in parts[:-1]:
             if p not in node or node[p] is None:
                 node[p] = {}
             if not isinstance(node[p], dict):
-                raise error(f"{source} {key}: '{p}' is not a section (got {node[p]!r})")
+                raise error(f"{source} {key}: '{p}' is not a section (got {_short_repr(node[p])})")
             node = node[p]
         node[parts[-1]] = val
     return data

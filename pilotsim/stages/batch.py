@@ -66,7 +66,9 @@ class GridFile(Strict):
     """A batch: one base case expanded by parameter lists and/or a pilot population."""
 
     base: str = Field(description="case name or path (relative to the grid file)")
-    name: str | None = Field(None, description="prefix of the case names (default: base case stem)")
+    name: str | None = Field(None, pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,63}$",
+                             description="prefix of the case names (default: base case stem): letters, "
+                             "digits, '_', '.', '+', '-'; no path separators")
     description: str = ""
     set: list[str] = Field(default_factory=list, description="fixed key.path=value overrides")
     grid: dict[str, list[Any]] = Field(default_factory=dict, description="Cartesian product")
@@ -268,7 +270,12 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
     path = Path(path).resolve()
     g = load_grid(path)
     base = _base_path(g.base, path.parent)
+    if base == path:
+        raise CaseError(f"{path}: base: {g.base!r} is this grid file itself; expected a case file")
     base_raw = read_raw(base)
+    if "base" in base_raw and "model" not in base_raw:
+        raise CaseError(f"{path}: base: {g.base!r} ({base}) is a grid file; expected a case file "
+                        f"(grids do not include grids)")
     for sect in ("grid", "zip"):
         for key in getattr(g, sect):
             _check_key(key, base_raw, f"{path}: {sect}")

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pilotsim.backend.exudyn_backend import Excitation, ExudynSystem
-from pilotsim.errors import SolveError
+from pilotsim.errors import CaseError, SolveError
 from pilotsim.numerics import (  # noqa: F401 - re-exported: the static solver's old home
     lsq_multipliers, null_basis, projected_residual, single_thread_blas, static_solve)
 
@@ -483,7 +483,8 @@ def _two_arm_point(case, left_case, right_case, *, max_iter, tol_m, progress, at
     lc, rc = case_with(lc, pilot=tc.spec.pilot), case_with(rc, pilot=tc.spec.pilot)
     model = build_from_case(tc)
     if len(model.inceptors) != 2:
-        raise SolveError(f"{tc.path}: the two-arm point needs two inceptors (inceptor + one extra_inceptors)")
+        raise CaseError(f"{tc.path}: extra_inceptors: the two-arm point needs two inceptors (inceptor + one "
+                        f"extra_inceptors, got {len(model.inceptors)}); give the second hand its inceptor")
     r = tc.spec.reflex
     kp, kd = (r.kp, r.kd) if r.enabled else (0.0, 0.0)
     arms = [("l_", attach_points[0], lc, model.inceptors[0].name),
