@@ -39,6 +39,33 @@ class PilotsimGroup(click.Group):
         except KeyboardInterrupt:
             click.echo("Interrupted: no result file was written for the unfinished stage.", err=True)
             ctx.exit(130)
+        except click.UsageError as exc:   # bad option value / missing argument: one line too
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                raise
+            where = exc.ctx.command_path if exc.ctx is not None else "pilotsim"
+            click.echo(f"Error: {where}: {' '.join(exc.format_message().split())} (see {where} --help)",
+                       err=True)
+            ctx.exit(exc.exit_code)
+        except OSError as exc:             # permission denied, not a directory, disk full, ...
+            click.echo(f"Error: {os_error_line(exc)}", err=True)
+            ctx.exit(OS_ERROR_EXIT_CODE)
+        except MemoryError:
+            click.echo("Error: out of memory (a very large grid or range?); nothing was written", err=True)
+            ctx.exit(OS_ERROR_EXIT_CODE)
+
+
+#: exit code of an error of the operating system (permissions, disk full, not a directory ...)
+OS_ERROR_EXIT_CODE = 4
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an OSError: the file(s), the system's reason, the errno name."""
+    import errno
+
+    where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f)
+    why = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+    code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
+    return f"{where + ': ' if where else ''}{why}{f' ({code})' if code else ''}; the unfinished stage wrote no result"
 
 
 @click.group(cls=PilotsimGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -59,7 +86,11 @@ def _register() -> None:
             main.add_command(cmd)
 
 
-_register()
+try:
+    _register()
+except KeyboardInterrupt:  # Ctrl-C while the sub-commands are imported: nothing has run yet
+    print("Interrupted: nothing was run.", file=sys.stderr)
+    sys.exit(130)
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -1,6 +1,7 @@
 """Shared CLI options and helpers."""
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -9,18 +10,90 @@ import click
 from pilotsim.errors import CaseError
 
 
-def parse_list(text: str | None, what: str) -> list[float] | None:
-    """'10,50,90' or '1:8:0.5' (start:stop:step, inclusive) -> floats."""
+#: most values a list or START:STOP:STEP range option may expand to
+MAX_RANGE_VALUES = 10_000
+
+
+def parse_range(text: str | None, option: str, *, lo: float = -math.inf, hi: float = math.inf,
+                lo_open: bool = False, unit: str = "", max_values: int = MAX_RANGE_VALUES) -> list[float] | None:
+    """THE parser of list/range options: ``'10,50,90'`` or ``'1:8:0.5'`` (START:STOP:STEP, STOP
+    included when on the grid) -> floats, each finite and in [lo, hi] (``lo_open``: > lo).
+    A range needs STEP > 0 and START <= STOP (a reversed range is an error, never silently
+    empty); at most ``max_values`` values. Errors: one :class:`CaseError` line naming ``option``."""
     if text is None:
         return None
+    shown = text if len(text) <= 60 else text[:57] + "..."
+    u = f" {unit}" if unit else ""
+
+    def fail(why):
+        raise CaseError(f"{option} {shown!r}: {why}")
     try:
         if ":" in text:
-            a, b, st = (float(x) for x in text.split(":"))
-            n = int(round((b - a) / st)) + 1
-            return [a + i * st for i in range(n)]
-        return [float(x) for x in text.split(",") if x.strip()]
+            parts = [float(x) for x in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+        else:
+            items = text.split(",")
+            values = [float(x) for x in items if x.strip()]
     except ValueError:
-        raise CaseError(f"{what}: expected a list like 10,50,90 or start:stop:step, got {text!r}") from None
+        fail("expected a list like 10,50,90 or START:STOP:STEP of numbers")
+    if ":" not in text and text.strip() and any(not x.strip() for x in items):
+        fail("empty item; expected a list like 10,50,90 or START:STOP:STEP")
+    if ":" in text:
+        a, b, st = parts
+        if not all(math.isfinite(x) for x in parts):
+            fail("expected finite START:STOP:STEP")
+        if st <= 0:
+            fail(f"expected STEP > 0, got {st:g}")
+        if b < a:
+            fail(f"reversed range (STOP {b:g} < START {a:g}); expected START <= STOP")
+        n = math.floor((b - a) / st + 1e-9) + 1
+        if n > max_values:
+            fail(f"{n} values; expected at most {max_values} (use a larger STEP)")
+        values = [a + i * st for i in range(n)]
+    if not values:
+        fail("empty; expected at least one value")
+    if len(values) > max_values:
+        fail(f"{len(values)} values; expected at most {max_values}")
+    for v in values:
+        if not math.isfinite(v):
+            fail(f"value {v}: expected finite numbers")
+        if v < lo or (lo_open and v == lo) or v > hi:
+            rng = (f"> {lo:g}" if lo_open else f">= {lo:g}") if math.isfinite(lo) else ""
+            if math.isfinite(hi):
+                rng = f"in [{lo:g}, {hi:g}]" if not lo_open else f"in ({lo:g}, {hi:g}]"
+            fail(f"value {v:g}: expected values {rng}{u}")
+    return values
+
+
+def parse_list(text: str | None, what: str, **limits) -> list[float] | None:
+    """'10,50,90' or '1:8:0.5' (start:stop:step, inclusive) -> floats (:func:`parse_range`)."""
+    return parse_range(text, what, **limits)
+
+
+class FiniteFloat(click.ParamType):
+    """A click float option that is finite and in [lo, hi] (``lo_open``: > lo)."""
+
+    name = "number"
+
+    def __init__(self, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False):
+        self.lo, self.hi, self.lo_open = lo, hi, lo_open
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            v = value
+        else:
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{value!r}: expected a finite number", param, ctx)
+        if v < self.lo or (self.lo_open and v == self.lo) or v > self.hi:
+            lo = (f"> {self.lo:g}" if self.lo_open else f">= {self.lo:g}") if math.isfinite(self.lo) else ""
+            hi = f"<= {self.hi:g}" if math.isfinite(self.hi) else ""
+            self.fail(f"{v:g}: expected a number {' and '.join(x for x in (lo, hi) if x)}", param, ctx)
+        return v
 
 
 def result_path(case, out: str | None) -> Path:

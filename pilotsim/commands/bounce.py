@@ -13,6 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from pilotsim.commands._common import FiniteFloat
 from pilotsim.errors import CaseError
 
 #: case pilots with more states are reduced by default (balanced truncation)
@@ -70,11 +71,11 @@ def _pilot(name: str, lever_length_m: float, case, overrides=(), position_pct=No
               help="gearing(s) G [rad/rad], comma-separated, e.g. 0.5,1.0")
 @click.option("--pilot", default="mayo-meso", show_default=True,
               help="pilot model: mayo-meso, mayo-ecto (or another registry name), or case")
-@click.option("--lever-length", type=float, default=0.35, show_default=True,
+@click.option("--lever-length", type=FiniteFloat(lo=0, lo_open=True), default=0.35, show_default=True,
               help="collective lever length L [m]")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="--pilot case: override a case key, e.g. --set inceptor.position_pct=10")
-@click.option("--position", "position_pct", type=float, default=None,
+@click.option("--position", "position_pct", type=FiniteFloat(lo=0, hi=100), default=None,
               help="--pilot case: lever position [% of travel] (default: the case's)")
 @click.option("--intrinsic", is_flag=True, help="--pilot case: reflex gains kp = kd = 0")
 @click.option("--vehicle", default="bo105", show_default=True,
@@ -82,8 +83,8 @@ def _pilot(name: str, lever_length_m: float, case, overrides=(), position_pct=No
 @click.option("--inflow", type=click.Choice(["quasi-steady", "dynamic"]), default="quasi-steady",
               show_default=True, help="uniform inflow model")
 @click.option("--no-coning", is_flag=True, help="heave only (no rotor coning)")
-@click.option("--servo-tau", type=float, default=None, help="collective servo time constant [s]")
-@click.option("--g-max", type=float, default=10.0, show_default=True,
+@click.option("--servo-tau", type=FiniteFloat(lo=0), default=None, help="collective servo time constant [s]")
+@click.option("--g-max", type=FiniteFloat(lo=0, lo_open=True), default=10.0, show_default=True,
               help="upper end of the gearing search [rad/rad]")
 @click.option("--reduce/--no-reduce", "reduce_", default=None,
               help="balanced truncation of the pilot model before the loop analysis (default: on for case "

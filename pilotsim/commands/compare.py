@@ -185,7 +185,9 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
         try:
             lo, hi = (float(x) for x in band.split(":"))
         except ValueError:
-            raise DataError(f"--band: expected FROM:TO, got {band!r}") from None
+            raise DataError(f"--band: expected FROM:TO, got {band[:60]!r}") from None
+        if not 0 <= lo < hi < float("inf"):
+            raise DataError(f"--band {band!r}: expected 0 <= FROM < TO, finite")
     alpha = tuple(spec.compare.integrator_poles_rad_s) if spec is not None else (-0.05, -0.1)
     names = list(refs) if refs else (list(spec.compare.references) if spec is not None else list(DEFAULT_REFS))
     loaded = [load_reference(r) for r in names]

@@ -12,7 +12,7 @@ def parse_band(ctx, param, value):
         lo, hi = (float(v) for v in value.split(":"))
     except ValueError:
         raise click.BadParameter(f"expected F_LO:F_HI in Hz (e.g. 1:7.5), got {value!r}") from None
-    if not 0 <= lo < hi:
+    if not 0 <= lo < hi < float("inf"):
         raise click.BadParameter(f"expected 0 <= F_LO < F_HI, got {value!r}")
     return lo, hi
 
@@ -46,7 +46,7 @@ def _write_result(out, ident) -> None:
 @click.option("--group", default=None, help="HDF5 group holding the datasets (default: root)")
 @click.option("--band", default="1:7.5", show_default=True, callback=parse_band,
               help="frequency band F_LO:F_HI [Hz] of the estimate and the fit")
-@click.option("--nperseg", type=int, default=None, help="Welch segment length [samples] (default N/8)")
+@click.option("--nperseg", type=click.IntRange(min=2), default=None, help="Welch segment length [samples] (default N/8)")
 @click.option("--basis", type=click.Choice(sorted(BASIS_POWER)), default="acceleration", show_default=True,
               help="fit the response per seat acceleration, velocity or displacement")
 @click.option("--out", type=click.Path(dir_okay=False), default=None,

@@ -1,7 +1,7 @@
 """pilotsim impedance CASE: equivalent impedance and linear BDFT at the inceptor."""
 import click
 
-from pilotsim.commands._common import command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import FiniteFloat, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("impedance")
@@ -10,7 +10,7 @@ from pilotsim.commands._common import command_line, out_option, parse_list, resu
 @click.option("--kp", default=None, help="reflex position gains, e.g. 0,0.8,2")
 @click.option("--kd", default=None, help="reflex velocity gains, e.g. 0.003,0.08")
 @click.option("--tlam", default=None, help="TLAM levels, e.g. 0,0.2")
-@click.option("--delay", "delay_s", type=float, default=None,
+@click.option("--delay", "delay_s", type=FiniteFloat(lo=0), default=None,
               help="reflex delay [s] (same as --set reflex.delay_s=...); the default is the case's")
 @click.option("--intrinsic/--no-intrinsic", default=True, help="add the no-reflex (Kp = Kd = 0) rows")
 @click.option("--bode", default=None, help="write a Bode plot of the linear BDFT (PNG/SVG)")
@@ -29,8 +29,8 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
     if delay_s is not None:
         overrides = list(overrides or ()) + [f"reflex.delay_s={delay_s!r}"]
     c = load_case(case, overrides)
-    positions = parse_list(position, "--position")
-    kps, kds, tls = parse_list(kp, "--kp"), parse_list(kd, "--kd"), parse_list(tlam, "--tlam")
+    positions = parse_list(position, "--position", lo=0, hi=100, unit="%")
+    kps, kds, tls = parse_list(kp, "--kp", lo=0), parse_list(kd, "--kd", lo=0), parse_list(tlam, "--tlam", lo=0)
     r = c.spec.reflex
     kps = kps or (c.spec.impedance.kp_values or [r.kp if r.enabled else 0.0])
     kds = kds or (c.spec.impedance.kd_values or [r.kd if r.enabled else 0.0])

@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import MAX_RANGE_VALUES, FiniteFloat, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("inverse")
@@ -10,7 +10,7 @@ from pilotsim.commands._common import command_line, out_option, parse_list, resu
 @click.option("--position", default=None, help="static lever positions in %% of travel, e.g. 10,50,90")
 @click.option("--path", "path_spec", default=None,
               help="collective path FROM:TO:DURATION_S (%%, %%, s): from -> to -> back, sampled at --rate")
-@click.option("--rate", default=100.0, show_default=True, help="path sample rate [Hz]")
+@click.option("--rate", type=FiniteFloat(lo=0, lo_open=True), default=100.0, show_default=True, help="path sample rate [Hz]")
 @set_option
 @out_option
 def command(case, position, path_spec, rate, overrides, out):
@@ -31,12 +31,18 @@ def command(case, position, path_spec, rate, overrides, out):
         try:
             a, b, T = (float(x) for x in path_spec.split(":"))
         except ValueError:
-            raise CaseError(f"--path: expected FROM:TO:DURATION_S, got {path_spec!r}") from None
+            raise CaseError(f"--path: expected FROM:TO:DURATION_S, got {path_spec[:60]!r}") from None
+        if not all(np.isfinite([a, b, T])) or not (0 <= a <= 100 and 0 <= b <= 100) or T <= 0:
+            raise CaseError(f"--path {path_spec!r}: expected FROM and TO in [0, 100] % and DURATION_S > 0, "
+                            f"all finite")
+        if T * rate + 1 > MAX_RANGE_VALUES:
+            raise CaseError(f"--path {path_spec!r} at --rate {rate:g}: {int(T * rate) + 1} samples; expected at "
+                            f"most {MAX_RANGE_VALUES}")
         t = np.arange(0.0, T + 0.5 / rate, 1.0 / rate)
         pct = a + (b - a) * 0.5 * (1 - np.cos(2 * np.pi * t / T))  # smooth there and back
         ang = np.array([lever_path_angles(model, p) for p in pct])
     else:
-        pct = np.array(parse_list(position, "--position") or c.spec.impedance.positions_pct)
+        pct = np.array(parse_list(position, "--position", lo=0, hi=100, unit="%") or c.spec.impedance.positions_pct)
         ang = np.array([lever_path_angles(model, p) for p in pct])
         t = None
     with Progress(transient=True) as prog:

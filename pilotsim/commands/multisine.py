@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import click
 
+from pilotsim.commands._common import FiniteFloat
 from pilotsim.commands.sweep import default_out, load, operating_point_for, print_table
 
 
@@ -15,10 +16,10 @@ from pilotsim.commands.sweep import default_out, load, operating_point_for, prin
 @click.argument("case")
 @click.option("--axis", type=click.Choice(["x", "y", "z"]), default=None,
               help="seat axis (default: case multisine.axis)")
-@click.option("--rms", type=float, default=None, help="RMS seat acceleration [m/s^2] (default: the case's "
+@click.option("--rms", type=FiniteFloat(lo=0, lo_open=True), default=None, help="RMS seat acceleration [m/s^2] (default: the case's "
               "multisine.rms_m_s2 of the axis)")
-@click.option("--duration", type=float, default=None, help="run length [s] (default: case multisine.duration_s)")
-@click.option("--position", type=float, default=None, help="collective position [%] (default: the case's)")
+@click.option("--duration", type=FiniteFloat(lo=0, lo_open=True), default=None, help="run length [s] (default: case multisine.duration_s)")
+@click.option("--position", type=FiniteFloat(lo=0, hi=100), default=None, help="collective position [%] (default: the case's)")
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               help="result file (default results/<case name>/results.h5)")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="override a case key")

@@ -6,6 +6,8 @@ from pathlib import Path
 import click
 import numpy as np
 
+from pilotsim.commands._common import FiniteFloat
+
 
 def _emg_channels(rec) -> list[str]:
     """Labelled EMG channels: label mentions EMG and the first part is not a generic sensor name."""
@@ -23,7 +25,7 @@ def _emg_channels(rec) -> list[str]:
               "labelled EMG channel)")
 @click.option("--band", type=(float, float), default=(20.0, 450.0), show_default=True,
               help="band-pass edges [Hz] (pilotsim.stages.emg: De Luca 2010 high-pass, SENIAM band)")
-@click.option("--envelope-hz", type=float, default=6.0, show_default=True, help="linear-envelope low-pass [Hz]")
+@click.option("--envelope-hz", type=FiniteFloat(lo=0, lo_open=True), default=6.0, show_default=True, help="linear-envelope low-pass [Hz]")
 @click.option("--plot", "plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="figure of the normalised EMG envelopes (PNG/SVG/PDF by suffix)")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,

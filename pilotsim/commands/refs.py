@@ -4,19 +4,20 @@ from __future__ import annotations
 import click
 import numpy as np
 
+from pilotsim.commands._common import FiniteFloat
 from pilotsim.references import list_references, load_reference, reference_metadata, to_lever_rotation
 
 
 @click.command("refs")
 @click.argument("name", required=False)
-@click.option("--lever-length", type=float, default=None,
+@click.option("--lever-length", type=FiniteFloat(lo=0, lo_open=True), default=None,
               help="lever length L [m] for the lever-rotation response (hand-acceleration models)")
 @click.option("--alpha", type=(float, float), default=None,
               help="the two stable poles replacing the integrators [rad/s] (default: the reference's "
                    "params.alpha_rad_s, else -0.05 -0.1)")
 @click.option("--input", "input_", type=click.Choice(["acceleration", "displacement"]),
               default="acceleration", show_default=True, help="seat input quantity")
-@click.option("--freq", "freqs", type=float, multiple=True, default=(1.0, 3.0, 6.0), show_default=True,
+@click.option("--freq", "freqs", type=FiniteFloat(lo=0, lo_open=True), multiple=True, default=(1.0, 3.0, 6.0), show_default=True,
               help="frequency [Hz] to print (repeatable)")
 def command(name, lever_length, alpha, input_, freqs):
     """List the published pilot models, or show NAME (a registry name or a YAML file)."""

@@ -203,7 +203,7 @@ def write_markdown(result, out_dir: Path, *, case, figures: dict, wall_s: float)
 @click.argument("case")
 @click.option("--out", "out_dir", default=None, help="report folder (default results/<case>/report)")
 @click.option("--quick", is_flag=True, help="short path, 3 sweep frequencies of 6 s runs (a smoke run)")
-@click.option("--workers", type=int, default=None, help="sweep worker processes (default: case sweep.workers)")
+@click.option("--workers", type=click.IntRange(min=0), default=None, help="sweep worker processes (default: case sweep.workers)")
 @set_option
 @click.pass_context
 def command(ctx, case, out_dir, quick, workers, overrides):

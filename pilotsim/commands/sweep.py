@@ -11,28 +11,15 @@ from pathlib import Path
 import click
 import numpy as np
 
+from pilotsim.commands._common import FiniteFloat
 from pilotsim.errors import CaseError
 
 
 def parse_freqs(ctx, param, value):
     """``'1:8:0.5'`` (start:stop:step, stop included) or ``'1,2,4'`` -> list of Hz."""
-    if value is None:
-        return None
-    try:
-        if ":" in value:
-            parts = [float(v) for v in value.split(":")]
-            if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0]:
-                raise ValueError
-            n = int(np.floor((parts[1] - parts[0]) / parts[2] + 1e-9)) + 1
-            freqs = [parts[0] + i * parts[2] for i in range(n)]
-        else:
-            freqs = [float(v) for v in value.split(",") if v.strip()]
-    except ValueError:
-        raise click.BadParameter(f"expected START:STOP:STEP or F1,F2,... in Hz (e.g. 1:8:0.5), got {value!r}") \
-            from None
-    if not freqs or any(not np.isfinite(f) or f <= 0 for f in freqs):
-        raise click.BadParameter(f"expected positive frequencies in Hz, got {value!r}")
-    return freqs
+    from pilotsim.commands._common import parse_range
+
+    return parse_range(value, "--freqs", lo=0.0, lo_open=True, unit="Hz")
 
 
 def operating_point_for(case, position_pct):
@@ -77,10 +64,10 @@ def print_table(freqs, H, settled, names, title):
 @click.option("--axis", default=None, help="seat axis x|y|z, or several comma-separated (default: case sweep.axis)")
 @click.option("--freqs", default=None, callback=parse_freqs,
               help="frequencies START:STOP:STEP or F1,F2,... [Hz] (default: case sweep.freqs_hz)")
-@click.option("--amplitude", type=float, default=None,
+@click.option("--amplitude", type=FiniteFloat(lo=0, lo_open=True), default=None,
               help="seat acceleration amplitude [m/s^2] (default: case sweep, 0.0101 m at 1 Hz -> 0.399)")
-@click.option("--position", type=float, default=None, help="collective position [%] (default: the case's)")
-@click.option("--workers", type=int, default=None, help="worker processes (0 = all cores, 1 = serial; "
+@click.option("--position", type=FiniteFloat(lo=0, hi=100), default=None, help="collective position [%] (default: the case's)")
+@click.option("--workers", type=click.IntRange(min=0), default=None, help="worker processes (0 = all cores, 1 = serial; "
               "default: case sweep.workers)")
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               help="result file (default results/<case name>/results.h5)")

@@ -49,6 +49,8 @@ CASE_STAGE = "batch_case"
 SUMMARY_STAGE = "batch"
 SUMMARY_BDFT_STAGE = "batch_bdft"
 RUN_LOG = "runs.log"
+#: most cases one grid file may expand to (a 40^5 grid is refused before it is built)
+MAX_BATCH_CASES = 100_000
 POPULATION_KEYS = ("pilot.sex", "pilot.stature_m", "pilot.body_mass_kg", "pilot.age_yr")
 
 
@@ -287,6 +289,11 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
     if len(set(lengths.values())) > 1:
         raise CaseError(f"{path}: zip: lists must have equal lengths, got "
                         + ", ".join(f"{k}: {n}" for k, n in lengths.items()))
+    n_cases = math.prod(len(v) for v in g.grid.values()) * (next(iter(lengths.values())) if lengths else 1) \
+        * (g.population.n if g.population is not None else 1)
+    if n_cases > MAX_BATCH_CASES:
+        raise CaseError(f"{path}: grid: {n_cases} cases (product of the grid lists x zip rows x population); "
+                        f"expected at most {MAX_BATCH_CASES} (pilotsim.stages.batch.MAX_BATCH_CASES)")
     grid_keys = list(g.grid)
     grid_rows = list(itertools.product(*(g.grid[k] for k in grid_keys))) if grid_keys else [()]
     zip_keys = list(g.zip)
