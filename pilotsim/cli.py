@@ -64,6 +64,8 @@ def os_error_line(exc: OSError) -> str:
 
     where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f)
     why = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+    if isinstance(exc, (FileExistsError, NotADirectoryError)) and exc.filename:
+        why += " (a path component is a file where a folder is expected)"
     code = errno.errorcode.get(exc.errno, "") if exc.errno else ""
     return f"{where + ': ' if where else ''}{why}{f' ({code})' if code else ''}; the unfinished stage wrote no result"
 

@@ -37,7 +37,14 @@ def load_case(name_or_path, overrides=()) -> Case:
         raise CaseError(f"{name_or_path}: case file not found (looked in the current folder and "
                         f"{', '.join(str(d) for d in paths.shipped_dirs('cases'))})")
     raw = read_raw(path)
-    raw = apply_overrides(copy.deepcopy(raw), list(overrides))
-    spec = validate(CaseFile, raw, str(path))
+    raw_set = apply_overrides(copy.deepcopy(raw), list(overrides))
+    try:
+        spec = validate(CaseFile, raw_set, str(path))
+    except CaseError:
+        if not overrides:
+            raise
+        validate(CaseFile, raw, str(path))   # the file alone is invalid: its own error
+        keys = ", ".join(str(o).split("=", 1)[0] for o in overrides)
+        spec = validate(CaseFile, raw_set, f"{path} with --set {keys}")  # raises: the --set's fault
     text = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
     return Case(spec=spec, path=path, resolved_text=text)

@@ -102,6 +102,24 @@ def result_path(case, out: str | None) -> Path:
     return Path(case.spec.output.dir) / case.name / "results.h5"
 
 
+def check_output(path: Path, where: str = "--out") -> Path:
+    """Refuse early (before any computation) an output file whose folder cannot be made or written:
+    a path component that is a file, or a folder without write permission. Creates nothing."""
+    import os
+
+    path = Path(path)
+    if path.is_dir():
+        raise CaseError(f"{where} {path}: is a folder; expected a result file path")
+    anc = path.parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise CaseError(f"{where} {path}: '{anc}' is a file, expected a folder (output.dir or --out)")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise CaseError(f"{where} {path}: folder '{anc}' is not writable (permission denied)")
+    return path
+
+
 def command_line() -> list[str]:
     return list(sys.argv)
 

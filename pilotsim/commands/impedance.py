@@ -1,7 +1,7 @@
 """pilotsim impedance CASE: equivalent impedance and linear BDFT at the inceptor."""
 import click
 
-from pilotsim.commands._common import FiniteFloat, command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import FiniteFloat, check_output, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("impedance")
@@ -29,6 +29,7 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
     if delay_s is not None:
         overrides = list(overrides or ()) + [f"reflex.delay_s={delay_s!r}"]
     c = load_case(case, overrides)
+    check_output(result_path(c, out))
     positions = parse_list(position, "--position", lo=0, hi=100, unit="%")
     kps, kds, tls = parse_list(kp, "--kp", lo=0), parse_list(kd, "--kd", lo=0), parse_list(tlam, "--tlam", lo=0)
     r = c.spec.reflex

@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import MAX_RANGE_VALUES, FiniteFloat, command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import MAX_RANGE_VALUES, FiniteFloat, check_output, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("inverse")
@@ -26,6 +26,7 @@ def command(case, position, path_spec, rate, overrides, out):
     from pilotsim.stages.inverse import lever_path_angles, run_inverse
 
     c = load_case(case, overrides)
+    check_output(result_path(c, out))
     model = model_at(c, None)
     if path_spec:
         try:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import click
 
-from pilotsim.commands._common import FiniteFloat
+from pilotsim.commands._common import FiniteFloat, check_output
 from pilotsim.commands.sweep import default_out, load, operating_point_for, print_table
 
 
@@ -28,6 +28,7 @@ def command(case, axis, rms, duration, position, out, overrides):
     from pilotsim.stages.direct import multisine_run, write_multisine
 
     c = load(case, overrides)
+    check_output(default_out(c, out))
     spec = c.spec.multisine
     upd = {}
     if axis is not None:

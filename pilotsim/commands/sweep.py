@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import FiniteFloat
+from pilotsim.commands._common import FiniteFloat, check_output
 from pilotsim.errors import CaseError
 
 
@@ -78,6 +78,7 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
     from pilotsim.stages.direct import sweep, sweep_amplitude, write_sweep
 
     c = load(case, overrides)
+    check_output(default_out(c, out))
     spec = c.spec.sweep
     if amplitude is not None and not amplitude > 0:
         raise click.BadParameter(f"expected > 0 [m/s^2], got {amplitude!r}", param_hint="--amplitude")

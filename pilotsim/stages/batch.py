@@ -375,6 +375,11 @@ def expand_inputs(inputs, out_dir=None, extra_overrides=()) -> tuple[list[CaseTa
         out_dir = (load_grid(first_grid).output if first_grid else None) or \
             str(Path("results") / "batch" / files[0][1].stem)
     out = Path(out_dir).resolve()
+    anc = out
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise CaseError(f"batch --out {out}: '{anc}' is a file, expected a folder")
     tasks: list[CaseTask] = []
     seen: set[str] = set()
     for kind, p in files:
