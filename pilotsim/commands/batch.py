@@ -28,12 +28,15 @@ def command(inputs, workers, scheduler, scheduler_file, resume, out, dry_run, no
             click.echo(f"{t.name}  {' '.join(t.overrides)}")
         click.echo(f"{len(tasks)} cases -> {out_dir}")
         return
-    runner = make_runner(workers, scheduler, scheduler_file)
-    try:
-        rep = run_batch(tasks, out_dir, runner=runner, resume=resume, progress=not no_progress)
-    finally:
-        runner.close()
-    csv_path, h5_path = write_summary(tasks, out_dir)
+    from pilotsim.stages.batch import batch_lock
+
+    with batch_lock(out_dir):   # one batch per output folder, summary included
+        runner = make_runner(workers, scheduler, scheduler_file)
+        try:
+            rep = run_batch(tasks, out_dir, runner=runner, resume=resume, progress=not no_progress)
+        finally:
+            runner.close()
+        csv_path, h5_path = write_summary(tasks, out_dir)
     n_ok = len(rep.outcomes) - len(rep.failed)
     click.echo(f"{len(tasks)} cases: {n_ok} done, {len(rep.failed)} failed, {len(rep.skipped)} skipped "
                f"(resume) in {rep.wall_s:.1f} s on {rep.workers or '-'} {rep.runner or ''} workers")

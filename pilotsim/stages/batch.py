@@ -636,10 +636,67 @@ def result_is_valid(task: CaseTask) -> bool:
 # ----------------------------------------------------------------------------------------------
 # runners: the same submit / completed interface for a local pool and a Dask client
 # ----------------------------------------------------------------------------------------------
-def _worker_init():
+#: lock files of an output folder: the batch parent holds BATCH_LOCK exclusively for the whole run;
+#: every local worker holds WORKER_LOCK shared while it lives (so a later batch or --resume waits
+#: for orphaned workers before it touches the folder's temporary files)
+BATCH_LOCK = ".pilotsim-batch.lock"
+WORKER_LOCK = ".pilotsim-workers.lock"
+#: period of the worker's watchdog on its parent [s]
+WATCHDOG_S = 0.5
+_worker_lock_fh = None
+
+
+def _flock(path: Path, mode: str, blocking: bool = False, timeout_s: float = 0.0):
+    """An open file holding an flock on ``path`` ('ex' | 'sh'), or None when it is held elsewhere
+    (after ``timeout_s`` when ``blocking``). No-op (a plain open file) where fcntl is missing."""
+    fh = open(path, "a+")
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return fh
+    flag = fcntl.LOCK_EX if mode == "ex" else fcntl.LOCK_SH
+    t_end = time.monotonic() + timeout_s
+    while True:
+        try:
+            fcntl.flock(fh.fileno(), flag | fcntl.LOCK_NB)
+            return fh
+        except BlockingIOError:
+            if not blocking or time.monotonic() > t_end:
+                fh.close()
+                return None
+            time.sleep(0.1)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Exit this worker as soon as its parent is gone (kill -9 of the batch leaves no orphans)."""
+    import threading
+
+    def loop():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(3)
+            time.sleep(WATCHDOG_S)
+    threading.Thread(target=loop, name="pilotsim-parent-watchdog", daemon=True).start()
+
+
+def _worker_init(parent_pid: int | None = None, out_dir: str | None = None):
     import signal
 
+    global _worker_lock_fh
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent_pid is not None:
+        try:   # Linux: the kernel kills the worker with its parent
+            import ctypes
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - not Linux
+            pass
+        if os.getppid() != parent_pid:
+            os._exit(3)
+        _watch_parent(parent_pid)
+    if out_dir is not None:
+        _worker_lock_fh = _flock(Path(out_dir) / WORKER_LOCK, "sh", blocking=True, timeout_s=60)
 
 
 class LocalRunner:
@@ -648,17 +705,31 @@ class LocalRunner:
     kind = "local"
 
     def __init__(self, workers: int = 0):
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
+        if workers < 0:
+            raise CaseError(f"--workers {workers}: expected >= 0 (0 = all cores)")
         self.workers = workers or os.cpu_count() or 1
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")  # one BLAS thread per worker process (inherited)
-        self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                       initializer=_worker_init)
+        self.out_dir: str | None = None
+        self._ex = None
+
+    def _executor(self):
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        if self._ex is None:
+            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                           initializer=_worker_init, initargs=(os.getpid(), self.out_dir))
+        return self._ex
+
+    def rebuild(self):
+        """A fresh pool after a worker died (the old one is broken: every pending future fails)."""
+        if self._ex is not None:
+            self.abort()
+        self._ex = None
 
     def submit(self, fn, arg):
-        return self._ex.submit(fn, arg)
+        return self._executor().submit(fn, arg)
 
     def completed(self, futures):
         from concurrent.futures import as_completed
@@ -666,10 +737,13 @@ class LocalRunner:
         return as_completed(futures)
 
     def close(self):
-        self._ex.shutdown(wait=True)
+        if self._ex is not None:
+            self._ex.shutdown(wait=True)
 
     def abort(self):
-        procs = list(getattr(self._ex, "_processes", {}).values())
+        if self._ex is None:
+            return
+        procs = list((getattr(self._ex, "_processes", None) or {}).values())
         self._ex.shutdown(wait=False, cancel_futures=True)
         for p in procs:
             if p.is_alive():
@@ -764,6 +838,70 @@ def run_batch(tasks: list[CaseTask], out_dir, *, runner=None, resume: bool = Fal
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    with batch_lock(out):
+        return _run_batch(tasks, out, runner=runner, resume=resume, progress=progress, fn=fn)
+
+
+_HELD_LOCKS: dict[str, Any] = {}
+
+
+class batch_lock:
+    """Exclusive use of an output folder (re-entrant in one process): a second batch (or a
+    ``--resume``) on a folder a live batch uses stops with one line; it then waits (up to 30 s)
+    until orphaned workers of a killed batch have exited before it touches the folder."""
+
+    def __init__(self, out):
+        self.out = Path(out).resolve()
+        self.key, self.mine = str(self.out), False
+
+    def __enter__(self):
+        if self.key in _HELD_LOCKS:
+            return self
+        self.out.mkdir(parents=True, exist_ok=True)
+        fh = _flock(self.out / BATCH_LOCK, "ex")
+        if fh is None:
+            raise CaseError(f"batch --out {self.out}: another batch is running on this folder (lock "
+                            f"{BATCH_LOCK} held); wait for it or use another --out")
+        workers = _flock(self.out / WORKER_LOCK, "ex", blocking=True, timeout_s=30)
+        if workers is None:
+            fh.close()
+            raise CaseError(f"batch --out {self.out}: worker processes of an earlier batch are still "
+                            f"writing here ({WORKER_LOCK} held after 30 s); try again when they are gone")
+        workers.close()   # released: this batch's own workers take it shared
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{socket.gethostname()} {os.getpid()}\n")
+        fh.flush()
+        _HELD_LOCKS[self.key] = fh
+        self.mine = True
+        return self
+
+    def __exit__(self, *exc):
+        if self.mine:
+            _HELD_LOCKS.pop(self.key).close()
+        return False
+
+
+def _started_not_ended(out: Path, names: set[str]) -> dict[str, int]:
+    """Cases of ``names`` whose last runs.log line on this host is ``start``: name -> worker pid."""
+    host = socket.gethostname()
+    last: dict[str, tuple[str, int]] = {}
+    try:
+        lines = (out / RUN_LOG).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return {}
+    for ln in lines:
+        parts = ln.split()
+        if len(parts) == 5 and parts[1] == host and parts[4] in names:
+            last[parts[4]] = (parts[3], int(parts[2]) if parts[2].isdigit() else 0)
+    return {n: pid for n, (what, pid) in last.items() if what == "start"}
+
+
+def _run_batch(tasks, out: Path, *, runner, resume, progress, fn) -> BatchReport:
+    from concurrent.futures.process import BrokenProcessPool
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
     _clean_stale(out)
     rep = BatchReport(out, len(tasks))
     todo = []
@@ -777,34 +915,75 @@ def run_batch(tasks: list[CaseTask], out_dir, *, runner=None, resume: bool = Fal
         return rep
     own = runner is None
     runner = runner or LocalRunner()
+    if isinstance(runner, LocalRunner) and runner._ex is None:
+        runner.out_dir = str(out)
     rep.workers, rep.runner = runner.workers, runner.kind
     cols = [TextColumn("batch"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
             TextColumn("[green]{task.fields[done]} done[/] [red]{task.fields[failed]} failed[/] "
                        "{task.fields[remaining]} remaining"), TimeElapsedColumn(), TimeRemainingColumn()]
     done = failed = 0
+    import signal
+    import threading
+
+    old_term = None
+    if threading.current_thread() is threading.main_thread():
+        def _term(signum, frame):
+            raise KeyboardInterrupt("SIGTERM")
+        old_term = signal.signal(signal.SIGTERM, _term)   # SIGTERM: abort like Ctrl-C (workers stopped)
+    attempts: dict[str, int] = {}
+
+    def record_failure(t, error):
+        o = CaseOutcome(t.name, "failed", 0.0, stage="worker", error=error)
+        _atomic_text(t.error_path, json.dumps({"name": t.name, "stage": "worker", "error": o.error,
+                                               "params": t.params}, default=str) + "\n")
+        return o
     try:
         with Progress(*cols, disable=not progress, transient=False) as prog:
             bar = prog.add_task("batch", total=len(todo), done=0, failed=0, remaining=len(todo))
-            futs = {runner.submit(fn, t): t for t in todo}
-            for fu in runner.completed(list(futs)):
-                t = futs[fu]
-                try:
-                    o = fu.result()
-                except Exception as exc:  # noqa: BLE001 - worker died / cluster lost the task
-                    o = CaseOutcome(t.name, "failed", 0.0, stage="worker", error=_one_line(exc))
-                    _atomic_text(t.error_path, json.dumps({"name": t.name, "stage": "worker",
-                                                           "error": o.error, "params": t.params},
-                                                          default=str) + "\n")
-                rep.outcomes.append(o)
-                done += o.status == "ok"
-                failed += o.status != "ok"
-                prog.update(bar, advance=1, done=done, failed=failed, remaining=len(todo) - done - failed)
+            pending = list(todo)
+            while pending:
+                futs = {runner.submit(fn, t): t for t in pending}
+                pending, broken = [], []
+                for fu in runner.completed(list(futs)):
+                    t = futs[fu]
+                    try:
+                        o = fu.result()
+                    except BrokenProcessPool:
+                        broken.append(t)   # a worker died: which case it was is decided below
+                        continue
+                    except Exception as exc:  # noqa: BLE001 - cluster lost the task
+                        o = record_failure(t, _one_line(exc))
+                    rep.outcomes.append(o)
+                    done += o.status == "ok"
+                    failed += o.status != "ok"
+                    prog.update(bar, advance=1, done=done, failed=failed, remaining=len(todo) - done - failed)
+                if not broken:
+                    break
+                # a dead worker: the cases that were running get one more try each (the case that
+                # kills its worker fails on its second try), the others are simply resubmitted
+                running = _started_not_ended(out, {t.name for t in broken})
+                runner.rebuild()
+                for t in broken:
+                    if t.name in running:
+                        attempts[t.name] = attempts.get(t.name, 0) + 1
+                        if attempts[t.name] >= 2:
+                            o = record_failure(t, f"worker process died running this case (pid "
+                                                  f"{running[t.name]}, twice); the other cases went on")
+                            rep.outcomes.append(o)
+                            failed += 1
+                            prog.update(bar, advance=1, done=done, failed=failed,
+                                        remaining=len(todo) - done - failed)
+                            continue
+                    pending.append(t)
     except BaseException:
         runner.abort()
         raise
     else:
         if own:
             runner.close()
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     rep.wall_s = time.perf_counter() - t0
     return rep
 

@@ -1,0 +1,155 @@
+"""Batch faults (issue 19.5): workers die with their parent (kill -9, SIGTERM), a killed worker
+loses only its own case (the pool is rebuilt), one batch per output folder (lock files)."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+from click.testing import CliRunner
+
+from pilotsim.cli import main
+from pilotsim.stages.batch import BATCH_LOCK, batch_lock, expand_grid, result_is_valid
+from test_batch import SMALL, _check_no_corrupt, _grid, _log_lines, _read_csv, _start_batch, _wait_first_result
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:   # a zombie is dead for our purpose
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return True
+
+
+def _worker_pids(out, parent_pid):
+    return {int(ln[2]) for ln in _log_lines(out) if ln[3] == "start" and int(ln[2]) != parent_pid}
+
+
+def _wait_gone(pids, timeout=20.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if not any(_alive(p) for p in pids):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_batch_on_a_folder_locked_by_another_holder_is_refused_in_process(tmp_path):
+    from pilotsim.stages.batch import _flock
+
+    g = _grid(tmp_path, set=SMALL, grid={"reflex.kp": [0.0]})
+    out = tmp_path / "out"
+    out.mkdir()
+    held = _flock(out / BATCH_LOCK, "ex")   # another open file description: like another process
+    try:
+        r = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--no-progress"])
+    finally:
+        held.close()
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1, r.output
+    assert "another batch is running on this folder" in lines[0] and str(out) in lines[0]
+    assert not list(out.glob("*.h5")) and not (out / "summary.csv").exists()
+
+
+@pytest.mark.slow
+def test_second_batch_on_a_locked_folder_is_refused(tmp_path):
+    g = _grid(tmp_path, set=SMALL, grid={"reflex.kp": [0.0]})
+    out = tmp_path / "out"
+    with batch_lock(out):   # this process plays the live batch
+        assert (out / BATCH_LOCK).read_text().split()[1] == str(os.getpid())
+        # the lock is per process: a child process (like a second `pilotsim batch`) is refused
+        import subprocess
+        import sys
+
+        r = subprocess.run([sys.executable, "-m", "pilotsim", "batch", str(g), "--out", str(out), "--no-progress"],
+                           capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "another batch is running on this folder" in lines[0]
+    assert not list(out.glob("*.h5")), "the refused batch must not write"
+
+
+def test_lock_is_reentrant_and_released(tmp_path):
+    out = tmp_path / "o"
+    with batch_lock(out):
+        with batch_lock(out):
+            pass
+    with batch_lock(out):   # released: can be taken again
+        pass
+
+
+@pytest.mark.slow
+def test_kill9_of_the_parent_takes_the_workers_down_then_resume(tmp_path):
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 6, "seed": 7})
+    out = tmp_path / "out"
+    tasks = expand_grid(g, out)
+    proc = _start_batch(g, out)
+    _wait_first_result(proc, out)
+    workers = _worker_pids(out, proc.pid)
+    assert workers
+    os.kill(proc.pid, signal.SIGKILL)   # the parent only: its workers must not go on
+    proc.wait()
+    assert _wait_gone(workers), "workers outlived their parent"
+    done_before = _check_no_corrupt(out, tasks)
+    proc = _start_batch(g, out, "--resume")
+    stdout, stderr = proc.communicate(timeout=600)
+    assert proc.returncode == 0, stderr
+    assert f"{len(done_before)} skipped" in stdout
+    assert all(result_is_valid(t) for t in tasks)
+
+
+@pytest.mark.slow
+def test_sigterm_of_the_parent_stops_workers_and_leaves_no_temp_files(tmp_path):
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 6, "seed": 8})
+    out = tmp_path / "out"
+    tasks = expand_grid(g, out)
+    proc = _start_batch(g, out)
+    _wait_first_result(proc, out)
+    workers = _worker_pids(out, proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and "Traceback" not in stderr, stderr
+    assert _wait_gone(workers)
+    _check_no_corrupt(out, tasks)
+    assert not list(out.glob(".*.tmp")) and not list(out.glob(".*.partial.h5"))
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_only_its_own_case(tmp_path):
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 8, "seed": 9})
+    out = tmp_path / "out"
+    tasks = expand_grid(g, out)
+    proc = _start_batch(g, out)
+    t0 = time.time()
+    victim = None
+    while victim is None and time.time() - t0 < 120:
+        running = {}
+        for ln in _log_lines(out):
+            if ln[3] == "start":
+                running[ln[4]] = int(ln[2])
+            else:
+                running.pop(ln[4], None)
+        if running:
+            victim = next(iter(running.values()))
+        time.sleep(0.02)
+    assert victim is not None, "no case started"
+    os.kill(victim, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=900)
+    assert "Traceback" not in stderr, stderr
+    rows = _read_csv(out / "summary.csv")
+    n_failed = sum(r["status"] != "ok" for r in rows)
+    assert n_failed <= 1, [r for r in rows if r["status"] != "ok"]
+    assert sum(r["status"] == "ok" for r in rows) >= len(tasks) - 1
+
+
+def test_dry_run_does_not_take_the_lock(tmp_path):
+    g = _grid(tmp_path, set=SMALL, grid={"reflex.kp": [0.0, 0.8]})
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--dry-run"])
+    assert r.exit_code == 0 and "2 cases" in r.output
+    assert not out.exists()
