@@ -11,7 +11,10 @@ from click.testing import CliRunner
 
 from pilotsim.cli import main
 from pilotsim.stages.batch import BATCH_LOCK, batch_lock, expand_grid, result_is_valid
-from test_batch import SMALL, _check_no_corrupt, _grid, _log_lines, _read_csv, _start_batch, _wait_first_result
+import test_batch as tb   # its helpers (a module import: its tests are not collected twice)
+
+SMALL, _check_no_corrupt, _grid, _log_lines = tb.SMALL, tb._check_no_corrupt, tb._grid, tb._log_lines
+_read_csv, _start_batch, _wait_first_result = tb._read_csv, tb._start_batch, tb._wait_first_result
 
 
 def _alive(pid: int) -> bool:
