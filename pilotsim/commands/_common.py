@@ -46,7 +46,7 @@ def parse_range(text: str | None, option: str, *, lo: float = -math.inf, hi: flo
         if st <= 0:
             fail(f"expected STEP > 0, got {st:g}")
         if b < a:
-            fail(f"reversed range (STOP {b:g} < START {a:g}); expected START <= STOP")
+            fail(f"reversed START:STOP:STEP range (STOP {b:g} < START {a:g}); expected START <= STOP")
         n = math.floor((b - a) / st + 1e-9) + 1
         if n > max_values:
             fail(f"{n} values; expected at most {max_values} (use a larger STEP)")
