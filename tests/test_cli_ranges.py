@@ -25,7 +25,7 @@ def test_parse_range_inclusive_and_lists():
 
 
 @pytest.mark.parametrize("text, why", [
-    ("1:5:0", "STEP > 0"), ("1:5:-1", "STEP > 0"), ("90:10:10", "reversed range"),
+    ("1:5:0", "STEP > 0"), ("1:5:-1", "STEP > 0"), ("90:10:10", "reversed START:STOP:STEP range"),
     ("0:inf:1", "finite"), ("nan", "finite"), ("1,inf", "finite"), ("1:2", "START:STOP:STEP"),
     ("", "empty"), ("1,,2", "empty item"), ("a,b", "numbers"), ("0:1e9:1e-3", "at most"),
 ])
