@@ -73,8 +73,29 @@ def main(argv):
             f"{float(m['zeta_model']):.3f} / {float(m['zeta_ref']):.3f}"]) + " |"))
     rows.sort(key=lambda r: (r[0], REFS.index(r[1]) if r[1] in REFS else 99))
     st = [m for k, m in cmp["metrics"].items() if k != "_attrs" and K[int(m["_attrs"]["setting"])] > 0]
-    rng = lambda key: (min(float(m[key]) for m in st), max(float(m[key]) for m in st))  # noqa: E731
+    rng = lambda key, ms=st: (min(float(m[key]) for m in ms), max(float(m[key]) for m in ms))  # noqa: E731
     fm, fr, db, pr = rng("f_n_hz_model"), rng("f_n_hz_ref"), rng("rms_db_error"), rng("peak_ratio")
+    zr = rng("zeta_ref")
+    # the settings with the case's reflex (label without "Kp=0 ") and the intrinsic ones, apart
+    refl = [m for m in st if "Kp=0 " not in labels[int(m["_attrs"]["setting"])]]
+    intr = [m for m in st if "Kp=0 " in labels[int(m["_attrs"]["setting"])]]
+    fx, zx, px, dx = rng("f_n_hz_model", refl), rng("zeta_model", refl), rng("peak_ratio", refl), rng("rms_db_error", refl)
+    fi = rng("f_n_hz_model", intr) if intr else (float("nan"), float("nan"))
+    unstable = [labels[i] for i in range(len(labels)) if not K[i] > 0]
+    reading = (
+        f"Reading (ranges over the stable settings). With the case's reflex the fitted resonance is "
+        f"{fx[0]:.2f}-{fx[1]:.2f} Hz against Mayo's body mode {fr[0]:.2f}-{fr[1]:.2f} Hz "
+        f"({'below' if fx[1] < fr[0] else 'overlapping'} it: "
+        f"{100 * min(1 - fx[1] / fr[0], 1 - fx[0] / fr[1]):.0f}-{100 * max(1 - fx[1] / fr[0], 1 - fx[0] / fr[1]):.0f} % "
+        f"lower), with a damping ratio of {zx[0]:.2f}-{zx[1]:.2f} against Mayo's {zr[0]:.2f}-{zr[1]:.2f}: the "
+        f"model's lever mode is {'less' if zx[1] < zr[0] else 'not less'} damped than the measured pilots', its peak is {px[0]:.2f}-{px[1]:.2f} "
+        f"times Mayo's, and the RMS dB error over the band is {dx[0]:.2f}-{dx[1]:.2f} dB. Intrinsic "
+        f"(Kp = Kd = 0) the resonance is {fi[0]:.2f}-{fi[1]:.2f} Hz, far below Mayo's. Over all stable "
+        f"settings: peak ratio {pr[0]:.2f}-{pr[1]:.2f}, RMS dB error {db[0]:.2f}-{db[1]:.2f} dB. No parameter "
+        f"was fitted to Mayo (docs/validation.md discusses the remaining gap).")
+    if unstable:
+        reading += (" Settings marked unstable (negative stiffness) have no physical steady response; "
+                    "their metrics are listed for completeness only.")
     text = f"""# Comparison of the default case with Mayo 1989
 
 Written by `python docs/make_comparison_figures.py` (do not edit by hand): the default collective
@@ -93,12 +114,7 @@ written {prov.get('modified_utc', '?')} UTC.
 |---|---|---|---|---|---|---|---|
 """ + "\n".join(r[2] for r in rows) + f"""
 
-Reading (ranges over the stable settings): pilotsim's fitted resonance ({fm[0]:.2f}-{fm[1]:.2f} Hz)
-lies well below Mayo's body mode ({fr[0]:.2f}-{fr[1]:.2f} Hz): the arm model on the collective is too
-soft (docs/status.md, known limitations); the peak magnitude ratio is {pr[0]:.2f}-{pr[1]:.2f} and the
-RMS dB error {db[0]:.2f}-{db[1]:.2f} dB over the band. Settings marked
-unstable (negative intrinsic stiffness at 50/90 %) have no physical steady response; their
-metrics are listed for completeness only.
+{reading}
 
 ![{main_label} vs Mayo 1989](figures/comparison_default.png)
 

@@ -128,26 +128,42 @@ def test_doublet_and_collective_perturbations():
 
 
 # ------------------------------------------------------------------ co-simulation
-@pytest.mark.xfail(strict=True, reason="issue 14 changed the default arm (Holzbaur F0, corrected paths, grip held on the lever, analytic linearisation); this full-pilot/coupled check was written for the old arm and has not been re-derived yet: Exudyn co-simulation vs linear loop: heave acceleration differs by 15 % of its peak (bound 5 %): not yet investigated (docs/status.md, open)")
-def test_cosimulation_matches_linear_loop_short_run(vehicle, pilot50, pilot_act):
+REFLEX_CLIP_REASON = (
+    "open (issue 14, measured): with the reflex on, the Exudyn co-simulation and the linear loop "
+    "differ by 15 % of the peak heave acceleration (7-23 % over the loop signals at G = 0.3), the "
+    "same at 1/4 of the amplitude (scale-invariant), while with the reflex off they agree to "
+    "0.15-0.2 %: the cause is the activation clip of the reflex on the muscles with a0 = 0 (a "
+    "half-wave rectifier). The linear model gives them half their gains, which is exact for a steady "
+    "sine (describing function 1/2) but not for this transient pulse response, whose rectified "
+    "|r| has low-frequency content; the loop at G = 1 (0.83 G_crit, closed-loop zeta 0.04) "
+    "amplifies the difference. The old arm showed 2.6-3.0 %.")
+
+
+@pytest.mark.parametrize("reflex", [
+    pytest.param(True, marks=pytest.mark.xfail(strict=True, reason=REFLEX_CLIP_REASON)),
+    False])
+def test_cosimulation_matches_linear_loop_short_run(vehicle, reflex, pilot50):
     """Short Exudyn co-simulation (stable gearing, collective pulse): excitation called once per
-    step with the step-start state; histories agree with the linear closed loop."""
+    step with the step-start state; histories agree with the linear closed loop.
+
+    Without the reflex the arm's force law is smooth (no activation clip), so the co-simulation
+    and the linear loop differ only by terms of second order in the 2 mrad pulse and by the
+    explicit coupling (one step of delay, 1 ms): measured 0.15-0.19 % of the peak for the loop
+    signals, 0.8 % for w and 1.5 % for z (they integrate a nearly zero-mean acceleration pulse,
+    which amplifies the same difference). Bounds: 2 % for the loop signals, 5 % for w and z.
+    With the reflex on the check is the strict xfail of REFLEX_CLIP_REASON (bounds 2 %/5 % too)."""
+    pilot = pilot50 if reflex else case_pilot(load_case(CASE, overrides=["reflex.enabled=false"]), 50.0)
+    pilot_a = pilot_with_activation(pilot)
     pert = Perturbation(target="collective", t_start_s=0.6, duration_s=0.2, rise_s=0.05,
                         amplitude=0.002)
-    ex = coupled_run(pilot50, vehicle, 1.0, t_end=2.0, release_s=0.5, perturbation=pert)
-    lin = linear_coupled_run(vehicle, pilot_act, 1.0, t_end=2.0, release_s=0.5, perturbation=pert)
+    ex = coupled_run(pilot, vehicle, 1.0, t_end=2.0, release_s=0.5, perturbation=pert)
+    lin = linear_coupled_run(vehicle, pilot_a, 1.0, t_end=2.0, release_s=0.5, perturbation=pert)
     np.testing.assert_allclose(ex.t, lin.t, atol=1e-12)
     # the excitation read the lever in the state at the start of each step
     np.testing.assert_allclose(ex.lever_read_rad, ex.lever_rad[:-1], atol=1e-12)
     assert np.all(ex.az_m_s2[ex.t <= 0.5] == 0.0)  # vehicle held before release
-    # Measured: 2.6-3.0 % of the peak for the loop signals, 5.4 % for w, the same at dt = 0.5 ms
-    # and at 1/4 of the amplitude, i.e. neither the explicit coupling nor an amplitude
-    # nonlinearity: a scale-invariant difference between the Exudyn arm and its linearisation
-    # (e.g. a kink of the force-velocity law at zero velocity). Bounds: 5 % for the loop signals;
-    # the heave velocity and height integrate a nearly zero-mean acceleration pulse, which
-    # amplifies the same difference: 10 % and 20 %.
-    for k, tol in (("az_m_s2", 0.05), ("lever_rad", 0.05), ("theta0_rad", 0.05),
-                   ("coning_rad", 0.05), ("w_m_s", 0.1), ("z_m", 0.2)):
+    for k, tol in (("az_m_s2", 0.02), ("lever_rad", 0.02), ("theta0_rad", 0.02),
+                   ("coning_rad", 0.02), ("w_m_s", 0.05), ("z_m", 0.05)):
         a, b = getattr(ex, k), getattr(lin, k)
         scale = np.abs(b).max()
         assert scale > 0

@@ -109,7 +109,7 @@ def test_full_pilot_scales_with_the_pilot():
     assert p.arm_op.model.body("humerus").mass == pytest.approx(p.model.body("l_humerus").mass, rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 changed the default arm (Holzbaur F0, corrected paths, grip held on the lever, analytic linearisation); this full-pilot/coupled check was written for the old arm and has not been re-derived yet: direct vs linear differ by 2.0 dB on one axis (bound 0.5 dB): not yet investigated (docs/status.md, open)")
+
 def test_direct_run_records_every_inceptor_and_matches_linear(linear):
     # 10 s seat z sine at 2 Hz, 1 m/s^2, dt 1 ms on the 137-DOF pilot: all three inceptor axes are
     # recorded, and each agrees with the linear model (measured: lever +0.03 dB / +0.9 deg, cyclic

@@ -58,10 +58,12 @@ def test_law_derivatives_match_finite_differences():
 
 
 def test_reflex_gain_factor_rules():
-    a = np.array([-0.1, 0.0, 1e-12, 0.3, 1.0, 1.2])
-    np.testing.assert_array_equal(reflex_gain_factor(a, "half"), [0, 0.5, 0.5, 1, 0.5, 0])
-    np.testing.assert_array_equal(reflex_gain_factor(a, "stretch"), [0, 1, 1, 1, 0, 0])
-    np.testing.assert_array_equal(reflex_gain_factor(a, "zero"), [0, 0, 0, 1, 0, 0])
+    # -6e-6 / +5e-5: the micrometre offsets of the full pilot's equilibrium from its reflex
+    # reference count as on the bound (BOUND_TOL 1e-4); 5e-4 is inside
+    a = np.array([-0.1, -6e-6, 0.0, 1e-12, 5e-5, 5e-4, 0.3, 1.0, 1.2])
+    np.testing.assert_array_equal(reflex_gain_factor(a, "half"), [0, 0.5, 0.5, 0.5, 0.5, 1, 1, 0.5, 0])
+    np.testing.assert_array_equal(reflex_gain_factor(a, "stretch"), [0, 1, 1, 1, 1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(reflex_gain_factor(a, "zero"), [0, 0, 0, 0, 0, 1, 1, 0, 0])
     with pytest.raises(ValueError, match="half"):
         reflex_gain_factor(a, "mean")
 
@@ -188,16 +190,40 @@ def test_direct_matches_linear_with_delay_lever(lever_delayed, f):
     assert abs(20 * math.log10(abs(H / H0))) > 0.5  # the check is not blind to the delay
 
 
-@pytest.mark.xfail(strict=True, reason="issue-14 arm: the delayed default-case direct run at 6 Hz does not settle "
-                   "within 6 s (passes with the old arm; not yet investigated; the lever test above covers the delay)")
-def test_direct_matches_linear_with_delay_default_case():
-    """Default arm, reflex on, 10 ms delay, 6 Hz: within 1 dB / 5 deg. (With the issue-14 arm a
-    25 ms delay leaves the arm barely damped (low-frequency R - tau K_r < 0) and the 6 s run does
-    not settle; 10 ms keeps the check a settled comparison.)"""
-    op = operating_point(load_case(DEFAULT, overrides=["reflex.delay_s=0.010"]))
-    _, _, H = impedance_at(op, freqs_hz=[6.0])
-    A = 0.0101 * (2 * math.pi) ** 2
-    r = sine_run(op, "z", 6.0, A, duration_s=6.0, settle_s=3.0, dt_s=1e-3)
-    assert r.settled.all()
-    assert abs(20 * math.log10(abs(r.H[0] / H[0]))) < 1.0
-    assert abs(math.degrees(np.angle(r.H[0] / H[0]))) < 5.0
+def _least_damped_pole(lm):
+    """Least damped oscillatory pole of the Pade state space below 20 Hz (the Pade states' own
+    poles lie far above: 65-165 Hz for 10-25 ms)."""
+    ev = np.linalg.eigvals(state_space(lm, inputs=["z"], pade_order=6).A)
+    ev = ev[(ev.imag > 1e-6) & (np.abs(ev) < 2 * math.pi * 20.0)]
+    return ev[np.argmax(ev.real)]
+
+
+@pytest.mark.parametrize("tau", [0.006, 0.010])
+def test_delayed_default_arm_stability_direct_matches_linear(tau):
+    """Default arm, reflex on (kp 0.8, kd 0.08): the delayed reflex destabilises its 4.1 Hz mode
+    (the lever mode, 2.97 Hz, stays damped). Pade (order 6) state space: least damped pole
+    4.08 Hz / -0.57 1/s at 6 ms, 4.06 Hz / +0.55 1/s at 10 ms (boundary 8.0 ms), so with 10 ms
+    there is no steady sine response to compare (the old 6 Hz sine check could not settle). The
+    check is the pole itself: a step of 1e-4 in the baseline activation of the most active muscle
+    (FDS, a0 0.25: no muscle crosses a clip bound at this amplitude), matrix-pencil fit of the
+    lever angle over 1-6 s (pilotsim.stages.coupled.dominant_mode), against the linear pole with
+    the co-simulation tolerances of tests/test_coupled.py (frequency 1 %, rate 0.2 1/s, sign right).
+    Measured: 4.051 Hz / +0.535 1/s at 10 ms; -0.547 1/s at 6 ms (frequency 2 % low there: the
+    decaying 4.1 Hz and 3.0 Hz modes are closer in amplitude, so only the rate is compared)."""
+    from pilotsim.stages.coupled import dominant_mode
+    from pilotsim.stages.direct import ActivationRamp, ramp_run
+
+    op, s, q, lam = _at(DEFAULT, [f"reflex.delay_s={tau}"])
+    lm = linearize(s, q, lam)
+    pole = _least_damped_pole(lm)
+    assert (pole.real > 0) == (tau > 0.008)
+    names = list(s.model.muscle_names)
+    _, a0 = s.muscle_parameters()
+    i = int(np.argmax(a0))
+    assert 1e-3 < a0[i] < 1 - 1e-3
+    h = ramp_run(op, [ActivationRamp(names[i], float(a0[i]), float(a0[i]) + 1e-4, 0.2, 0.21)], duration_s=6.0)
+    md, _ = dominant_mode(h.t, h.lever_angle[:, 0], 1.0, 6.0)
+    assert (md.sigma_per_s > 0) == (pole.real > 0)
+    assert abs(md.sigma_per_s - pole.real) < 0.2
+    if pole.real > 0:
+        assert md.freq_hz == pytest.approx(abs(pole.imag) / (2 * math.pi), rel=0.01)

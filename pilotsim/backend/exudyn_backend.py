@@ -33,7 +33,7 @@ residual f(q) - C_q^T lambda, D_rest from Exudyn's Jacobian (native elements: an
 Activation clip a = clip(a0 + r, 0, 1), r the reflex term (0 at the operating point): the reflex
 derivative is 0 on the side the clip cuts. Rule (:func:`reflex_gain_factor`, :data:`BOUND_RULE`):
 a muscle strictly inside (0, 1) has its full gains; one strictly outside none; one *on* a bound
-(|a_pre - bound| <= 1e-9; typical for a0 = 0 from the static optimisation) gets **half** its
+(|a_pre - bound| <= BOUND_TOL = 1e-4; typical for a0 = 0 from the static optimisation) gets **half** its
 gains by default ('half'): it is a half-wave rectifier of the reflex signal, max(r, 0) =
 r/2 + |r|/2, and |r| has no component at the excitation frequency, so for a sinusoidal motion
 of *any* amplitude the fundamental of its reflex force is exactly half the unclipped one (the
@@ -41,6 +41,15 @@ describing function of the rectifier is 1/2; the rest is a DC shift and even har
 what the time-domain runs do, and it is also what central differences gave before, but now by
 rule, independent of the step and of its sign. 'stretch' (the stretch-side value: full gain at
 a0 = 0, none at a0 = 1) and 'zero' (none at either bound) are available for bounds studies.
+BOUND_TOL is 1e-4 of activation, not round-off: in the full pilot the reflex reference lengths are
+those of the arm-only IK posture and the composed equilibrium differs from it by micrometres, so a
+muscle with a0 = 0 has a_pre = kp (l - l_ref)/L0 of +-1e-8..6e-6 (measured on
+``full_pilot_two_arms``, 24 of 54 muscles). With a tolerance of 1e-9 these were classed by the sign
+of that offset as fully in (g = 1) or out (g = 0), while a run of any practical amplitude sees the
+rectifier (g = 1/2): the two-arm pilot's lever response at 2 Hz was 1.96 dB below the direct run
+(0.23 dB with the rule applied). 1e-4 is well below the reflex modulation of the direct runs
+(kp dl/L0 of order 1e-3 for mm muscle excursions) and below the smallest non-zero a0 of the
+shipped arm-only cases (3.7e-4, collective at 90 %), whose linear models it leaves unchanged.
 
 Reflex delay (issue 14.5): with ``reflex_delay_s`` > 0 the muscle user function takes the reflex
 term from the connector's ``damping`` parameter (unused by a spring-damper with a force user
@@ -191,8 +200,9 @@ DELAY_OFFSET = 2.0
 #: linearisation rule for a muscle whose activation sits on a clip bound (module docstring)
 BOUND_RULE = "half"
 BOUND_RULES = ("half", "stretch", "zero")
-#: |a_pre - bound| below which a muscle counts as sitting on the bound
-BOUND_TOL = 1e-9
+#: |a_pre - bound| below which a muscle counts as sitting on the bound (module docstring: it must
+#: cover the micrometre offsets between the full pilot's equilibrium and its reflex reference)
+BOUND_TOL = 1e-4
 
 
 def reflex_gain_factor(a_pre, rule: str = BOUND_RULE, tol: float = BOUND_TOL) -> np.ndarray:
