@@ -152,25 +152,42 @@ def test_seated_pilot_static_equilibrium(comparison):
     assert th_c[1] - th_a[1] == pytest.approx(-rv[0], abs=0.3)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 changed the default arm (Holzbaur F0, corrected paths, grip held on the lever, analytic linearisation); this full-pilot/coupled check was written for the old arm and has not been re-derived yet: carried/clamped J is now 3.7 (was 1.25-1.45) (docs/status.md, open)")
 def test_carried_shoulder_changes_the_collective_impedance_and_bdft(comparison):
-    """Measured (docs/fullpilot_assembly.md): J 0.142 -> 0.191 kg m^2, K 11.30 -> 9.59 N m/rad,
-    R 2.08 -> 1.71 N m s/rad, f 1.42 -> 1.13 Hz, zeta 0.82 -> 0.63 (clamped at the same shoulder
-    pose -> carried); BDFT up by 0.08-3.1 dB over 0.5-10 Hz, most near 1.0 Hz."""
+    """Carried (torso) vs clamped at the same shoulder pose, issue-14 arm (docs/fullpilot_assembly.md).
+
+    Measured: Guyan J 0.144 -> 0.452 kg m^2, K 48.1 -> 29.1 N m/rad, R 0.98 -> 1.04 N m s/rad,
+    Guyan f 2.91 -> 1.28 Hz; modes of the carried pilot 0.81 / 1.08 Hz (torso rocking), 2.67 Hz
+    (lever; clamped 2.89 Hz), ...; BDFT up to +8.1 dB at 1.03 Hz, -1.6..+8.1 dB over 0.5-10 Hz,
+    -1.6..+0.2 dB over 6-10 Hz.
+    With the stiffer arm the static (Guyan) shape of a lever rotation drags the torso along, so the
+    condensed J is not the lever's inertia and the condensed f (1.28 Hz) is no mode of the carried
+    pilot: the checks below are on the physics, not on the condensed numbers of the old arm
+    (J ratio 1.25-1.45 there)."""
     car, same, case = comparison["carried"], comparison["clamped_same"], comparison["clamped_case"]
     assert car.dof == TORSO_DOF + 2 and same.dof == case.dof == 2
     assert car.static_residual < 1e-7
-    assert 1.25 < car.J / same.J < 1.45
-    assert 0.80 < car.K / same.K < 0.92
-    assert 0.75 < car.R / same.R < 0.90
-    assert 0.20 < same.f_hz - car.f_hz < 0.40
-    assert 0.12 < same.zeta - car.zeta < 0.28
-    assert car.f_hz < case.f_hz and car.zeta < case.zeta and car.J > case.J
+    # the torso's compliance in series with the arm: the static lever stiffness can only fall, and
+    # the static shape moves torso mass (condensed J up, condensed f down)
+    assert car.K < same.K
+    assert car.J > same.J and car.f_hz < same.f_hz
+    # the two lowest modes of the carried pilot are the torso's rocking modes (fore-aft / lateral,
+    # docs/fullpilot.md: 0.83 / 1.11 Hz on the seat pan), below the arm's lever mode
+    assert np.all(car.modes_hz[:2] < 1.3) and car.modes_hz[2] > 1.5 * car.modes_hz[1]
+    # the lever mode survives on the torso: a carried mode between the clamped lever mode and that
+    # mode scaled by the static series-compliance ratio sqrt(K_car / K_same)
+    f_lever = same.modes_hz[0]
+    lo = np.sqrt(car.K / same.K) * f_lever
+    assert np.any((car.modes_hz > lo) & (car.modes_hz < f_lever))
+    # the condensed frequency is not that mode (it lies between the rocking and the lever modes)
+    assert car.modes_hz[0] < car.f_hz < lo
+    # the carried arm gains most where the torso rocks (within 20 % of a rocking mode), and above
+    # the lever mode the torso no longer follows: within 2 dB of the clamped arm at 6-10 Hz
     diff = fpm.band_difference(car, same, 0.5, 10.0)
-    assert 2.5 < diff["db_max"] < 3.6
-    assert 0.8 < diff["f_at_db_max"] < 1.3
-    assert diff["db_min"] > -0.2  # the carried BDFT is not below the clamped one in 0.5-10 Hz
-    assert -20.0 < diff["deg_min"] < -12.0
+    assert diff["db_max"] > 3.0
+    assert np.min(np.abs(diff["f_at_db_max"] / car.modes_hz[:2] - 1)) < 0.2
+    assert abs(fpm.band_difference(car, same, 6.0, 10.0)["db_max"]) < 2.0
+    assert abs(fpm.band_difference(car, same, 6.0, 10.0)["db_min"]) < 2.0
+    assert car.f_hz < case.f_hz and car.J > case.J
 
 
 def test_direct_run_starts_in_equilibrium(comparison):

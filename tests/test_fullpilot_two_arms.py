@@ -43,22 +43,29 @@ def test_seated_equilibrium_with_both_hands(linear):
     assert lm.inceptor_names == ["lever", "cyclic_roll", "cyclic_pitch"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 changed the default arm (Holzbaur F0, corrected paths, grip held on the lever, analytic linearisation); this full-pilot/coupled check was written for the old arm and has not been re-derived yet: collective diagonal f is now 1.46 Hz (documented 1.115 Hz) (docs/status.md, open)")
 def test_impedance_3x3_and_cross_coupling(linear):
     p, lm = linear
     imp = equivalent_impedance(lm)
     assert imp.K.shape == (3, 3)
-    # stiffness nearly symmetric (finite differences and the non-conservative reflex part aside)
+    # stiffness nearly symmetric (the non-conservative reflex part aside; measured 8e-4 of the largest)
     assert np.abs(imp.K - imp.K.T).max() < 0.05 * np.abs(imp.K).max()
-    # measured: the collective diagonal 1.115 Hz / 0.698 with the case's postural control (passive
-    # torso: 1.155 Hz / 0.654; single arm carried by the passive torso: 1.128 Hz, 0.633): the right
-    # arm on the cyclic and the posture change the collective mode by a few per cent only
-    assert imp.f_hz[0] == pytest.approx(1.115, rel=0.05)
+    # the collective diagonal is a static (Guyan) condensation: with the issue-14 arm (K 48 N m/rad
+    # clamped) a lever rotation statically drags the torso, so it is not a mode of the pilot
+    # (measured: K 31.4 N m/rad, J 0.357 kg m^2, 1.49 Hz; modes 0.87 / 1.06 Hz torso rocking,
+    # then 2.54 Hz...; old arm 1.115 Hz). Physical checks: the torso's compliance in series lowers
+    # the lever's static stiffness below the left arm's clamped at the same shoulder, and the
+    # condensed frequency lies between the torso rocking modes and the clamped lever mode
+    clamped = fp.clamped_bdft(p.arm_op, "left arm clamped at the same shoulder")
+    assert imp.K[0, 0] < clamped.K
+    f_m, _ = fp.modes(lm)
+    assert np.all(f_m[:2] < 1.3)
+    assert f_m[1] < imp.f_hz[0] < clamped.modes_hz[0]
     assert all(k > 0 for k in np.linalg.eigvalsh(0.5 * (imp.K + imp.K.T)))
     cc = fp.cross_coupling(lm, [1.0, 2.0, 5.0])
     G = cc["G"]
     ratio = np.abs(G[0, 1:, :] / np.stack([G[1, 1], G[2, 2]]))  # collective per cyclic rotation
-    # measured 0.37/0.60 at 1 Hz (torso rocking modes near 1 Hz), ~0.1 at 2 Hz, ~0.03 at 5 Hz
+    # measured 0.90/1.69 at 1 Hz (torso rocking modes near 1 Hz), 0.43/0.47 at 2 Hz, 0.09/0.07 at
+    # 5 Hz (old arm: 0.37/0.60, ~0.1, ~0.03)
     assert np.all(ratio[:, 0] > 0.2) and np.all(ratio[:, 2] < 0.1)
     assert np.all(np.diff(ratio, axis=1) < 0)  # decreasing with frequency
 
@@ -112,7 +119,10 @@ def test_full_pilot_scales_with_the_pilot():
 
 def test_direct_run_records_every_inceptor_and_matches_linear(linear):
     # 10 s seat z sine at 2 Hz, 1 m/s^2, dt 1 ms on the 137-DOF pilot: all three inceptor axes are
-    # recorded, and each agrees with the linear model (measured: lever +0.03 dB / +0.9 deg, cyclic
+    # recorded, and each agrees with the linear model (measured with the issue-14 arm and the
+    # activation-bound tolerance 1e-4: lever +0.23 dB / -1.4 deg, cyclic roll +0.12 dB / -1.2 deg,
+    # cyclic pitch +0.09 dB / -1.1 deg; with the old tolerance 1e-9 the lever was +1.96 dB off;
+    # old arm: lever +0.03 dB / +0.9 deg, cyclic
     # roll +0.07 dB / -0.7 deg, cyclic pitch +0.11 dB / +1.3 deg; project target 1 dB / 5 deg)
     from pilotsim.stages import direct
     from pilotsim.stages.linear import frequency_response
