@@ -57,5 +57,14 @@ def test_report_of_both_hands_on_the_controls(tmp_path):
     pt = read_stage(res, "fullpilot_point")
     assert np.abs(np.asarray(pt["head_rotvec_deg"])).max() < 1e-4     # the case's postural control
     assert "postural_torque_n_m" in pt
-    assert float(read_stage(res, "bounce")["critical_gearing"]) == pytest.approx(1.387, rel=0.01)
+    # the seated pilot is more critical than the arm clamped to the seat (docs/vehicle.md: the
+    # ranking clamped > pan only is the robust part; issue-14 arm measured 0.735 vs 1.200 rad/rad,
+    # old arm 1.387 vs 2.125)
+    from pilotsim.case.load import load_case
+    from pilotsim.vehicle import case_pilot, critical_gearing, heave_model, load_vehicle
+
+    g_clamped, _ = critical_gearing(heave_model(load_vehicle("bo105")),
+                                    case_pilot(load_case("collective_left_p50"), 50.0).sys)
+    g_seated = float(read_stage(res, "bounce")["critical_gearing"])
+    assert 0.1 < g_seated < g_clamped
     assert "| cyclic_pitch |" in md
