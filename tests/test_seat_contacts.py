@@ -204,7 +204,8 @@ def test_one_arm_pilot_with_backrest():
 def test_backrest_cuts_the_cyclic_to_collective_coupling():
     """Both hands on the controls (about 20 s): the coupling of the cyclic into the collective
     runs through the torso's rocking modes, which the backrest removes; at 1 Hz it falls by more
-    than a factor of 5 (measured 0.37/0.60 -> 0.023/0.020 rad/rad)."""
+    than a factor of 5 (measured, issue-14 arm: 0.91/1.70 -> 0.065/0.069 rad/rad; old arm
+    0.37/0.60 -> 0.023/0.020)."""
     from pilotsim.stages import fullpilot as fpm
 
     ratios = {}
