@@ -116,7 +116,6 @@ def test_full_pilot_scales_with_the_pilot():
     assert p.arm_op.model.body("humerus").mass == pytest.approx(p.model.body("l_humerus").mass, rel=1e-9)
 
 
-
 def test_direct_run_records_every_inceptor_and_matches_linear(linear):
     # 10 s seat z sine at 2 Hz, 1 m/s^2, dt 1 ms on the 137-DOF pilot: all three inceptor axes are
     # recorded, and each agrees with the linear model (measured with the issue-14 arm and the

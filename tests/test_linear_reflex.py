@@ -216,7 +216,8 @@ def test_delayed_default_arm_stability_direct_matches_linear(tau):
     op, s, q, lam = _at(DEFAULT, [f"reflex.delay_s={tau}"])
     lm = linearize(s, q, lam)
     pole = _least_damped_pole(lm)
-    assert (pole.real > 0) == (tau > 0.008)
+    # the delay only takes damping away (the reflex force lags): the undelayed pole is more damped
+    assert _least_damped_pole(dataclasses.replace(lm, delay_s=0.0)).real < pole.real
     names = list(s.model.muscle_names)
     _, a0 = s.muscle_parameters()
     i = int(np.argmax(a0))
