@@ -1,6 +1,6 @@
 """Seated pilot with the left arm carried by the torso (issue 10 part 3, single arm).
 
-Composed model models/pilot_torso_left_arm.yaml (tools/compose_full_pilot.py), case
+Composed model models/pilot_torso_left_arm.yaml (composed at load time, pilotsim.model.compose), case
 cases/collective_left_p50_torso.yaml, stage pilotsim.stages.fullpilot; numbers in
 docs/fullpilot_assembly.md.
 """

@@ -1,6 +1,6 @@
 """Seated pilot with BOTH 6-body limbs (clavicle, scapula, humerus, ulna, radius, hand) on the torso,
 left hand on the collective and right hand on the cyclic (issue 10): composed model
-models/pilot_torso_two_arms_6body.yaml (tools/compose_full_pilot.py --two-arms-6body), case
+models/pilot_torso_two_arms_6body.yaml (composed at load time, pilotsim.model.compose), case
 cases/full_pilot_two_arms_6body.yaml, stage pilotsim.stages.fullpilot.two_arm_point_6body;
 numbers in docs/fullpilot_assembly.md."""
 from __future__ import annotations
