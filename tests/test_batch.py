@@ -128,6 +128,40 @@ def test_shipped_grids_expand(tmp_path):
     assert n["fullpilot_population.yaml"] == 4
 
 
+def test_grid_with_several_base_cases(tmp_path):
+    heavy = ROOT / "cases" / "collective_left_p50_heavy.yaml"
+    g = _grid(tmp_path, base=[str(BASE), str(heavy)], grid={"reflex.kp": [0.8, 2.0]})
+    tasks = expand_grid(g, tmp_path)
+    assert [(Path(t.base).name, t.params["reflex.kp"]) for t in tasks] == [
+        (BASE.name, 0.8), (BASE.name, 2.0), (heavy.name, 0.8), (heavy.name, 2.0)]
+    assert [t.params["base"] for t in tasks[::2]] == [BASE.stem, heavy.stem]
+    assert len({t.name for t in tasks}) == 4 and all(t.overrides[0].startswith("reflex.kp=") for t in tasks)
+    # the case-name part and the summary parameter, but no override "base=..."
+    assert all(Path(t.base).stem in t.name and not any(o.startswith("base") for o in t.overrides) for t in tasks)
+
+
+def test_shipped_positions_grid_cases_are_reachable():
+    """Every case of the shipped example grid has its grip within the arm's reach (the heavy
+    collective is its own cockpit layout, not the light layout with a longer lever)."""
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.inverse import grip_reachability
+
+    tasks = expand_grid(ROOT / "cases" / "grids" / "positions_kp.yaml", ROOT / "results" / "unused")
+    assert {load_case(t.base, t.overrides).spec.inceptor.preset for t in tasks} == {"light", "heavy"}
+    for t in tasks:
+        c = load_case(t.base, t.overrides)
+        res = grip_reachability(c, c.spec.impedance.positions_pct)
+        assert all(r is not None and r < 1e-9 for _, r, _ in res), (t.name, res)
+
+
+@pytest.mark.slow
+def test_shipped_positions_grid_runs(tmp_path):
+    res = CliRunner().invoke(main, ["batch", str(ROOT / "cases" / "grids" / "positions_kp.yaml"),
+                                    "--out", str(tmp_path), "--workers", "2", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert [r["status"] for r in _read_csv(tmp_path / "summary.csv")] == ["ok"] * 12
+
+
 # ---------------------------------------------------------------------------------- runs
 @pytest.fixture(scope="module")
 def pop_grid(tmp_path_factory):
@@ -252,7 +286,10 @@ def test_failing_cases_recorded(tmp_path):
                                         "reflex.kp": [0.8, 0.8, -1.0]})
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--workers", "2", "--no-progress"])
-    assert res.exit_code == 0, res.output
+    # failed cases make the batch fail (exit 3, one line saying how many), after the summary
+    assert res.exit_code == 3, res.output
+    assert res.output.strip().splitlines()[-1].startswith("Error: batch: 2 of 3 cases failed")
+    assert "Traceback" not in res.output
     tasks = expand_grid(g, out)
     rows = _read_csv(out / "summary.csv")
     assert [r["status"] for r in rows] == ["ok", "failed", "failed"]

@@ -48,6 +48,19 @@ def test_check_bad_input_one_line_exit_2(override, expected):
     assert "Traceback" not in r.output
 
 
+def test_check_tests_grip_reachability():
+    ok = run("check", "collective_left_p50")
+    assert ok.exit_code == 0 and "reach    : grip reachable at 10%, 50%, 90%" in ok.output
+    # the heavy lever (0.800 m) on the light lever's pivot puts the grip out of reach
+    r = run("check", "collective_left_p50", "--set", "inceptor.preset=heavy")
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.strip().splitlines() if ln]
+    assert len(lines) == 1 and "Traceback" not in r.output
+    assert lines[0].startswith("Error: ") and "collective_left_p50.yaml: inceptor: the grip is not reachable" in lines[0]
+    assert "lever 0.800 m" in lines[0]
+    assert run("check", "collective_left_p50_heavy").exit_code == 0
+
+
 def test_check_missing_file():
     r = run("check", "no_such_case.yaml")
     assert r.exit_code == 2

@@ -19,7 +19,8 @@ from pilotsim.commands._common import set_option
 @set_option
 def command(inputs, workers, scheduler, scheduler_file, resume, out, dry_run, no_progress, overrides):
     """Run grid files (base case x parameter lists x pilot population) and case files as one
-    batch: one result file per case in the output folder, plus summary.csv / summary.h5."""
+    batch: one result file per case in the output folder, plus summary.csv / summary.h5. Exit code
+    3 when any case failed (the summary is written all the same)."""
     from pilotsim.stages.batch import expand_inputs, make_runner, run_batch, write_summary
 
     tasks, out_dir = expand_inputs(list(inputs), out, overrides)
@@ -40,3 +41,8 @@ def command(inputs, workers, scheduler, scheduler_file, resume, out, dry_run, no
     for o in rep.failed:
         click.echo(f"  failed {o.name} [{o.stage}]: {o.error}")
     click.echo(f"summary: {csv_path}, {h5_path}")
+    if rep.failed:
+        from pilotsim.errors import SolveError
+
+        raise SolveError(f"batch: {len(rep.failed)} of {len(tasks)} cases failed (the others are in "
+                         f"{out_dir}; one <case>.error.json each; --resume reruns only those)")

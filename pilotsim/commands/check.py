@@ -9,9 +9,11 @@ from pilotsim.commands._common import set_option
 @click.argument("cases", nargs=-1, required=True)
 @set_option
 def command(cases, overrides):
-    """Validate case files and build their Exudyn models (no solve)."""
+    """Validate case files, build their Exudyn models and test that the grip is reachable at every
+    lever position the case analyses (position-level inverse kinematics; no dynamics)."""
     from pilotsim.backend.exudyn_backend import ExudynSystem
     from pilotsim.case.load import load_case
+    from pilotsim.errors import CaseError
     from pilotsim.model.assembly import build_from_case
 
     for name in cases:
@@ -19,6 +21,14 @@ def command(cases, overrides):
         model = build_from_case(case)
         s = ExudynSystem(model)
         d = s.dof()
+        reach = _reachability(case, model)
+        bad = [r for r in reach if r[1] is None]
+        if bad:
+            pct, _, msg = bad[0]
+            at = f" at {pct:g}% of travel" if pct is not None else ""
+            raise CaseError(f"{case.path}: inceptor: the grip is not reachable{at} ({len(bad)} of "
+                            f"{len(reach)} tested positions; lever {model.inceptor.length:.3f} m from the "
+                            f"pivot {case.spec.inceptor.pivot_m} m): {msg}")
         click.echo(f"{case.path}: OK  case '{case.name}', model '{model.name}' ({model.side} side)")
         click.echo(f"  bodies   : {', '.join(s.body_names)}")
         click.echo(f"  joints   : {', '.join(j.name for j in model.joints)}"
@@ -36,7 +46,32 @@ def command(cases, overrides):
             pct = getattr(inc.spec, "position_pct", None)
             click.echo(f"  inceptor : {inc.kind}, L {inc.length:.3f} m, m {inc.mass:.2f} kg, {ang}"
                        + (f" ({pct:g}% of travel)" if pct is not None else "") + f", grip {inc.grip}")
+        if reach:
+            click.echo(f"  reach    : grip reachable at "
+                       + ", ".join(f"{p:g}%" if p is not None else "the case position" for p, _, _ in reach)
+                       + f" (IK residual <= {max(r for _, r, _ in reach):.1e} m)")
+        elif model.inceptor is None:
+            click.echo("  reach    : no inceptor")
+        elif model.grip_body is None and not model.grips:
+            click.echo("  reach    : no grip (the model does not hold the inceptor)")
+        else:
+            click.echo("  reach    : not tested here (the hands of a torso model are placed by the "
+                       "full-pilot posture stage)")
         _muscle_checks(case)
+
+
+def _reachability(case, model):
+    """IK at the case's lever position and at its impedance positions (seat-fixed limbs only)."""
+    from pilotsim.stages.inverse import grip_reachability, seat_fixed_limb
+
+    if not seat_fixed_limb(model):
+        return []
+    inc = case.spec.inceptor
+    if inc.kind == "collective":
+        positions = sorted({float(inc.position_pct), *map(float, case.spec.impedance.positions_pct)})
+    else:
+        positions = [None]
+    return grip_reachability(case, positions)
 
 
 def _muscle_checks(case):

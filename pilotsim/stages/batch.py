@@ -6,7 +6,7 @@ stable name and an output folder). It comes from
 * a **grid file** (YAML, :class:`GridFile`): ``base`` case, Cartesian ``grid``, zipped ``zip``
   lists and/or a ``population`` of virtual pilots (each sample overrides ``pilot.sex``,
   ``pilot.stature_m``, ``pilot.body_mass_kg``, ``pilot.age_yr``); the case list is the product
-  (grid) x (zip rows) x (population samples);
+  (base cases, when ``base`` is a list) x (grid) x (zip rows) x (population samples);
 * plain case files (names, paths or globs), one task each.
 
 Each task runs :func:`run_case` (the same function in a local process pool and on a Dask
@@ -65,7 +65,8 @@ class PopulationGrid(Strict):
 class GridFile(Strict):
     """A batch: one base case expanded by parameter lists and/or a pilot population."""
 
-    base: str = Field(description="case name or path (relative to the grid file)")
+    base: str | list[str] = Field(description="case name or path (relative to the grid file); a list "
+                                  "of cases is one more grid axis (e.g. two cockpit layouts), outermost")
     name: str | None = Field(None, description="prefix of the case names (default: base case stem)")
     description: str = ""
     set: list[str] = Field(default_factory=list, description="fixed key.path=value overrides")
@@ -79,6 +80,8 @@ class GridFile(Strict):
 
     @model_validator(mode="after")
     def _lists(self):
+        if isinstance(self.base, list) and not self.base:
+            raise ValueError("base: empty list of cases")
         for sect in ("grid", "zip"):
             for k, v in getattr(self, sect).items():
                 if not v:
@@ -264,18 +267,21 @@ def _population_spec(pop: PopulationGrid, grid_path: Path) -> PopulationSpec:
 
 
 def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
-    """The cases of a grid file (see the module docstring), in a stable order."""
+    """The cases of a grid file (see the module docstring), in a stable order: (base cases) x
+    (grid rows) x (zip rows) x (population samples)."""
     path = Path(path).resolve()
     g = load_grid(path)
-    base = _base_path(g.base, path.parent)
-    base_raw = read_raw(base)
-    for sect in ("grid", "zip"):
-        for key in getattr(g, sect):
-            _check_key(key, base_raw, f"{path}: {sect}")
-    for item in list(g.set) + list(extra_overrides):
-        if "=" not in item:
-            raise CaseError(f"{path}: set {item!r}: expected KEY.PATH=VALUE")
-        _check_key(item.split("=", 1)[0].strip(), base_raw, f"{path}: set")
+    base_list = g.base if isinstance(g.base, list) else [g.base]
+    bases = [_base_path(b, path.parent) for b in base_list]
+    for base in bases:
+        base_raw = read_raw(base)
+        for sect in ("grid", "zip"):
+            for key in getattr(g, sect):
+                _check_key(key, base_raw, f"{path}: {sect}")
+        for item in list(g.set) + list(extra_overrides):
+            if "=" not in item:
+                raise CaseError(f"{path}: set {item!r}: expected KEY.PATH=VALUE")
+            _check_key(item.split("=", 1)[0].strip(), base_raw, f"{path}: set")
     lengths = {k: len(v) for k, v in g.zip.items()}
     if len(set(lengths.values())) > 1:
         raise CaseError(f"{path}: zip: lists must have equal lengths, got "
@@ -293,12 +299,15 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
     else:
         samples = [None]
         width = 0
-    prefix = g.name or base.stem
+    several = len(bases) > 1
+    if several and len({b.stem for b in bases}) < len(bases):
+        raise CaseError(f"{path}: base: two cases with the same name ({', '.join(b.stem for b in bases)})")
+    prefix = g.name or bases[0].stem
     fixed = list(g.set) + list(extra_overrides)
     tasks = []
-    for grow, zrow, (k, sample) in itertools.product(grid_rows, zip_rows, enumerate(samples)):
-        params: dict = {}
-        parts: list[str] = []
+    for base, grow, zrow, (k, sample) in itertools.product(bases, grid_rows, zip_rows, enumerate(samples)):
+        params: dict = {"base": base.stem} if several else {}
+        parts: list[str] = [_short("", base.stem)] if several else []
         for key, v in itertools.chain(zip(grid_keys, grow), zip(zip_keys, zrow)):
             params[key] = v
             parts.append(_short(key, v))
@@ -309,7 +318,7 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
             params["pilot.bmi"] = sample["bmi"]
             parts.append(f"pop{k:0{width}d}")
         ovs = tuple(fixed + [_override(key, v) for key, v in params.items()
-                             if key not in ("population.index", "pilot.bmi")])
+                             if key not in ("base", "population.index", "pilot.bmi")])
         name = case_name(prefix, parts, base.name, ovs)
         tasks.append(CaseTask(name=name, base=str(base), overrides=ovs, params=params,
                               out_dir=str(Path(out_dir).resolve()), analysis=g.analysis))

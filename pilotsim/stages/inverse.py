@@ -825,3 +825,28 @@ def operating_point(case, position_pct=None, *, kp=None, kd=None, tlam_level=Non
 
     return OperatingPoint(model, position_pct, poses, res.activation[0], res.muscle_length[0], kp, kd,
                           info={"inverse": res}, reserves=reserves, reflex_delay_s=reflex_delay(case))
+
+
+def seat_fixed_limb(model) -> bool:
+    """True for a limb on a seat-fixed shoulder holding one inceptor (the arm-only cases whose
+    posture :func:`solve_posture` finds); torso models are placed by the full-pilot stages."""
+    return (model.inceptor is not None and model.grip_body is not None and not model.extra_inceptors
+            and any(j.parent == "base" for j in model.joints))
+
+
+def grip_reachability(case, positions_pct) -> list[tuple[float, float | None, str]]:
+    """Solve the position-level IK of a seat-fixed limb with the grip at each collective position
+    (% of travel; the cyclic is tested at its case position). Returns (position, IK residual [m]
+    or None, error message or '') per position; an unreachable grip is an entry with the
+    :func:`Kinematics.project` message, not an exception."""
+    from pilotsim.stages.equilibrium import model_at
+
+    out = []
+    for pct in positions_pct:
+        model = model_at(case, pct)
+        try:
+            _, info = solve_posture(_free_arm(model), grip_target(model, model.inceptor.angles0))
+            out.append((pct, float(info["residual"]), ""))
+        except SolveError as exc:
+            out.append((pct, None, str(exc)))
+    return out
