@@ -206,17 +206,26 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     idx = range(len(labels)) if setting is None else [setting]
     if setting is not None and not 0 <= setting < len(labels):
         raise DataError(f"--setting {setting}: bdft_linear has settings 0..{len(labels) - 1}")
+    from pilotsim.stages.impedance import stable_flags
+
+    stable = stable_flags(b, read_stage(result, "impedance") if "impedance" in list_stages(result) else None)
+    if stable is None or len(stable) != len(labels):
+        stable = None
     metrics, out = {}, {}
     for i in idx:
         cmp = compare_frf(f, H[i], ref_tfs, band=(lo, hi)) if ref_tfs else None
         if cmp is None:
             continue
-        echo(f"[{i}] {labels[i]}")
+        unstable = stable is not None and not stable[i]
+        echo(f"[{i}] {labels[i]}" + ("  UNSTABLE setting (K not positive definite): its linear BDFT is not "
+                                     "a steady-state response, the scores below do not measure agreement"
+                                     if unstable else ""))
         echo(cmp.format())
         metrics[labels[i]] = cmp.rows()
         for row in cmp.rows():
             g = {k: Dataset(np.array(v), _units(k)) for k, v in row.items() if k != "reference"}
-            g["_attrs"] = {"setting": int(i), "label": labels[i], "reference": row["reference"]}
+            g["_attrs"] = {"setting": int(i), "label": labels[i], "reference": row["reference"],
+                           "stable": -1 if stable is None else int(stable[i])}
             out[f"setting_{i}_{row['reference']}"] = g
     w = 2 * np.pi * f
     refs_stage = {}
@@ -248,7 +257,7 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
                 command_line=command_line())
     figures = []
     if plot_path:
-        curves = {labels[i]: H[i] for i in idx}
+        curves = {labels[i] + (" (UNSTABLE)" if stable is not None and not stable[i] else ""): H[i] for i in idx}
         curves.update({n: (f, refs_stage[n]["response"].data) for n in ref_tfs})
         figures = list(bode_figure(f, curves, plot_path, title=title))
         echo(f"Bode plot: {', '.join(map(str, figures))}")

@@ -51,6 +51,11 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
     for row in format_rows(rows):
         table.add_row(*row)
     Console(width=160).print(table)
+    n_bad = sum(not x.stable for x in rows)
+    if n_bad:
+        click.echo(f"Warning: {n_bad} of {len(rows)} settings are statically unstable (K not positive "
+                   f"definite): f and zeta are NaN, their linear BDFT is not a steady-state response "
+                   f"(stored with stable = 0)", err=True)
     data, bdft = rows_to_stage(rows, freqs)
     path = result_path(c, out)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -426,9 +426,10 @@ def impedance_analysis(case, stage_cb: Callable[[str], None]):
         at = {(x.kp, x.kd): x for x in rows if x.position_pct == pos and x.tlam == rows[0].tlam}
         for which, setting in (("intrinsic", (0.0, 0.0)), ("reflex", (kp, kd))):
             x = at[setting]
-            stable = bool(x.K[0, 0] > 0)  # f and zeta only mean something for K > 0
-            metrics[f"f_hz_{tag}_{which}"] = (float(x.f_hz[0]) if stable else float("nan"), "Hz")
-            metrics[f"zeta_{tag}_{which}"] = (float(x.zeta[0]) if stable else float("nan"), "1")
+            # f and zeta are NaN where K <= 0 (Impedance.f_hz)
+            metrics[f"f_hz_{tag}_{which}"] = (float(x.f_hz[0]), "Hz")
+            metrics[f"zeta_{tag}_{which}"] = (float(x.zeta[0]), "1")
+            metrics[f"stable_{tag}_{which}"] = (float(x.stable), "1")
         cmp = compare_frf(freqs, at[(kp, kd)].H, refs, band=band, basis="velocity")
         metrics[f"peak_hz_{tag}"] = (float(cmp.model.peak_hz), "Hz")
         metrics[f"peak_mag_{tag}"] = (float(cmp.model.peak_mag), "rad/(m/s)")

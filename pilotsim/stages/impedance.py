@@ -40,6 +40,7 @@ class ImpedanceRow:
     H: np.ndarray           # (n_freq,) lever rotation per seat z acceleration [rad/(m/s^2)]
     names: list
     dof: int
+    stable: bool = True     # equivalent stiffness K positive definite (Impedance.stable)
 
 
 def impedance_at(op, *, freqs_hz, axis="z", kp=None, kd=None, displacement=False):
@@ -77,7 +78,7 @@ def study(case, *, positions=None, kp_values=None, kd_values=None, tlam_levels=N
             lm, imp, H = impedance_at(op, freqs_hz=freqs_hz, kp=kp, kd=kd,
                                       displacement=c.impedance.input == "displacement")
             rows.append(ImpedanceRow(pos, kp, kd, tl, imp.J, imp.K, imp.R, imp.J_pilot, imp.K_pilot,
-                                     imp.R_pilot, imp.f_hz, imp.zeta, H, imp.names, lm.dof))
+                                     imp.R_pilot, imp.f_hz, imp.zeta, H, imp.names, lm.dof, imp.stable))
             if progress:
                 progress()
     return rows, np.asarray(freqs_hz)
@@ -101,8 +102,11 @@ def rows_to_stage(rows, freqs_hz):
         "J_pilot_kg_m2": Dataset(col("J_pilot").reshape(len(rows), k, k), "kg*m^2"),
         "K_pilot_n_m_rad": Dataset(col("K_pilot").reshape(len(rows), k, k), "N*m/rad"),
         "R_pilot_n_m_s_rad": Dataset(col("R_pilot").reshape(len(rows), k, k), "N*m*s/rad"),
-        "f_hz": Dataset(col("f_hz").reshape(len(rows), k), "Hz"),
-        "zeta": Dataset(col("zeta").reshape(len(rows), k), "1"),
+        "f_hz": Dataset(col("f_hz").reshape(len(rows), k), "Hz",
+                        description="undamped natural frequency sqrt(K/J)/(2 pi); NaN where K <= 0"),
+        "zeta": Dataset(col("zeta").reshape(len(rows), k), "1",
+                        description="damping ratio R/(2 sqrt(K J)); NaN where K <= 0"),
+        "stable": Dataset(col("stable").astype(np.int8), "1", ("setting",), STABLE_DESCRIPTION),
     }
     bdft = {
         "frequency_hz": Dataset(np.asarray(freqs_hz), "Hz"),
@@ -111,8 +115,30 @@ def rows_to_stage(rows, freqs_hz):
         "labels": [f"{r.position_pct:g}% Kp={r.kp:g} Kd={r.kd:g}" + (f" TLAM={r.tlam:g}" if r.tlam else "")
                    for r in rows],
         "position_pct": Dataset(col("position_pct"), "%", ("setting",)),
+        "stable": Dataset(col("stable").astype(np.int8), "1", ("setting",), STABLE_DESCRIPTION),
     }
     return data, bdft
+
+
+STABLE_DESCRIPTION = ("1: the setting's equivalent stiffness K is positive definite (statically stable); "
+                      "0: it is not, f_hz and zeta are NaN and the linear BDFT is not a steady-state response")
+
+
+def stable_flags(group: dict, impedance: dict | None = None) -> np.ndarray | None:
+    """Per-setting stability (bool array) of an ``impedance`` or ``bdft_linear`` group as read by
+    :func:`pilotsim.io.hdf5.read_stage`: its ``stable`` dataset, else (files written before it
+    existed) derived from the impedance group's K; None when neither is available."""
+    from pilotsim.stages.linear import stiffness_stable
+
+    val = lambda d: getattr(d, "data", d)  # noqa: E731
+    if "stable" in group:
+        return np.atleast_1d(np.asarray(val(group["stable"]))).astype(bool)
+    src = group if "K_n_m_rad" in group else impedance
+    if src is None or "K_n_m_rad" not in src:
+        return None
+    K = np.asarray(val(src["K_n_m_rad"]), float)
+    K = K.reshape(len(K), int(round(np.sqrt(K[0].size))), -1) if K.ndim != 3 else K
+    return np.array([stiffness_stable(k) for k in K])
 
 
 def format_rows(rows) -> list[list[str]]:
@@ -122,8 +148,8 @@ def format_rows(rows) -> list[list[str]]:
             out.append([f"{r.position_pct:g}", f"{r.kp:g}", f"{r.kd:g}", f"{r.tlam:g}", n,
                         f"{r.J[i, i]:.4f}", f"{r.K[i, i]:.2f}", f"{r.R[i, i]:.3f}",
                         f"{r.K_pilot[i, i]:.2f}",
-                        f"{r.f_hz[i]:.3f}" if r.K[i, i] > 0 else "unstable (K<0)",
-                        f"{r.zeta[i]:.3f}" if r.K[i, i] > 0 else "-"])
+                        f"{r.f_hz[i]:.3f}" if np.isfinite(r.f_hz[i]) else "unstable (K<=0)",
+                        f"{r.zeta[i]:.3f}" if np.isfinite(r.zeta[i]) else "-"])
     return out
 
 

@@ -279,10 +279,13 @@ class Impedance:
 
     @staticmethod
     def _fz(J, K, R):
+        """Undamped natural frequency and damping ratio per inceptor axis from the diagonal of J, K,
+        R; NaN where K_ii <= 0 (no restoring stiffness: no resonance, see :attr:`stable`)."""
         Jd, Kd, Rd = np.diag(J), np.diag(K), np.diag(R)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            f = np.sqrt(np.maximum(Kd, 0) / Jd) / (2 * math.pi)
-            z = Rd / (2 * np.sqrt(np.maximum(Kd, 0) * Jd))
+        ok = Kd > 0
+        Kp = np.where(ok, Kd, 1.0)
+        f = np.where(ok, np.sqrt(Kp / Jd) / (2 * math.pi), np.nan)
+        z = np.where(ok, Rd / (2 * np.sqrt(Kp * Jd)), np.nan)
         return f, z
 
     @property
@@ -292,6 +295,21 @@ class Impedance:
     @property
     def zeta(self):
         return self._fz(self.J, self.K, self.R)[1]
+
+    @property
+    def stable(self) -> bool:
+        """Static stability of the equivalent impedance: K (symmetric part) positive definite, i.e.
+        the pilot and lever return to the operating point after a small deflection. False means
+        that the linear BDFT of this setting is not a steady-state response."""
+        return stiffness_stable(self.K)
+
+
+def stiffness_stable(K) -> bool:
+    """True when the (k x k) equivalent stiffness ``K`` has a positive-definite symmetric part."""
+    K = np.atleast_2d(np.asarray(K, float))
+    if not np.all(np.isfinite(K)):
+        return False
+    return bool(np.linalg.eigvalsh(0.5 * (K + K.T)).min() > 0)
 
 
 def equivalent_impedance(lm: LinearModel) -> Impedance:

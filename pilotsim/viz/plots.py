@@ -88,10 +88,18 @@ def plot_bode(bdft: dict, comparison: dict | None = None, *, output: str = "leve
                         f"(n_settings, {len(f)}) like frequency_hz")
     labels = list(_v(bdft["labels"])) if "labels" in bdft else []
     labels = labels if len(labels) == len(H) else [f"{output}[{i}]" for i in range(len(H))]
+    from pilotsim.stages.impedance import stable_flags
+
+    stable = stable_flags(bdft)
+    stable = np.ones(len(H), bool) if stable is None or len(stable) != len(H) else stable
     fig = Figure(figsize=(7, 6), layout="constrained")
     ax_m, ax_p = _bode_axes(fig)
-    for h, lab in zip(H, labels):
-        _plot_frf(ax_m, ax_p, f, h, lab)
+    for h, lab, ok in zip(H, labels, stable):
+        if ok:
+            _plot_frf(ax_m, ax_p, f, h, lab)
+        else:
+            _plot_frf(ax_m, ax_p, f, h, f"{lab} (UNSTABLE: not a steady-state response)",
+                      linestyle=":", color="red")
     for lab, fr, Hr in _references(comparison):
         for h in np.atleast_2d(Hr):
             _plot_frf(ax_m, ax_p, fr, h, f"ref: {lab}", linestyle="--", linewidth=1.2)
@@ -176,25 +184,56 @@ def plot_activation(group: dict) -> Figure:
     return fig
 
 
+def _setting_series(group: dict, n: int):
+    """Settings grouped into curves over the position: one curve per (Kp, Kd, TLAM) combination,
+    labelled with the values that vary (``[(label, indices sorted by position)]``)."""
+    keys = [(k, lab) for k, lab in (("kp", "Kp"), ("kd", "Kd"), ("tlam_level", "TLAM")) if k in group]
+    vals = {k: np.atleast_1d(np.asarray(_v(group[k]), float)) for k, _ in keys}
+    keys = [(k, lab) for k, lab in keys if len(vals[k]) == n and len(np.unique(vals[k])) > 1]
+    pos = np.atleast_1d(np.asarray(_v(group["position_pct"]), float)) if "position_pct" in group else np.arange(n)
+    combos: dict = {}
+    for i in range(n):
+        combos.setdefault(tuple(vals[k][i] for k, _ in keys), []).append(i)
+    out = []
+    for combo, idx in combos.items():
+        label = ", ".join(f"{lab}={v:g}" for (_, lab), v in zip(keys, combo)) or "model"
+        out.append((label, sorted(idx, key=lambda i: pos[i])))
+    return out
+
+
 def plot_impedance(group: dict) -> Figure:
-    """Impedance parameters (J, K, R, f, zeta) over the inceptor ``position_pct``."""
+    """Impedance parameters (J, K, R, f, zeta) over the inceptor ``position_pct``: one curve per
+    gain setting (legend), statically unstable settings (``stable`` = 0: no f, zeta) marked."""
+    from pilotsim.stages.impedance import stable_flags
+
     present = [(k, lab) for k, lab in _IMPEDANCE if k in group]
     if not present:
         raise DataError(f"group 'impedance': none of {', '.join(k for k, _ in _IMPEDANCE)} "
                         f"present (present: {', '.join(k for k in group if k != '_attrs')})")
     x_name = "position_pct" if "position_pct" in group else None
-    fig = Figure(figsize=(7, 1.7 * len(present) + 0.8), layout="constrained")
+    n = len(np.atleast_1d(np.asarray(_v(group[present[0][0]]))))
+    stable = stable_flags(group)
+    stable = np.ones(n, bool) if stable is None or len(stable) != n else stable
+    series = _setting_series(group, n)
+    x_all = np.asarray(_v(group[x_name]), float) if x_name else np.arange(n)
+    fig = Figure(figsize=(7, 1.7 * len(present) + 1.0), layout="constrained")
     axes = fig.subplots(len(present), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (k, lab) in zip(axes, present):
-        y = np.atleast_1d(np.asarray(_v(group[k])))
-        x = np.asarray(_v(group[x_name])) if x_name else np.arange(len(y))
-        if y.ndim > 1:
-            y = y.reshape(len(y), -1)
-        ax.plot(x, y, marker="o")
+        y = np.atleast_1d(np.asarray(_v(group[k]), float))
+        y = y.reshape(len(y), -1)[:, :1] if y.ndim > 1 else y[:, None]   # first inceptor axis (diagonal)
+        for j, (label, idx) in enumerate(series):
+            ax.plot(x_all[idx], y[idx, 0], marker="o", color=f"C{j % 10}", label=label)
+        bad = np.nonzero(~stable)[0]
+        if bad.size:
+            lo, hi = ax.get_ylim()
+            ax.plot(x_all[bad], np.full(bad.size, lo), linestyle="none", marker="x", color="red",
+                    markersize=8, clip_on=False,
+                    label="unstable setting (K <= 0): no f, zeta" if k == present[0][0] else None)
         ax.set_ylabel(f"{lab}\n[{_u(group[k])}]", fontsize=8)
         ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best")
     axes[-1].set_xlabel(f"inceptor position [{_u(group[x_name])}]" if x_name else "setting")
-    axes[0].set_title("pilot impedance at the grip")
+    axes[0].set_title("pilot impedance at the grip (first inceptor axis)")
     return fig
 
 
