@@ -30,7 +30,11 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 class PilotsimGroup(click.Group):
     def invoke(self, ctx):
+        from pilotsim import paths
+
         warnings.showwarning = _one_line_warning
+        paths.reporter = lambda text: click.echo(f"using {text}", err=True)
+        paths._reported.clear()
         try:
             return super().invoke(ctx)
         except PilotsimError as exc:
@@ -39,6 +43,8 @@ class PilotsimGroup(click.Group):
         except KeyboardInterrupt:
             click.echo("Interrupted: no result file was written for the unfinished stage.", err=True)
             ctx.exit(130)
+        finally:
+            paths.reporter = None
 
 
 @click.group(cls=PilotsimGroup, context_settings={"help_option_names": ["-h", "--help"]})

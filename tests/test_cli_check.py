@@ -54,7 +54,8 @@ def test_check_tests_grip_reachability():
     # the heavy lever (0.800 m) on the light lever's pivot puts the grip out of reach
     r = run("check", "collective_left_p50", "--set", "inceptor.preset=heavy")
     assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.output.strip().splitlines() if ln]
+    # the notices of which files the bare names resolved to, then one error line
+    lines = [ln for ln in r.output.strip().splitlines() if ln and not ln.startswith("using ")]
     assert len(lines) == 1 and "Traceback" not in r.output
     assert lines[0].startswith("Error: ") and "collective_left_p50.yaml: inceptor: the grip is not reachable" in lines[0]
     assert "lever 0.800 m" in lines[0]

@@ -40,4 +40,5 @@ def load_case(name_or_path, overrides=()) -> Case:
     raw = apply_overrides(copy.deepcopy(raw), list(overrides))
     spec = validate(CaseFile, raw, str(path))
     text = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
+    paths.report_resolved(name_or_path, "cases", path)
     return Case(spec=spec, path=path, resolved_text=text)

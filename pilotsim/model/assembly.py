@@ -203,7 +203,9 @@ def load_model_file(name_or_path, relative_to: Path | None = None) -> tuple[Mode
         raise ModelError(f"{name_or_path}: model file not found (shipped: "
                          f"{', '.join(paths.list_shipped('models')) or 'none'})")
     raw = read_raw(path, error=ModelError)
-    return validate(ModelFile, raw, str(path), error=ModelError), path
+    mf = validate(ModelFile, raw, str(path), error=ModelError)
+    paths.report_resolved(name_or_path, "models", path)
+    return mf, path
 
 
 def _inertia_matrix(v) -> np.ndarray:
