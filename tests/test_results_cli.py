@@ -85,10 +85,11 @@ def test_export_csv(result, tmp_path):
     assert r.exit_code == 0, r.output
     with (out / "bdft_linear" / "lever_rotation.csv").open() as fh:
         rows = list(csv.reader(fh))
-    # (n_settings, n_freq) with a frequency scale on axis 1: one row per frequency
-    assert rows[0] == ["frequency_hz [Hz]", "lever_rotation[0] real [rad/(m/s^2)]",
-                       "lever_rotation[0] imag [rad/(m/s^2)]", "lever_rotation[1] real [rad/(m/s^2)]",
-                       "lever_rotation[1] imag [rad/(m/s^2)]"]
+    # (n_settings, n_freq) with a frequency scale on axis 1: one row per frequency, one column pair
+    # per setting named by its label
+    assert rows[0] == ["frequency_hz [Hz]", "lever_rotation[relaxed] real [rad/(m/s^2)]",
+                       "lever_rotation[relaxed] imag [rad/(m/s^2)]", "lever_rotation[stiff] real [rad/(m/s^2)]",
+                       "lever_rotation[stiff] imag [rad/(m/s^2)]"]
     assert len(rows) == 1 + 40
     H = read_stage(result, "bdft_linear")["lever_rotation"]
     assert float(rows[3][3]) == H[1, 2].real and float(rows[3][4]) == H[1, 2].imag
@@ -102,7 +103,47 @@ def test_export_csv(result, tmp_path):
     with (out / "comparison" / "references" / "mayo1989" / "H.csv").open() as fh:
         head = next(csv.reader(fh))
     assert head == ["H real [rad/(m/s^2)]", "H imag [rad/(m/s^2)]"]
-    assert "skipped" in r.output and "body_rot" in r.output  # 4-D datasets are listed
+    # 4-D (time, body, 3, 3): one row per time, one column per body and matrix element
+    with (out / "animation" / "body_rot.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    anim = read_stage(result, "animation")
+    assert rows[0][0] == "time_s [s]" and len(rows[0]) == 1 + len(anim["body"]) * 9 and len(rows) == 1 + 41
+    assert rows[0][1 + 9 + 5] == f"body_rot[{anim['body'][1]},1,2] [1]"
+    assert float(rows[7][1 + 9 + 5]) == anim["body_rot"][6, 1, 1, 2]
+    assert "skipped" not in r.output
+
+
+def test_export_csv_impedance_matrices(tmp_path):
+    """J, K, R (setting x axis x axis) of a two-axis inceptor reach the CSV, one row per setting
+    with its position and gains, one column per matrix element named by the axes."""
+    from pilotsim.stages.impedance import ImpedanceRow, rows_to_stage
+
+    f = np.array([1.0, 2.0, 4.0])
+    names = ["roll", "pitch"]
+    rows = []
+    for i, pos in enumerate((30.0, 70.0)):
+        K = np.array([[40.0 + i, 3.0], [2.5, 55.0 + i]])
+        rows.append(ImpedanceRow(pos, 0.8, 0.08, 0.0, np.eye(2) * 0.1, K, np.eye(2), np.eye(2) * 0.1, K,
+                                 np.eye(2), np.array([3.0, 3.5]), np.array([0.2, 0.3]), np.ones(3, complex),
+                                 names, 4, True))
+    data, bdft = rows_to_stage(rows, f)
+    p = tmp_path / "imp.h5"
+    write_stages(p, {"impedance": (data, None), "bdft_linear": (bdft, None)})
+    out = tmp_path / "csv"
+    r = CliRunner().invoke(main, ["export", str(p), "--csv", str(out)])
+    assert r.exit_code == 0, r.output
+    with (out / "impedance" / "K_n_m_rad.csv").open() as fh:
+        tab = list(csv.DictReader(fh))
+    assert len(tab) == 2
+    assert [float(t["position_pct [%]"]) for t in tab] == [30.0, 70.0]
+    assert float(tab[1]["K_n_m_rad[roll,pitch] [N*m/rad]"]) == 3.0
+    assert float(tab[1]["K_n_m_rad[pitch,roll] [N*m/rad]"]) == 2.5
+    assert float(tab[1]["K_n_m_rad[pitch,pitch] [N*m/rad]"]) == 56.0
+    for name in ("J_kg_m2", "R_n_m_s_rad", "J_pilot_kg_m2"):
+        assert (out / "impedance" / f"{name}.csv").is_file()
+    with (out / "bdft_linear" / "lever_rotation.csv").open() as fh:
+        head = next(csv.reader(fh))
+    assert head[0] == "frequency_hz [Hz]" and head[1] == "lever_rotation[30% Kp=0.8 Kd=0.08] real [rad/(m/s^2)]"
 
 
 @pytest.mark.parametrize("what,suffix", [("bode", ".png"), ("time", ".svg"),

@@ -84,6 +84,9 @@ def study(case, *, positions=None, kp_values=None, kd_values=None, tlam_levels=N
     return rows, np.asarray(freqs_hz)
 
 
+MATRIX_DIMS = ("setting", "torque_axis", "motion_axis")
+
+
 def rows_to_stage(rows, freqs_hz):
     from pilotsim.io.hdf5 import Dataset
 
@@ -96,15 +99,18 @@ def rows_to_stage(rows, freqs_hz):
         "kd": Dataset(col("kd"), "1", ("setting",)),
         "tlam_level": Dataset(col("tlam"), "1", ("setting",)),
         "inceptor_axis": list(rows[0].names),
-        "J_kg_m2": Dataset(col("J").reshape(len(rows), k, k), "kg*m^2"),
-        "K_n_m_rad": Dataset(col("K").reshape(len(rows), k, k), "N*m/rad"),
-        "R_n_m_s_rad": Dataset(col("R").reshape(len(rows), k, k), "N*m*s/rad"),
-        "J_pilot_kg_m2": Dataset(col("J_pilot").reshape(len(rows), k, k), "kg*m^2"),
-        "K_pilot_n_m_rad": Dataset(col("K_pilot").reshape(len(rows), k, k), "N*m/rad"),
-        "R_pilot_n_m_s_rad": Dataset(col("R_pilot").reshape(len(rows), k, k), "N*m*s/rad"),
-        "f_hz": Dataset(col("f_hz").reshape(len(rows), k), "Hz",
+        # J, K, R [i, j]: torque about axis i per angular acceleration / rotation / velocity of axis j
+        "torque_axis": list(rows[0].names),
+        "motion_axis": list(rows[0].names),
+        "J_kg_m2": Dataset(col("J").reshape(len(rows), k, k), "kg*m^2", MATRIX_DIMS),
+        "K_n_m_rad": Dataset(col("K").reshape(len(rows), k, k), "N*m/rad", MATRIX_DIMS),
+        "R_n_m_s_rad": Dataset(col("R").reshape(len(rows), k, k), "N*m*s/rad", MATRIX_DIMS),
+        "J_pilot_kg_m2": Dataset(col("J_pilot").reshape(len(rows), k, k), "kg*m^2", MATRIX_DIMS),
+        "K_pilot_n_m_rad": Dataset(col("K_pilot").reshape(len(rows), k, k), "N*m/rad", MATRIX_DIMS),
+        "R_pilot_n_m_s_rad": Dataset(col("R_pilot").reshape(len(rows), k, k), "N*m*s/rad", MATRIX_DIMS),
+        "f_hz": Dataset(col("f_hz").reshape(len(rows), k), "Hz", ("setting", "inceptor_axis"),
                         description="undamped natural frequency sqrt(K/J)/(2 pi); NaN where K <= 0"),
-        "zeta": Dataset(col("zeta").reshape(len(rows), k), "1",
+        "zeta": Dataset(col("zeta").reshape(len(rows), k), "1", ("setting", "inceptor_axis"),
                         description="damping ratio R/(2 sqrt(K J)); NaN where K <= 0"),
         "stable": Dataset(col("stable").astype(np.int8), "1", ("setting",), STABLE_DESCRIPTION),
     }
