@@ -44,7 +44,10 @@ class PilotsimGroup(click.Group):
             click.echo("Interrupted: no result file was written for the unfinished stage.", err=True)
             ctx.exit(130)
         finally:
+            from pilotsim.io import hdf5
+
             paths.reporter = None
+            hdf5.ALLOW_REPLACE = False
 
 
 @click.group(cls=PilotsimGroup, context_settings={"help_option_names": ["-h", "--help"]})

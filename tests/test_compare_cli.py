@@ -9,6 +9,7 @@ from click.testing import CliRunner
 
 from pilotsim import paths
 from pilotsim.cli import main
+from pilotsim.commands.compare import default_compare_path
 from pilotsim.io.hdf5 import read_stage
 
 # lever_antagonist by hand (docs/status.md, cases/lever_antagonist.yaml): m = 1.2 kg, L = 0.35 m,
@@ -53,10 +54,10 @@ def test_user_reference_from_the_case_end_to_end(result):
     from pilotsim.references import load_reference, to_lever_rotation
     from pilotsim.stages.compare import compare_frf
 
-    r = _invoke("compare", result)  # references and user references from the provenance case_text
+    r = _invoke("compare", result, "--overwrite")  # references and user references from the provenance case_text
     assert r.exit_code == 0, r.output
     assert "lever-by-hand" in r.output and "mayo-meso" in r.output
-    cmp = read_stage(result, "comparison")
+    cmp = read_stage(default_compare_path(result), "comparison")
     assert list(cmp["_attrs"]["references"]) == ["mayo-meso", "lever-by-hand"]
     m = cmp["metrics"]["setting_0_lever-by-hand"]
     # the hand-derived lever model is the linear BDFT of the lever case
@@ -78,9 +79,9 @@ def test_ref_file_list_and_explicit_refs(result, tmp_path):
     f = tmp_path / "refs.yaml"
     other = dict(HAND, name="lever-stiffer", den=[M * L**2 / 3, 24.282, 2 * 111.709])
     f.write_text(yaml.safe_dump([other]))
-    r = _invoke("compare", result, "--ref", "mayo-ecto", "--ref-file", f, "--band", "2:6")
+    r = _invoke("compare", result, "--overwrite", "--ref", "mayo-ecto", "--ref-file", f, "--band", "2:6")
     assert r.exit_code == 0, r.output
-    cmp = read_stage(result, "comparison")
+    cmp = read_stage(default_compare_path(result), "comparison")
     assert sorted(k for k in cmp["references"] if k != "_attrs") == ["lever-by-hand", "lever-stiffer", "mayo-ecto"]
     assert list(cmp["_attrs"]["band_hz"]) == [2.0, 6.0]
     # the model is the hand-derived lever: the error against the stiffer lever is |G/G_stiff| in dB
@@ -100,34 +101,34 @@ def test_ref_file_list_and_explicit_refs(result, tmp_path):
 ])
 def test_malformed_user_reference_in_a_case(result, tmp_path, bad, expect):
     case = _case(tmp_path, "bad_case", [HAND, bad])
-    msg = _one_line_error(_invoke("compare", result, "--case", case))
+    msg = _one_line_error(_invoke("compare", result, "--overwrite", "--case", case))
     assert "compare.user_references[1]" in msg and str(case) in msg and expect in msg
 
 
 def test_malformed_ref_file(result, tmp_path):
     f = tmp_path / "improper.yaml"
     f.write_text(yaml.safe_dump({"name": "improper", "citation": "x", "num": [1, 0, 0], "den": [1, 1]}))
-    msg = _one_line_error(_invoke("compare", result, "--ref-file", f))
+    msg = _one_line_error(_invoke("compare", result, "--overwrite", "--ref-file", f))
     assert str(f) in msg and "improper transfer function" in msg
 
 
 def test_unstable_reference_accepted_when_not_required(result, tmp_path):
     ok = {"name": "unstable-ok", "citation": "x", "num": [1.0], "den": [1.0, -0.5, 50.0], "require_stable": False}
     case = _case(tmp_path, "ok_case", [ok], references=())
-    r = _invoke("compare", result, "--case", case)
+    r = _invoke("compare", result, "--overwrite", "--case", case)
     assert r.exit_code == 0, r.output
-    assert [k for k in read_stage(result, "comparison")["references"] if k != "_attrs"] == ["unstable-ok"]
+    assert [k for k in read_stage(default_compare_path(result), "comparison")["references"] if k != "_attrs"] == ["unstable-ok"]
 
 
 def test_experimental_table(result, tmp_path):
     csv = tmp_path / "exp.csv"
     csv.write_text("# test bed fit\nposition_pct,f_hz,zeta,operator\n50,7.0,4.0,A\n90,3.0,0.3,A\n")
-    r = _invoke("compare", result, "--experimental", csv)
+    r = _invoke("compare", result, "--overwrite", "--experimental", csv)
     assert r.exit_code == 0, r.output
     imp = read_stage(result, "impedance")
     f_model, z_model = float(imp["f_hz"][0, 0]), float(imp["zeta"][0, 0])
     assert f_model == pytest.approx(7.599, abs=1e-3)  # the hand calculation
-    e = read_stage(result, "comparison")["experimental"]
+    e = read_stage(default_compare_path(result), "comparison")["experimental"]
     np.testing.assert_array_equal(e["position_pct"], [50.0, 90.0])
     assert e["f_error_pct"][0] == pytest.approx(100 * (f_model - 7.0) / 7.0)
     assert e["zeta_error"][0] == pytest.approx(z_model - 4.0)
@@ -138,8 +139,8 @@ def test_experimental_table(result, tmp_path):
 def test_experimental_table_errors(result, tmp_path):
     csv = tmp_path / "exp.csv"
     csv.write_text("position_pct,f_hz\n50,7.0\n")
-    msg = _one_line_error(_invoke("compare", result, "--experimental", csv))
+    msg = _one_line_error(_invoke("compare", result, "--overwrite", "--experimental", csv))
     assert "missing column(s) ['zeta']" in msg
     csv.write_text("position_pct,f_hz,zeta\n50,seven,4\n")
-    msg = _one_line_error(_invoke("compare", result, "--experimental", csv))
+    msg = _one_line_error(_invoke("compare", result, "--overwrite", "--experimental", csv))
     assert "line 2" in msg and "f_hz" in msg

@@ -189,7 +189,7 @@ _WRITER = textwrap.dedent("""
     from pilotsim.io.hdf5 import Dataset, write_stage
     rng = np.random.default_rng(0)
     data = {f"run{i:02d}": Dataset(rng.random((2000, 25)), "N") for i in range(40)}
-    write_stage(sys.argv[1], "sweep", data)
+    write_stage(sys.argv[1], "sweep", data, overwrite=True)  # another process: another run
 """)
 
 

@@ -65,7 +65,9 @@ def test_compare_says_the_setting_is_unstable(unstable_result):
     r = CliRunner().invoke(main, ["compare", str(unstable_result), "--ref", "mayo-meso", "--lever-length", "0.35"])
     assert r.exit_code == 0, r.output
     assert "UNSTABLE setting" in r.output
-    m = read_stage(unstable_result, "comparison")["metrics"]
+    from pilotsim.commands.compare import default_compare_path
+
+    m = read_stage(default_compare_path(unstable_result), "comparison")["metrics"]
     assert [g["_attrs"]["stable"] for k, g in m.items() if k != "_attrs"] == [0]
 
 

@@ -35,4 +35,21 @@ def command_line() -> list[str]:
 
 set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
                           help="override a case key, e.g. --set inceptor.position_pct=10")
-out_option = click.option("--out", default=None, help="result file (default results/<case>/results.h5)")
+def _allow_replace(ctx, param, value):
+    if value:
+        from pilotsim.io import hdf5
+
+        hdf5.ALLOW_REPLACE = True
+    return value
+
+
+#: ``--overwrite``: replace stages of the result file that another run (other case or arguments)
+#: wrote; without it such a write is refused with a one-line error (pilotsim.io.hdf5.write_stages)
+overwrite_option = click.option("--overwrite", is_flag=True, expose_value=False, callback=_allow_replace,
+                                help="replace result groups written by another run (other case, --set or "
+                                     "arguments) instead of refusing")
+
+
+def out_option(f):
+    f = overwrite_option(f)
+    return click.option("--out", default=None, help="result file (default results/<case>/results.h5)")(f)

@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line
+from pilotsim.commands._common import command_line, overwrite_option
 
 DEFAULT_REFS = ("mayo-meso", "mayo-ecto")
 EXP_COLUMNS = ("position_pct", "f_hz", "zeta")
@@ -148,9 +148,20 @@ def impedance_table(imp: dict, rows: str = "total") -> list[dict]:
     return list(out.values())
 
 
+def default_compare_path(result) -> Path:
+    """``compare``'s own result file next to its input: ``<stem>_compare.h5``."""
+    result = Path(result)
+    return result.with_name(f"{result.stem}_compare.h5")
+
+
 def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lever_length=None, band=None,
-                plot_path=None, experimental=None, impedance_rows="total", echo=print, title=None) -> dict:
+                plot_path=None, experimental=None, impedance_rows="total", echo=print, title=None,
+                out=None) -> dict:
     """Compare the result's ``bdft_linear`` with references, write stage ``comparison``.
+
+    ``out``: the file to write; None writes into ``result`` itself. Into any other file the
+    compared groups (``bdft_linear``, ``impedance`` when present) are copied too, with the input's
+    case text, so that the comparison file stands on its own (``pilotsim plot --what bode``).
 
     Returns ``{'metrics': {setting label: [row dicts]}, 'experimental': TableComparison | None,
     'references': {name: Reference-like info}, 'figures': [paths], 'lever_length_m', 'band_hz'}``.
@@ -161,6 +172,7 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     from pilotsim.references import load_reference, to_lever_rotation
     from pilotsim.stages.compare import bode_figure, compare_frf, compare_table
 
+    out_file = out
     b = read_stage(result, "bdft_linear")
     f, H, labels = np.asarray(b["frequency_hz"]), np.atleast_2d(b["lever_rotation"]), list(b["labels"])
     # the case: --case, else the result's provenance
@@ -251,10 +263,19 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
             **{k: Dataset(col(k), u, ("position_pct",)) for k, u in (
                 ("f_exp_hz", "Hz"), ("f_model_hz", "Hz"), ("f_error_pct", "%"), ("zeta_exp", "1"),
                 ("zeta_model", "1"), ("zeta_error", "1"))}}
-    write_stage(result, "comparison", data, {"lever_length_m": float(lever_length), "band_hz": [lo, hi],
-                                             "integrator_poles_rad_s": list(alpha),
-                                             "references": list(ref_tfs)},
-                command_line=command_line())
+    from pilotsim.io.hdf5 import write_stages
+
+    attrs = {"lever_length_m": float(lever_length), "band_hz": [lo, hi], "integrator_poles_rad_s": list(alpha),
+             "references": list(ref_tfs), "input_file": str(Path(result).resolve())}
+    target = Path(result) if out_file is None else Path(out_file)
+    stages = {"comparison": (data, attrs)}
+    if target.resolve() != Path(result).resolve():
+        for st in ("bdft_linear", "impedance"):
+            if st in list_stages(result):
+                g = read_stage(result, st, with_units=True)
+                stages[st] = (g, g.pop("_attrs", None))
+    write_stages(target, stages, case_text=read_provenance(result).get("case_text"), command_line=command_line())
+    echo(f"comparison: {target}")
     figures = []
     if plot_path:
         curves = {labels[i] + (" (UNSTABLE)" if stable is not None and not stable[i] else ""): H[i] for i in idx}
@@ -266,6 +287,7 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
 
 
 @click.command("compare")
+@overwrite_option
 @click.argument("result")
 @click.option("--ref", "refs", multiple=True, default=None,
               help="reference model name or YAML file (repeatable; default: the case's compare.references, "
@@ -284,8 +306,12 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
               "(default: the case's inceptor length)")
 @click.option("--band", default=None, help="metric band FROM:TO [Hz] (default: the case's compare.band_hz)")
 @click.option("--plot", "plot_path", default=None, help="Bode figure (PNG + SVG)")
-def command(result, refs, case, ref_files, experimental, impedance_rows, setting, lever_length, band, plot_path):
-    """Overlay and score pilotsim's BDFT against reference pilot models."""
+@click.option("--out", default=None, help="comparison file (default: RESULT's name + _compare.h5 next to it; "
+              "RESULT itself adds the group 'comparison' to it)")
+def command(result, refs, case, ref_files, experimental, impedance_rows, setting, lever_length, band, plot_path,
+            out):
+    """Overlay and score pilotsim's BDFT against reference pilot models. The input is not modified:
+    the comparison (with a copy of the compared groups) goes to its own file."""
     run_compare(result, refs=refs or None, case=case, ref_files=ref_files, setting=setting,
                 lever_length=lever_length, band=band, plot_path=plot_path, experimental=experimental,
-                impedance_rows=impedance_rows, echo=click.echo)
+                impedance_rows=impedance_rows, echo=click.echo, out=out or default_compare_path(result))

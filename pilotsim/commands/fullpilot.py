@@ -2,10 +2,11 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, set_option
+from pilotsim.commands._common import command_line, set_option, overwrite_option
 
 
 @click.command("fullpilot")
+@overwrite_option
 @click.option("--torso-case", default="collective_left_p50_torso", show_default=True,
               help="case with the composed torso + arm model")
 @click.option("--arm-case", default="collective_left_p50", show_default=True,

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from pilotsim.commands._common import overwrite_option
+
 from pilotsim.stages.identify import BASIS_POWER, identify_file
 
 
@@ -37,6 +39,7 @@ def _write_result(out, ident) -> None:
 
 
 @click.command("identify")
+@overwrite_option
 @click.argument("data", type=click.Path(dir_okay=False))
 @click.option("--time-key", default="time", show_default=True, help="time column/dataset [s]")
 @click.option("--input-key", default="platform_acceleration", show_default=True,

@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import click
 
+from pilotsim.commands._common import overwrite_option
+
 from pilotsim.commands.sweep import default_out, load, operating_point_for, print_table
 
 
 @click.command("multisine")
+@overwrite_option
 @click.argument("case")
 @click.option("--axis", type=click.Choice(["x", "y", "z"]), default=None,
               help="seat axis (default: case multisine.axis)")

@@ -9,6 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
+
+from pilotsim.commands._common import overwrite_option
 import numpy as np
 
 from pilotsim.errors import CaseError
@@ -73,6 +75,7 @@ def print_table(freqs, H, settled, names, title):
 
 
 @click.command("sweep")
+@overwrite_option
 @click.argument("case")
 @click.option("--axis", default=None, help="seat axis x|y|z, or several comma-separated (default: case sweep.axis)")
 @click.option("--freqs", default=None, callback=parse_freqs,

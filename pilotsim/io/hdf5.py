@@ -56,6 +56,12 @@ STAGES = (
     "sweep", "multisine", "comparison", "bounce", "animation",
 )
 
+#: Set by the CLI's ``--overwrite`` option: replace a stage written by another run without asking.
+ALLOW_REPLACE = False
+#: command-line options that do not change a stage's numbers (left out of its input identity)
+_NEUTRAL_OPTIONS = {"--out": 1, "--overwrite": 0, "--no-progress": 0, "--workers": 1, "--plot": 1,
+                    "--bode": 1, "--animate": 1, "--resume": 0}
+
 #: Test hook: seconds to sleep after each dataset written (used to test interrupted writes).
 _DELAY_ENV = "PILOTSIM_TEST_WRITE_DELAY_S"
 
@@ -357,7 +363,8 @@ def _open_read(path) -> h5py.File:
 # public API
 # ----------------------------------------------------------------------------------------------
 def write_stage(path, stage: str, data: dict, attrs: dict | None = None, *,
-                case_text: str | None = None, command_line: list[str] | None = None) -> Path:
+                case_text: str | None = None, command_line: list[str] | None = None,
+                overwrite: bool = False) -> Path:
     """Write (replace) the group ``/<stage>`` of the result file ``path`` atomically.
 
     Other groups stay as they are; ``/provenance`` is updated. See the module docstring and
@@ -385,12 +392,60 @@ def write_stage(path, stage: str, data: dict, attrs: dict | None = None, *,
         The result file.
     """
     return write_stages(path, {stage: (data, attrs)}, case_text=case_text,
-                        command_line=command_line)
+                        command_line=command_line, overwrite=overwrite)
+
+
+def run_inputs(command_line) -> list[str]:
+    """The arguments of a command line that define a stage's numbers (the program name and
+    options such as ``--out``, ``--workers``, ``--overwrite`` left out)."""
+    args = list(command_line or [])[1:]
+    out, skip = [], 0
+    for a in args:
+        if skip:
+            skip -= 1
+            continue
+        opt = a.split("=", 1)[0]
+        if opt in _NEUTRAL_OPTIONS:
+            skip = 0 if "=" in a else _NEUTRAL_OPTIONS[opt]
+            continue
+        out.append(a)
+    return out
+
+
+def input_sha256(case_text: str | None, command_line) -> str:
+    """Identity of a stage's inputs: the resolved case text and the defining command arguments."""
+    import json
+
+    text = json.dumps([case_text or "", run_inputs(command_line)], separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _check_replace(path: Path, stages, case_text, command_line, overwrite: bool) -> None:
+    """Refuse to replace a stage that another run (other case text or arguments) wrote."""
+    if overwrite or ALLOW_REPLACE or not path.exists():
+        return
+    new = input_sha256(case_text, command_line)
+    with h5py.File(path, "r") as f:
+        sg = f.get("provenance/stages")
+        for stage in stages:
+            if sg is None or stage not in sg or stage not in f:
+                continue
+            old = _attr_to_py(sg[stage].attrs.get("input_sha256", ""))
+            if old and old != new:
+                cmd = " ".join(_attr_to_py(sg[stage].attrs.get("command_line", [])) or ["?"])
+                raise DataError(f"{path}: /{stage} holds the result of another run ('{cmd}', other case "
+                                f"or arguments); not replaced: pass --overwrite to replace it, or --out "
+                                f"another file")
 
 
 def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
-                 case_text: str | None = None, command_line: list[str] | None = None) -> Path:
-    """Write several stage groups at once (one atomic replace); see :func:`write_stage`."""
+                 case_text: str | None = None, command_line: list[str] | None = None,
+                 overwrite: bool = False) -> Path:
+    """Write several stage groups at once (one atomic replace); see :func:`write_stage`.
+
+    A stage that exists in the file and was written from other inputs (resolved case text or
+    defining command arguments, :func:`input_sha256`) is not replaced unless ``overwrite`` (or the
+    CLI's ``--overwrite``): DataError, the file stays as it was."""
     path = Path(path)
     for stage, spec in stages.items():
         _check_name(stage, str(path))
@@ -400,6 +455,13 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
             raise ValueError(f"{path}: stages[{stage!r}] must be a tuple (data, attrs)")
     if path.exists():
         _check_file(path)
+    cmd = list(command_line) if command_line is not None else list(sys.argv)
+    if case_text is None and path.exists():  # the stage inherits the file's case text
+        with h5py.File(path, "r") as f:
+            if "provenance/case_text" in f:
+                case_text = _read_dataset(f["provenance/case_text"], False)
+    _check_replace(path, stages, case_text, cmd, overwrite)
+    command_line = cmd
     folder = path.resolve().parent
     folder.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
@@ -472,6 +534,8 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
     elif "case_sha256" not in p.attrs:
         p.attrs["case_sha256"] = ""
     sg = p.require_group("stages")
+    text = case_text if case_text is not None else (
+        _read_dataset(p["case_text"], False) if "case_text" in p else None)
     for stage in stages:
         if stage in sg:
             del sg[stage]
@@ -479,8 +543,12 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
         s.attrs["written_utc"] = now
         s.attrs["command_line"] = _attr_value(cmd, "/provenance/stages/@command_line")
         s.attrs["case_sha256"] = p.attrs["case_sha256"]
+        s.attrs["input_sha256"] = input_sha256(text, cmd)
         s.attrs["git_commit"] = commit
         s.attrs["pilotsim_version"] = info["pilotsim_version"]
+        if text is not None:  # each stage carries the case it was computed from
+            ds = s.create_dataset("case_text", data=np.array(text, dtype=_STR_DT))
+            ds.attrs["description"] = "resolved case text of this stage (after overrides)"
 
 
 def read_stage(path, stage: str, *, with_units: bool = False) -> dict:
@@ -512,15 +580,19 @@ def list_stages(path) -> list[str]:
 
 def read_provenance(path) -> dict:
     """``/provenance`` as a dict: its attributes, ``case_text`` (str or None) and ``stages``
-    (``stage -> {written_utc, command_line, case_sha256, git_commit, pilotsim_version}``)."""
+    (``stage -> {written_utc, command_line, case_sha256, input_sha256, git_commit,
+    pilotsim_version, case_text}``: the case each stage was computed from)."""
     with _open_read(path) as f:
         if "provenance" not in f:
             raise DataError(f"{path}: no group '/provenance'")
         p = f["provenance"]
         out = {k: _attr_to_py(v) for k, v in p.attrs.items()}
         out["case_text"] = _read_dataset(p["case_text"], False) if "case_text" in p else None
-        out["stages"] = {s: {k: _attr_to_py(v) for k, v in p["stages"][s].attrs.items()}
-                         for s in p.get("stages", {})}
+        out["stages"] = {}
+        for s in p.get("stages", {}):
+            g = p["stages"][s]
+            out["stages"][s] = {k: _attr_to_py(v) for k, v in g.attrs.items()}
+            out["stages"][s]["case_text"] = _read_dataset(g["case_text"], False) if "case_text" in g else None
         return out
 
 
@@ -537,4 +609,4 @@ def iter_datasets(data: Mapping, prefix: str = ""):
 
 
 __all__ = ["Dataset", "LAYOUT_VERSION", "STAGES", "write_stage", "write_stages", "read_stage",
-           "list_stages", "read_provenance", "iter_datasets"]
+           "list_stages", "read_provenance", "iter_datasets", "input_sha256"]

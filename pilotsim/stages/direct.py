@@ -600,8 +600,18 @@ def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names) -> dict:
     }
 
 
+def _op_position(op) -> float:
+    """The lever position [% of travel] of an operating point: the one asked for, else the case's
+    (``position_pct`` None = the case position); NaN for an inceptor without one (cyclic)."""
+    if op.position_pct is not None:
+        return float(op.position_pct)
+    inc = getattr(getattr(op, "model", None), "inceptor", None)
+    pct = getattr(getattr(inc, "spec", None), "position_pct", None)
+    return float("nan") if pct is None else float(pct)
+
+
 def _op_attrs(op) -> dict:
-    return {"position_pct": float("nan") if op.position_pct is None else float(op.position_pct),
+    return {"position_pct": _op_position(op),
             "kp": float(op.kp), "kd": float(op.kd), "reflex_delay_s": float(getattr(op, "reflex_delay_s", 0.0))}
 
 
