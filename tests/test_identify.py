@@ -209,3 +209,71 @@ def test_cli_identify_errors_exit_2_one_line(run, tmp_path, args):
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("Error:")
     assert ("nope.csv" in lines[0]) or ("'stick'" in lines[0])
+
+
+# ----------------------------------------------------------------------------- pilotsim's own multisine
+def _numbers(output, prefix):
+    line = next(ln for ln in output.splitlines() if prefix in ln and "f_n =" in ln)
+    f_n = float(line.split("f_n =")[1].split()[0])
+    zeta = float(line.split("zeta =")[1].split()[0].rstrip(",")) if "zeta =" in line else None
+    return f_n, zeta
+
+
+def test_identify_reproduces_pilotsims_multisine(tmp_path):
+    res = tmp_path / "ms.h5"
+    r = CliRunner().invoke(main, ["multisine", "lever_antagonist", "--set", "multisine.duration_s=20",
+                                  "--out", str(res)])
+    assert r.exit_code == 0, r.output
+    f_ms, z_ms = _numbers(r.output, "lever:")
+    with h5py.File(res, "r") as fh:
+        f_stored, z_stored = fh["multisine/f_n_hz"][0], fh["multisine/zeta"][0]
+    out, plot = tmp_path / "id.h5", tmp_path / "id.png"
+    r = CliRunner().invoke(main, ["identify", str(res), "--out", str(out), "--plot", str(plot)])  # no keys
+    assert r.exit_code == 0, r.output
+    f_id = float(next(ln for ln in r.output.splitlines() if ln.startswith("f_n =")).split()[2])
+    z_id = float(next(ln for ln in r.output.splitlines() if ln.startswith("zeta =")).split()[2])
+    assert f_id == pytest.approx(f_ms, abs=1e-4) and z_id == pytest.approx(z_ms, abs=1e-4)
+    with h5py.File(out, "r") as fh:
+        a = fh["identification"].attrs
+        assert a["f_n_hz"] == pytest.approx(f_stored, rel=1e-9) and a["zeta"] == pytest.approx(z_stored, rel=1e-9)
+        assert list(a["band_hz"]) == [1.0, 7.5] and a["fit_weights"] == "coherence"
+    # this lever is over-damped with its mode at the band's upper edge: both commands say so
+    assert "zeta" in r.output and "> 1" in r.output and "edge of the band" in r.output
+    assert plot.is_file() and plot.with_suffix(".svg").is_file()
+
+
+def test_identification_figure_has_a_coherence_panel(run):
+    from pilotsim.stages.identify import Identification, fit_second_order
+    from pilotsim.viz.plots import plot_identification
+
+    t, u, y = run
+    frf = h1_estimate(t, u, y, band=(1.0, 7.5))
+    ident = Identification(frf, fit_second_order(frf.freq_hz, frf.H), "x", "a", "theta", (1.0, 7.5))
+    fig = plot_identification(ident)
+    assert len(fig.axes) == 3 and fig.axes[2].get_ylabel() == "coherence [1]"
+    assert "dB re" in fig.axes[0].get_ylabel()
+    assert {t.get_text().split(" (")[0] for t in fig.axes[0].get_legend().get_texts()} == {"H1 estimate", "second-order fit"}
+
+
+def test_identify_csv_with_units_in_the_header(run, tmp_path):
+    t, u, y = run
+    p = tmp_path / "units.csv"
+    with p.open("w") as fh:
+        fh.write("time [s],platform_acceleration [m/s^2],lever_rotation [rad]\n")
+        for row in zip(t, u, y):
+            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+    res = identify_file(p)
+    assert res.fit.f_n_hz == pytest.approx(FN_TRUE, rel=0.02)
+    # the keys may be given with their units too
+    assert identify_file(p, time_key="time [s]").fit.f_n_hz == pytest.approx(res.fit.f_n_hz)
+
+
+def test_fit_warnings_band_edge_and_overdamped():
+    from pilotsim.stages.identify import SecondOrderFit, fit_warnings
+
+    ok = SecondOrderFit(0, 1, 2 * 0.3 * 20, 400, 20 / (2 * math.pi), 0.3, 0.0)  # 3.18 Hz, zeta 0.3
+    assert fit_warnings(ok, (1.0, 7.5)) == []
+    edge = SecondOrderFit(0, 1, 1, 1, 7.45, 0.3, 0.0)
+    assert "edge of the band" in fit_warnings(edge, (1.0, 7.5))[0]
+    over = SecondOrderFit(0, 1, 1, 1, 3.0, 1.5, 0.0)
+    assert "over-damped" in fit_warnings(over, (1.0, 7.5))[0]

@@ -51,6 +51,10 @@ def command(case, axis, rms, duration, position, out, overrides):
         fit = res.fit[j]
         click.echo(f"{name}: f_n = {fit.f_n_hz:.4f} Hz, zeta = {fit.zeta:.4f}, min coherence "
                    f"{res.coherence[j].min():.4f}, fit RMS error {fit.rms_db_error:.3f} dB")
+        from pilotsim.stages.identify import fit_warnings
+
+        for w in fit_warnings(fit, res.band_hz):
+            click.echo(f"Warning: {name}: {w}", err=True)
     path = default_out(c, out)
     path.parent.mkdir(parents=True, exist_ok=True)
     write_multisine(path, res, op, case_text=c.resolved_text)

@@ -42,7 +42,7 @@ import numpy as np
 from pilotsim.backend.exudyn_backend import Excitation
 from pilotsim.errors import CaseError, DataError, SolveError
 from pilotsim.stages.identify import (design_multisine, fit_second_order, h1_estimate, harmonic_fit,
-                                      transient_check)
+                                      periodic_identification, transient_check)
 
 #: seat translation axes the direct runs support (the backend's d'Alembert loads are
 #: translational; rotations of the cockpit are linear-stage only)
@@ -516,6 +516,8 @@ class MultisineResult:
     muscle_names: list[str]
     settings: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    #: (t, seat acceleration, inceptor angles) of the analysed window at the solver rate
+    analysis: tuple | None = None
 
 
 def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progress=None,
@@ -563,19 +565,19 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     band = tuple(float(b) for b in spec.band_hz)
     Hs, cohs, fits = [], [], []
     for j in range(theta.shape[1]):
-        est = h1_estimate(tw, uw, theta[i0:, j], nperseg=SEGMENT_PERIODS * n_per, band=band)
-        on_line = np.isin(np.round(est.freq_hz * period).astype(int), np.round(lines * period).astype(int)) & \
-            (np.abs(est.freq_hz * period - np.round(est.freq_hz * period)) < 1e-6)
-        f_est, H_est, c_est = est.freq_hz[on_line], est.H[on_line], est.coherence[on_line]
-        Hs.append(H_est)
-        cohs.append(c_est)
-        fits.append(fit_second_order(f_est, H_est, weights=c_est))
+        est, fit = periodic_identification(tw, uw, theta[i0:, j], period_s=period, lines_hz=lines, band=band,
+                                           segment_periods=SEGMENT_PERIODS)
+        f_est = est.freq_hz
+        Hs.append(est.H)
+        cohs.append(est.coherence)
+        fits.append(fit)
     settings = dict(duration_s=float(spec.duration_s), settle_s=float(spec.settle_s), dt_s=dt, seed=int(spec.seed),
-                    period_s=period, n_periods=MULTISINE_PERIODS, analysis_start_s=float(t[i0]),
-                    gravity_ramp_s=gravity_ramp_s)
+                    period_s=period, n_periods=MULTISINE_PERIODS, segment_periods=SEGMENT_PERIODS,
+                    analysis_start_s=float(t[i0]), gravity_ramp_s=gravity_ramp_s)
     return MultisineResult(spec.axis, rms, band, lines, f_est, np.array(Hs), np.array(cohs),
                            np.array([f.f_n_hz for f in fits]), np.array([f.zeta for f in fits]), fits, hist,
-                           angle_names(system), list(system.model.muscle_names), settings, wall)
+                           angle_names(system), list(system.model.muscle_names), settings, wall,
+                           analysis=(np.asarray(tw), np.asarray(uw), np.asarray(theta[i0:])))
 
 
 # ----------------------------------------------------------------------------- HDF5
@@ -676,6 +678,14 @@ def write_multisine(path, res: MultisineResult, op=None, *, case_text=None, comm
         "fit_rms_db_error": Dataset(np.array([f.rms_db_error for f in res.fit]), "dB", ("inceptor_axis",)),
         "labels": [f"multisine {res.axis} {n}" for n in res.angle_names],
     }
+    if res.analysis is not None:  # the analysed signals: pilotsim identify reproduces the fit from them
+        ta, ua, ya = res.analysis
+        data.update({
+            "analysis_time_s": Dataset(ta, "s", description="analysed window (last periods) at the solver rate"),
+            "analysis_seat_acc_m_s2": Dataset(ua, "m/s^2", ("analysis_time_s",), "seat acceleration, analysed"),
+            "analysis_lever_angle_rad": Dataset(ya, "rad", ("analysis_time_s", "inceptor_axis"),
+                                                "inceptor rotation relative to the operating position, analysed"),
+        })
     data.update(_history_data([res.history], (), res.angle_names, res.muscle_names))
     attrs = {"axis": res.axis, "rms_m_s2": res.rms_m_s2, "band_hz": list(res.band_hz), "wall_s": res.wall_s,
              **{k: float(v) for k, v in res.settings.items()}}

@@ -332,6 +332,38 @@ def fit_second_order(freq_hz, H, *, weights=None, band=None, known=None) -> Seco
                           rms_db)
 
 
+def periodic_identification(t, u, y, *, period_s: float, lines_hz, band, segment_periods: int = 2,
+                            basis: str = "acceleration") -> tuple[FRFEstimate, SecondOrderFit]:
+    """The multisine analysis of :func:`pilotsim.stages.direct.multisine_run` (METHODS.md 9) on
+    given signals: H1 estimate with Welch segments of ``segment_periods`` periods, kept on the
+    excited ``lines_hz`` inside ``band``, then the coherence-weighted second-order fit over the band
+    (of the response per seat ``basis``). The estimate is returned as measured (per acceleration)."""
+    fs = _sample_rate(t, "periodic_identification")
+    n_per = int(round(period_s * fs))
+    est = h1_estimate(t, u, y, nperseg=segment_periods * n_per, band=band)
+    k_est = est.freq_hz * period_s
+    on_line = np.isin(np.round(k_est).astype(int), np.round(np.asarray(lines_hz) * period_s).astype(int)) & \
+        (np.abs(k_est - np.round(k_est)) < 1e-6)
+    frf = FRFEstimate(est.freq_hz[on_line], est.H[on_line], est.coherence[on_line])
+    fit = fit_second_order(frf.freq_hz, apply_basis(frf.freq_hz, frf.H, basis), weights=frf.coherence, band=band)
+    return frf, fit
+
+
+def fit_warnings(fit: SecondOrderFit, band, *, edge_fraction: float = 0.05) -> list[str]:
+    """Why a fit may not mean what it says: the fitted mode at (or beyond) an edge of the band
+    (within ``edge_fraction`` of its width), or over-damped (zeta > 1: no resonance)."""
+    lo, hi = (float(b) for b in band)
+    out = []
+    margin = edge_fraction * (hi - lo)
+    if not lo + margin < fit.f_n_hz < hi - margin:
+        out.append(f"the fitted mode f_n = {fit.f_n_hz:.3f} Hz lies at or beyond the edge of the band "
+                   f"{lo:g}-{hi:g} Hz: the fit extrapolates; widen the band")
+    if fit.zeta > 1:
+        out.append(f"zeta = {fit.zeta:.3f} > 1: over-damped, no resonance in the band; f_n is not a "
+                   f"resonance frequency")
+    return out
+
+
 # --------------------------------------------------------------------------- files
 @dataclass(frozen=True)
 class Identification:
@@ -341,13 +373,26 @@ class Identification:
     input_key: str
     output_key: str
     band: tuple
+    basis: str = "acceleration"
+    method: str = "welch"   #: 'welch' (H1, Welch N/8 segments) or 'multisine' (periodic, excited lines)
 
     @property
     def mean_coherence(self) -> float:
         return self.frf.mean_coherence()
 
+    @property
+    def warnings(self) -> list[str]:
+        return fit_warnings(self.fit, self.band)
+
 
 _HDF5_SUFFIXES = {".h5", ".hdf5", ".hdf", ".he5"}
+
+
+def _strip_units(name: str) -> str:
+    """Column name without a trailing unit in brackets: 'time [s]' -> 'time', 'a (m/s^2)' -> 'a'."""
+    import re
+
+    return re.sub(r"\s*[\[(][^\])]*[\])]\s*$", "", name.strip())
 
 
 def _read_csv(path: Path, keys: list[str]) -> dict[str, np.ndarray]:
@@ -368,11 +413,15 @@ def _read_csv(path: Path, keys: list[str]) -> dict[str, np.ndarray]:
     if len(rows) < 2:
         raise DataError(f"{path}: expected a header row and data rows, got {len(rows)} row(s)")
     header = [h.strip() for h in rows[0]]
+    bare = [_strip_units(h) for h in header]  # 'time [s]' (the style pilotsim export writes) -> 'time'
     out = {}
     for key in keys:
-        if key not in header:
+        if key in header:
+            j = header.index(key)
+        elif _strip_units(key) in bare and bare.count(_strip_units(key)) == 1:
+            j = bare.index(_strip_units(key))
+        else:
             raise DataError(f"{path}: column '{key}' not found; header has {header}")
-        j = header.index(key)
         try:
             out[key] = np.array([float(r[j]) for r in rows[1:]])
         except (ValueError, IndexError):
@@ -419,13 +468,54 @@ def read_columns(path, keys: list[str], *, group: str | None = None) -> dict[str
     return _read_csv(path, keys)
 
 
+def multisine_group(path) -> bool:
+    """True when ``path`` is a pilotsim result file with a ``/multisine`` group that holds the
+    analysed signals (written by ``pilotsim multisine``)."""
+    import h5py
+
+    path = Path(path)
+    if path.suffix.lower() not in _HDF5_SUFFIXES or not path.is_file() or not h5py.is_hdf5(path):
+        return False
+    with h5py.File(path, "r") as fh:
+        return "multisine" in fh and "analysis_time_s" in fh["multisine"]
+
+
+def identify_multisine_result(path, *, axis: int | str = 0, band=None, basis: str = "acceleration") -> Identification:
+    """Identification of pilotsim's own multisine result: the analysed window stored in
+    ``/multisine`` (``analysis_time_s``, ``analysis_seat_acc_m_s2``, ``analysis_lever_angle_rad``)
+    through :func:`periodic_identification` with the run's period and lines; ``band`` defaults to
+    the run's band. Reproduces the run's f_n and zeta (same signals, same analysis)."""
+    from pilotsim.io.hdf5 import read_stage
+
+    g = read_stage(path, "multisine")
+    attrs = g["_attrs"]
+    names = list(g.get("inceptor_axis", []))
+    if isinstance(axis, str):
+        if axis not in names:
+            raise DataError(f"{path}: /multisine: inceptor axis '{axis}' not found; axes: {names}")
+        axis = names.index(axis)
+    y = np.asarray(g["analysis_lever_angle_rad"])
+    if not 0 <= axis < y.shape[1]:
+        raise DataError(f"{path}: /multisine: axis index {axis} out of range 0..{y.shape[1] - 1}")
+    band = tuple(float(b) for b in (band if band is not None else attrs["band_hz"]))
+    frf, fit = periodic_identification(np.asarray(g["analysis_time_s"]), np.asarray(g["analysis_seat_acc_m_s2"]),
+                                       y[:, axis], period_s=float(attrs["period_s"]),
+                                       lines_hz=np.asarray(g["excited_hz"]), band=band,
+                                       segment_periods=int(attrs.get("segment_periods", 2)), basis=basis)
+    name = names[axis] if names else str(axis)
+    return Identification(frf, fit, str(path), f"multisine/analysis_seat_acc_m_s2 ({attrs.get('axis', '?')})",
+                          f"multisine/analysis_lever_angle_rad[{name}]", band, basis, "multisine")
+
+
 def identify_file(path, *, time_key: str = "time", input_key: str = "platform_acceleration",
                   output_key: str = "lever_rotation", band=(1.0, 7.5), group: str | None = None,
                   nperseg: int | None = None, basis: str = "acceleration") -> Identification:
     """H1 estimate and second-order fit of ``output_key`` per ``input_key`` in a data file.
 
-    ``basis`` ('acceleration', 'velocity', 'displacement') multiplies the estimate by (j w)^k
-    before fitting (see :func:`apply_basis`); the returned ``frf`` is the estimate as measured.
+    The fit is weighted by the coherence and uses the points inside ``band``. ``basis``
+    ('acceleration', 'velocity', 'displacement') multiplies the estimate by (j w)^k before
+    fitting (see :func:`apply_basis`): another basis is another second-order model, so its f_n
+    differs; the returned ``frf`` is the estimate as measured.
     """
     cols = read_columns(path, [time_key, input_key, output_key], group=group)
     t, u, y = cols[time_key], cols[input_key], cols[output_key]
@@ -436,5 +526,5 @@ def identify_file(path, *, time_key: str = "time", input_key: str = "platform_ac
         frf = h1_estimate(t, u, y, nperseg=nperseg, band=band)
     except DataError as exc:
         raise DataError(f"{path} ('{time_key}'): {exc}") from None
-    fit = fit_second_order(frf.freq_hz, apply_basis(frf.freq_hz, frf.H, basis))
-    return Identification(frf, fit, str(path), input_key, output_key, tuple(band))
+    fit = fit_second_order(frf.freq_hz, apply_basis(frf.freq_hz, frf.H, basis), weights=frf.coherence, band=band)
+    return Identification(frf, fit, str(path), input_key, output_key, tuple(band), basis)

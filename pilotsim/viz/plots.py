@@ -237,6 +237,47 @@ def plot_impedance(group: dict) -> Figure:
     return fig
 
 
+def plot_identification(ident) -> Figure:
+    """H1 estimate (markers) and its second-order fit (dashed) as a Bode plot per seat acceleration,
+    with the coherence in a third panel (:class:`pilotsim.stages.identify.Identification`)."""
+    from pilotsim.stages.identify import BASIS_POWER
+
+    f, H, coh = ident.frf.freq_hz, ident.frf.H, ident.frf.coherence
+    fitted = ident.fit.freqresp(f) / (2j * np.pi * f) ** BASIS_POWER[ident.basis]
+    fig = Figure(figsize=(7, 7.5), layout="constrained")
+    ax_m = fig.add_subplot(3, 1, 1)
+    ax_p = fig.add_subplot(3, 1, 2, sharex=ax_m)
+    ax_c = fig.add_subplot(3, 1, 3, sharex=ax_m)
+    ax_m.set_xscale("log")
+    _plot_frf(ax_m, ax_p, f, H, "H1 estimate", marker="o", markersize=3, linewidth=0.8)
+    _plot_frf(ax_m, ax_p, f, fitted, f"second-order fit (f_n {ident.fit.f_n_hz:.2f} Hz, "
+              f"zeta {ident.fit.zeta:.3f})", linestyle="--")
+    ax_c.plot(f, coh, marker="o", markersize=3, linewidth=0.8, label="coherence")
+    ax_c.set_ylim(0, 1.05)
+    ax_c.set_ylabel("coherence [1]")
+    ax_c.set_xlabel("frequency [Hz]")
+    ax_m.set_ylabel("|H| [dB re 1 output/input]")
+    ax_p.set_ylabel("phase [deg]")
+    for ax in (ax_m, ax_p, ax_c):
+        ax.grid(True, which="both", alpha=0.3)
+    ax_m.legend(fontsize=7, loc="best")
+    ax_c.legend(fontsize=7, loc="lower left")
+    ax_m.set_title(f"{ident.output_key} / {ident.input_key}", fontsize=9)
+    return fig
+
+
+def save_figure(fig: Figure, out, *, both: bool = False, dpi: int = 120) -> list[Path]:
+    """Save ``fig`` to ``out`` (.png, .svg or .pdf); ``both``: PNG and SVG next to each other."""
+    out = Path(out)
+    if out.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise DataError(f"{out}: expected a .png, .svg or .pdf file name")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    paths = [out.with_suffix(".png"), out.with_suffix(".svg")] if both else [out]
+    for p in paths:
+        fig.savefig(p, dpi=dpi)
+    return paths
+
+
 def _read(result, stage, *, optional=False):
     from pilotsim.io.hdf5 import list_stages, read_stage
 
