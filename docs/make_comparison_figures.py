@@ -60,10 +60,10 @@ def main(argv):
     # metrics table from the stored stage
     at = cmp["_attrs"]
     rows = []
-    for key, m in cmp["metrics"].items():
-        if key == "_attrs":
-            continue
-        a = m["_attrs"]
+    from pilotsim.commands.compare import metric_rows
+
+    for m in metric_rows(cmp["metrics"]):
+        a = m
         i = int(a["setting"])
         rows.append((i, a["reference"], "| " + " | ".join([
             a["label"] + ("" if K[i] > 0 else " (unstable, K < 0)"), a["reference"],
@@ -72,7 +72,7 @@ def main(argv):
             f"{float(m['f_n_hz_model']):.2f} / {float(m['f_n_hz_ref']):.2f}",
             f"{float(m['zeta_model']):.3f} / {float(m['zeta_ref']):.3f}"]) + " |"))
     rows.sort(key=lambda r: (r[0], REFS.index(r[1]) if r[1] in REFS else 99))
-    st = [m for k, m in cmp["metrics"].items() if k != "_attrs" and K[int(m["_attrs"]["setting"])] > 0]
+    st = [m for m in metric_rows(cmp["metrics"]) if K[int(m["setting"])] > 0]
     rng = lambda key: (min(float(m[key]) for m in st), max(float(m[key]) for m in st))  # noqa: E731
     fm, fr, db, pr = rng("f_n_hz_model"), rng("f_n_hz_ref"), rng("rms_db_error"), rng("peak_ratio")
     text = f"""# Comparison of the default case with Mayo 1989

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from pilotsim import paths
 from pilotsim.cli import main
-from pilotsim.commands.compare import default_compare_path
+from pilotsim.commands.compare import default_compare_path, metric_rows
 from pilotsim.io.hdf5 import read_stage
 
 # lever_antagonist by hand (docs/status.md, cases/lever_antagonist.yaml): m = 1.2 kg, L = 0.35 m,
@@ -59,7 +59,8 @@ def test_user_reference_from_the_case_end_to_end(result):
     assert "lever-by-hand" in r.output and "mayo-meso" in r.output
     cmp = read_stage(default_compare_path(result), "comparison")
     assert list(cmp["_attrs"]["references"]) == ["mayo-meso", "lever-by-hand"]
-    m = cmp["metrics"]["setting_0_lever-by-hand"]
+    rows = {(r["setting"], r["reference"]): r for r in metric_rows(cmp["metrics"])}
+    m = rows[0, "lever-by-hand"]
     # the hand-derived lever model is the linear BDFT of the lever case
     assert abs(float(m["rms_db_error"])) < 1e-3
     assert abs(float(m["mean_phase_error_deg"])) < 1e-2
@@ -70,7 +71,7 @@ def test_user_reference_from_the_case_end_to_end(result):
     b = read_stage(result, "bdft_linear")
     exp = compare_frf(b["frequency_hz"], b["lever_rotation"][0],
                       {"mayo-meso": to_lever_rotation(load_reference("mayo-meso"), L)}, band=(1, 8)).rows()[0]
-    got = cmp["metrics"]["setting_0_mayo-meso"]
+    got = rows[0, "mayo-meso"]
     for k in ("rms_db_error", "mean_phase_error_deg", "peak_hz_ref", "f_n_hz_ref", "zeta_ref"):
         assert float(got[k]) == pytest.approx(exp[k], rel=1e-12)
 
@@ -89,7 +90,8 @@ def test_ref_file_list_and_explicit_refs(result, tmp_path):
     f = b["frequency_hz"][(b["frequency_hz"] >= 2) & (b["frequency_hz"] <= 6)]
     s = 2j * np.pi * f
     db = 20 * np.log10(np.abs(np.polyval(other["den"], s) / np.polyval(HAND["den"], s)))
-    assert float(cmp["metrics"]["setting_0_lever-stiffer"]["rms_db_error"]) == pytest.approx(
+    rows = {(r["setting"], r["reference"]): r for r in metric_rows(cmp["metrics"])}
+    assert float(rows[0, "lever-stiffer"]["rms_db_error"]) == pytest.approx(
         np.sqrt(np.mean(db**2)), abs=1e-3)
 
 

@@ -53,9 +53,9 @@ def test_report_md_has_the_result_numbers(report):
         assert f"| {1e3 * abs(h):.3f} |" in md
     cmp = read_stage(res, "comparison")
     n = 0
-    for key, m in cmp["metrics"].items():
-        if key == "_attrs":
-            continue
+    from pilotsim.commands.compare import metric_rows
+
+    for m in metric_rows(cmp["metrics"]):
         n += 1
         assert f"| {float(m['rms_db_error']):.2f} | {float(m['mean_phase_error_deg']):.1f} |" in md
         assert f"{float(m['f_n_hz_model']):.2f} / {float(m['f_n_hz_ref']):.2f}" in md

@@ -148,6 +148,46 @@ def impedance_table(imp: dict, rows: str = "total") -> list[dict]:
     return list(out.values())
 
 
+def _metrics_group(per_setting, labels, stable) -> dict:
+    """``/comparison/metrics``: one (setting, reference) array per metric, with the settings'
+    index, label and stability and the reference names as dimension scales."""
+    from pilotsim.io.hdf5 import Dataset
+
+    if not per_setting:
+        return {}
+    refs = [r["reference"] for r in per_setting[0][1]]
+    keys = [k for k in per_setting[0][1][0] if k != "reference"]
+    idx = [i for i, _ in per_setting]
+    g = {"setting": Dataset(np.array(idx), "1", description="bdft_linear setting index"),
+         "reference": refs,
+         "label": Dataset([labels[i] for i in idx], "", ("setting",)),
+         "stable": Dataset(np.array([-1 if stable is None else int(stable[i]) for i in idx], np.int8), "1",
+                           ("setting",), "1 stable, 0 unstable (scores not meaningful), -1 unknown")}
+    for k in keys:
+        g[k] = Dataset(np.array([[row[k] for row in rows] for _, rows in per_setting], float), _units(k),
+                       ("setting", "reference"))
+    return g
+
+
+def metric_rows(metrics: dict) -> list[dict]:
+    """The rows of a ``/comparison/metrics`` group (``read_stage(...)['metrics']``): one dict per
+    (setting, reference) with ``setting``, ``label``, ``reference``, ``stable`` and the metrics."""
+    val = lambda d: getattr(d, "data", d)  # noqa: E731
+    if "setting" not in metrics:
+        return []
+    idx = np.atleast_1d(val(metrics["setting"]))
+    refs = list(val(metrics["reference"]))
+    labels = list(val(metrics.get("label", [str(i) for i in idx])))
+    stable = np.atleast_1d(val(metrics.get("stable", np.full(len(idx), -1))))
+    keys = [k for k in metrics if k not in ("_attrs", "setting", "reference", "label", "stable")]
+    out = []
+    for a, i in enumerate(idx):
+        for b, ref in enumerate(refs):
+            out.append({"setting": int(i), "label": labels[a], "reference": ref, "stable": int(stable[a]),
+                        **{k: float(np.asarray(val(metrics[k]))[a, b]) for k in keys}})
+    return out
+
+
 def default_compare_path(result) -> Path:
     """``compare``'s own result file next to its input: ``<stem>_compare.h5``."""
     result = Path(result)
@@ -223,7 +263,7 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     stable = stable_flags(b, read_stage(result, "impedance") if "impedance" in list_stages(result) else None)
     if stable is None or len(stable) != len(labels):
         stable = None
-    metrics, out = {}, {}
+    metrics, per_setting = {}, []
     for i in idx:
         cmp = compare_frf(f, H[i], ref_tfs, band=(lo, hi)) if ref_tfs else None
         if cmp is None:
@@ -234,11 +274,8 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
                                      if unstable else ""))
         echo(cmp.format())
         metrics[labels[i]] = cmp.rows()
-        for row in cmp.rows():
-            g = {k: Dataset(np.array(v), _units(k)) for k, v in row.items() if k != "reference"}
-            g["_attrs"] = {"setting": int(i), "label": labels[i], "reference": row["reference"],
-                           "stable": -1 if stable is None else int(stable[i])}
-            out[f"setting_{i}_{row['reference']}"] = g
+        per_setting.append((i, cmp.rows()))
+    out = _metrics_group(per_setting, labels, stable)
     w = 2 * np.pi * f
     refs_stage = {}
     for name, tf in ref_tfs.items():

@@ -64,14 +64,16 @@ def command(case, position, path_spec, rate, overrides, out):
         "sample": Dataset(np.arange(n), "1"),
         "time_s": Dataset(res.t, "s", ("sample",)),
         "position_pct": Dataset(pct, "%", ("sample",)),
-        "lever_angle": Dataset(res.lever_angle, "rad"),
+        "inceptor_axis": list(model.inceptor.axis_names),
+        "lever_angle": Dataset(res.lever_angle, "rad", ("sample", "inceptor_axis")),
         "joint": model.angle_names,
         "theta": Dataset(res.theta, "rad", ("sample", "joint")),
         "constraint_residual": Dataset(res.constraint_residual, "m", ("sample",)),
         "ergonomy": Dataset(res.ergonomy, "1", ("sample",)),
-        "q": Dataset(res.q, "m|1 (Exudyn ODE2: position, Euler parameters)"),
-        "qd": Dataset(res.qd, "m/s|1/s"),
-        "qdd": Dataset(res.qdd, "m/s^2|1/s^2"),
+        "coordinate": _coordinate_names(model, res.q.shape[1]),
+        "q": Dataset(res.q, "m|1 (Exudyn ODE2: position, Euler parameters)", ("sample", "coordinate")),
+        "qd": Dataset(res.qd, "m/s|1/s", ("sample", "coordinate")),
+        "qdd": Dataset(res.qdd, "m/s^2|1/s^2", ("sample", "coordinate")),
     }
     dyn = {"sample": Dataset(np.arange(n), "1"), "joint": model.angle_names,
            "torque": Dataset(res.torque, "N*m", ("sample", "joint")),
@@ -97,3 +99,12 @@ def command(case, position, path_spec, rate, overrides, out):
     path.parent.mkdir(parents=True, exist_ok=True)
     write_stages(path, stages, case_text=c.resolved_text, command_line=command_line())
     click.echo(f"results: {path}")
+
+
+def _coordinate_names(model, n: int) -> list[str]:
+    """Names of the ODE2 coordinates of the free arm: ``<body>.x|y|z`` (CoM position) and
+    ``<body>.ep0..ep3`` (Euler parameters), 7 per body in the order of the Exudyn system."""
+    from pilotsim.stages.inverse import _free_arm
+
+    names = [f"{b}.{c}" for b in _free_arm(model).body_names for c in ("x", "y", "z", "ep0", "ep1", "ep2", "ep3")]
+    return names if len(names) == n else [f"q{i}" for i in range(n)]

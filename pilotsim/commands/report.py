@@ -189,12 +189,11 @@ def write_markdown(result, out_dir: Path, *, case, figures: dict, wall_s: float)
             K = np.asarray(read_stage(result, "impedance")["K_n_m_rad"], float)
             unstable = {i for i in range(len(K)) if not np.ravel(K[i])[0] > 0}
         rows = []
-        for key, m in cmp.get("metrics", {}).items():
-            if key == "_attrs" or not isinstance(m, dict):
-                continue
-            a = m.get("_attrs", {})
-            label = a.get("label", key) + (" (unstable, K < 0)" if int(a.get("setting", -1)) in unstable else "")
-            rows.append([label, a.get("reference", ""),
+        from pilotsim.commands.compare import metric_rows
+
+        for m in metric_rows(cmp.get("metrics", {})):
+            label = m["label"] + (" (unstable, K < 0)" if m["setting"] in unstable or m["stable"] == 0 else "")
+            rows.append([label, m["reference"],
                          f"{_num(m['peak_hz_model'], '.2f')} / {_num(m['peak_hz_ref'], '.2f')}",
                          _num(m["peak_ratio"], ".3f"), _num(m["rms_db_error"], ".2f"),
                          _num(m["mean_phase_error_deg"], ".1f"),

@@ -114,19 +114,41 @@ def _version(dist: str) -> str:
 
 
 def _git_commit() -> str:
-    """Commit of the pilotsim checkout (``''`` when not a git checkout), ``+dirty`` if modified."""
+    """Commit of the running pilotsim, when known: the source checkout it runs from (editable
+    install; ``+dirty`` if modified), else the commit pip recorded for a VCS install
+    (``direct_url.json``); ``''`` when unknown (e.g. ``pip install .`` of a folder: then the
+    package version, ``pilotsim_version``, is what identifies the code)."""
     root = Path(__file__).resolve().parents[2]
-    if not (root / ".git").exists():
-        return ""
+    if (root / ".git").exists():
+        try:
+            sha = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                                 text=True, timeout=5, check=True).stdout.strip()
+            dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                    "--untracked-files=no"], capture_output=True, text=True,
+                                   timeout=5).stdout.strip()
+            return sha + ("+dirty" if dirty else "")
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return _installed_commit()
+
+
+def _installed_commit() -> str:
+    """``vcs_info.commit_id`` of pip's ``direct_url.json`` (PEP 610) for pilotsim, or ''."""
+    import json
+
     try:
-        sha = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
+        text = importlib.metadata.distribution("pilotsim").read_text("direct_url.json")
+        info = json.loads(text) if text else {}
+    except (importlib.metadata.PackageNotFoundError, ValueError, OSError):
         return ""
-    return sha + ("+dirty" if dirty else "")
+    return str(info.get("vcs_info", {}).get("commit_id", ""))
+
+
+def _source_kind() -> str:
+    root = Path(__file__).resolve().parents[2]
+    if (root / "pyproject.toml").exists():
+        return "source checkout" if (root / ".git").exists() else "source tree"
+    return "installed package"
 
 
 def _is_str_list(x) -> bool:
@@ -210,6 +232,40 @@ def _write_group(g: h5py.Group, data: Mapping, where: str) -> None:
             pending_dims.append((written, tuple(value.dims), w))
     for dsets, dims, w in pending_dims:
         _attach_dims(g, dsets, dims, w)
+    _auto_dims(g)
+
+
+#: attribute of the index dimension scales the writer adds for unnamed axes (not returned by read_stage)
+AUTO_DIM_ATTR = "pilotsim_auto_dim"
+
+
+def _auto_dims(g: h5py.Group) -> None:
+    """Give every unnamed axis of the group's numeric datasets its own index dimension scale
+    ``<name>_dim<axis>`` (integers 0..n-1, attribute :data:`AUTO_DIM_ATTR`), so that netCDF-style
+    readers (netCDF4, xarray/h5netcdf) see named dimensions on every axis; 1-D datasets that are
+    dimension scales themselves are left alone."""
+    for key in list(g):
+        ds = g[key]
+        if not isinstance(ds, h5py.Dataset) or ds.ndim == 0 or ds.attrs.get(AUTO_DIM_ATTR) is not None:
+            continue
+        if ds.is_scale:
+            continue
+        for axis in range(ds.ndim):
+            if len(ds.dims[axis]):
+                continue
+            base = _attr_to_py(ds.attrs.get("complex_pair", "")) or key
+            name = f"{base}_dim{axis}"
+            if name not in g:
+                sc = g.create_dataset(name, data=np.arange(ds.shape[axis], dtype=np.int64))
+                sc.attrs["units"] = "1"
+                sc.attrs["description"] = f"index of axis {axis} of {base}"
+                sc.attrs[AUTO_DIM_ATTR] = np.uint8(1)
+                sc.make_scale(name)
+            sc = g[name]
+            if sc.shape[0] != ds.shape[axis]:
+                continue
+            ds.dims[axis].attach_scale(sc)
+            ds.dims[axis].label = name
 
 
 def _write_strings(g, key, value, ds_meta: Dataset | None, where) -> list[h5py.Dataset]:
@@ -297,6 +353,8 @@ def _read_group(g: h5py.Group, with_units: bool) -> dict:
         if isinstance(obj, h5py.Group):
             out[key] = _read_group(obj, with_units)
             continue
+        if obj.attrs.get(AUTO_DIM_ATTR) is not None:
+            continue  # index scale added by the writer for an unnamed axis
         pair = obj.attrs.get("complex_pair")
         if pair is not None:
             pairs.setdefault(_attr_to_py(pair), {})[_attr_to_py(obj.attrs.get("part", ""))] = obj
@@ -467,6 +525,13 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
     fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     tmp = Path(tmp_name)
+    # mkstemp makes the file 0600: give it the existing file's mode, else the usual 0666 - umask
+    if path.exists():
+        os.chmod(tmp, path.stat().st_mode & 0o7777)
+    else:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
     try:
         if path.exists():
             shutil.copyfile(path, tmp)
@@ -520,6 +585,7 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
         "hdf5_version": h5py.version.hdf5_version,
         "python_version": platform.python_version(),
         "git_commit": commit,
+        "pilotsim_source": _source_kind(),
         "modified_utc": now,
         "command_line": cmd,
     }
