@@ -1,7 +1,10 @@
 """The ``pilotsim`` command line.
 
 Thin: each sub-command lives in ``pilotsim/commands/<name>.py`` and exposes a click command
-named ``command``; this module discovers and registers them. Errors of the
+named ``command``; this module discovers them lazily: the command name is the module name with
+``-`` for ``_``, the one-line help in ``pilotsim --help`` is read from the module's source (ast,
+no import), and a module is imported only when its command runs, so ``pilotsim --version`` and
+``--help`` start without numpy/scipy/Exudyn. Errors of the
 :class:`~pilotsim.errors.PilotsimError` family become one-line messages with exit code 2
 (bad input) or 3 (solver failure), never tracebacks.
 """
@@ -28,7 +31,72 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
         _show_warning(message, category, filename, lineno, file, line)
 
 
+def _command_modules() -> dict[str, str]:
+    """command name -> module name of ``pilotsim/commands/`` (modules starting with ``_`` excluded)."""
+    from pilotsim import commands
+
+    return {info.name.replace("_", "-"): info.name
+            for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name)
+            if not info.name.startswith("_")}
+
+
+def _short_help(module: str) -> str:
+    """First docstring line of the module's click command function, read without importing it."""
+    import ast
+    from pathlib import Path
+
+    from pilotsim import commands
+
+    src = Path(commands.__path__[0]) / f"{module}.py"
+    try:
+        tree = ast.parse(src.read_text(encoding="utf-8"))
+    except (OSError, SyntaxError):
+        return ""
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == "command":
+            doc = ast.get_docstring(node) or ""
+            return doc.strip().split("\n\n")[0].replace("\n", " ")
+    return ""
+
+
+class _LazyCommand(click.Command):
+    """Placeholder shown in ``--help`` (name and short help) until the real command is needed."""
+
+    def __init__(self, name, module):
+        super().__init__(name, help=_short_help(module) or None)
+        self.module = module
+
+
 class PilotsimGroup(click.Group):
+    def list_commands(self, ctx):
+        return sorted(set(super().list_commands(ctx)) | set(_command_modules()))
+
+    def get_command(self, ctx, name):
+        cmd = super().get_command(ctx, name)
+        if cmd is not None:
+            return cmd
+        module = _command_modules().get(name)
+        if module is None:
+            return None
+        mod = importlib.import_module(f"pilotsim.commands.{module}")
+        cmd = getattr(mod, "command", None)
+        if not isinstance(cmd, click.Command):
+            return None
+        self.add_command(cmd, name)
+        return cmd
+
+    def format_commands(self, ctx, formatter):
+        """The command list of ``--help`` from the modules' sources (no import)."""
+        mods = _command_modules()
+        limit = formatter.width - 6 - max(map(len, mods), default=0)
+        rows = []
+        for name, module in mods.items():
+            cmd = self.commands.get(name) or _LazyCommand(name, module)
+            rows.append((name, cmd.get_short_help_str(limit)))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
     def invoke(self, ctx):
         from pilotsim import paths
 
@@ -44,10 +112,10 @@ class PilotsimGroup(click.Group):
             click.echo("Interrupted: no result file was written for the unfinished stage.", err=True)
             ctx.exit(130)
         finally:
-            from pilotsim.io import hdf5
-
             paths.reporter = None
-            hdf5.ALLOW_REPLACE = False
+            hdf5 = sys.modules.get("pilotsim.io.hdf5")
+            if hdf5 is not None:
+                hdf5.ALLOW_REPLACE = False
 
 
 @click.group(cls=PilotsimGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -55,20 +123,6 @@ class PilotsimGroup(click.Group):
 def main():
     """pilotsim: biodynamic feedthrough and rotorcraft-pilot coupling from declarative cases."""
 
-
-def _register() -> None:
-    from pilotsim import commands
-
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        mod = importlib.import_module(f"pilotsim.commands.{info.name}")
-        cmd = getattr(mod, "command", None)
-        if isinstance(cmd, click.Command):
-            main.add_command(cmd)
-
-
-_register()
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -29,6 +29,14 @@ def result_path(case, out: str | None) -> Path:
     return Path(case.spec.output.dir) / case.name / "results.h5"
 
 
+def console():
+    """A rich Console as wide as the terminal (``$COLUMNS`` when set; 80 when not a terminal), so
+    that tables fit: rich wraps the cells instead of the terminal wrapping the lines."""
+    from rich.console import Console
+
+    return Console()
+
+
 def command_line() -> list[str]:
     return list(sys.argv)
 

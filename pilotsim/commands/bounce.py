@@ -104,7 +104,12 @@ def command(case, gearing_text, pilot, lever_length, overrides, position_pct, in
     params = load_vehicle(vehicle)
     trim = hover_trim(params)
     veh = heave_model(params, coning=not no_coning, inflow=inflow, servo_tau_s=servo_tau)
-    pil, ptag, pdesc = _pilot(pilot, lever_length, case, overrides, position_pct, intrinsic)
+    from pilotsim.commands._common import console
+
+    con = console()
+    with con.status(f"pilot model '{pilot}'" + (" of the case (operating point, linearisation; a seated pilot "
+                                                "takes ~30 s)" if pilot == "case" else "") + " ..."):
+        pil, ptag, pdesc = _pilot(pilot, lever_length, case, overrides, position_pct, intrinsic)
 
     click.echo(f"vehicle {params.name}: Z_w = {trim.z_w_per_s:.4g} 1/s, "
                f"Z_theta0 = {trim.z_theta0_m_s2_rad:.4g} m/s^2/rad, Lock number "
@@ -116,10 +121,12 @@ def command(case, gearing_text, pilot, lever_length, overrides, position_pct, in
     if reduce_ or (reduce_ is None and pilot == "case" and pil.nstates > REDUCE_ABOVE_STATES):
         from pilotsim.vehicle.reduce import balanced_truncation
 
-        red = balanced_truncation(pil)
+        with con.status(f"balanced truncation of the {pil.nstates}-state pilot model ..."):
+            red = balanced_truncation(pil)
         pil = red.sys
         click.echo(f"pilot model: {red.describe()}")
-    g_crit, f_crit = critical_gearing(veh, pil, g_max=g_max)
+    with con.status("critical gearing ..."):
+        g_crit, f_crit = critical_gearing(veh, pil, g_max=g_max)
     if np.isfinite(g_crit):
         click.echo(f"critical gearing G_crit = {g_crit:.6g} rad/rad at {f_crit:.4g} Hz")
     else:

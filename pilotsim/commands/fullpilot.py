@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, set_option, overwrite_option
+from pilotsim.commands._common import console, command_line, set_option, overwrite_option
 
 
 @click.command("fullpilot")
@@ -33,7 +33,6 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
     ``--set`` overrides apply to the torso case (or the two-arm case), e.g. ``--set seat.backrest=true``."""
     from pathlib import Path
 
-    from rich.console import Console
     from rich.table import Table
 
     from pilotsim import paths
@@ -64,7 +63,7 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
     for k in keys:
         r = res[k]
         tab.add_row(r.label, f"{r.J:.4f}", f"{r.K:.2f}", f"{r.R:.3f}", f"{r.f_hz:.3f}", f"{r.zeta:.3f}", str(r.dof))
-    con = Console(width=140)
+    con = console()
     con.print(tab)
     d = fp.band_difference(res["carried"], res["clamped_same"])
     con.print(f"carried - clamped (same shoulder pose), 0.5-10 Hz: {d['db_min']:+.2f} .. {d['db_max']:+.2f} dB "
@@ -94,7 +93,6 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
 def _two_arms(out, overrides=(), six_body=False, animate=None, anim_freq=1.0, anim_amp=1.0):
     from pathlib import Path
 
-    from rich.console import Console
 
     from pilotsim.case.load import load_case
     from pilotsim.commands._fullpilot_report import posture_data
@@ -102,7 +100,7 @@ def _two_arms(out, overrides=(), six_body=False, animate=None, anim_freq=1.0, an
     from pilotsim.stages import fullpilot as fp
     from pilotsim.stages.linear import equivalent_impedance
 
-    con = Console(width=140)
+    con = console()
     case_name = fp.TWO_ARM_6BODY_CASE if six_body else fp.TWO_ARM_CASE
     case = load_case(case_name, overrides)
     point = fp.two_arm_point_6body if six_body else fp.two_arm_point

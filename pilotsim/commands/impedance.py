@@ -1,7 +1,7 @@
 """pilotsim impedance CASE: equivalent impedance and linear BDFT at the inceptor."""
 import click
 
-from pilotsim.commands._common import command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import console, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("impedance")
@@ -18,7 +18,6 @@ from pilotsim.commands._common import command_line, out_option, parse_list, resu
 @out_option
 def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay_s=None):
     """Equivalent inceptor impedance (J, K, R, frequency, damping) and linear BDFT."""
-    from rich.console import Console
     from rich.progress import Progress
     from rich.table import Table
 
@@ -50,7 +49,7 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
         table.add_column(h, justify="right")
     for row in format_rows(rows):
         table.add_row(*row)
-    Console(width=160).print(table)
+    console().print(table)
     n_bad = sum(not x.stable for x in rows)
     if n_bad:
         click.echo(f"Warning: {n_bad} of {len(rows)} settings are statically unstable (K not positive "

@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import console, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("inverse")
@@ -15,7 +15,6 @@ from pilotsim.commands._common import command_line, out_option, parse_list, resu
 @out_option
 def command(case, position, path_spec, rate, overrides, out):
     """Inverse kinematics, inverse dynamics and muscle activations holding the inceptor."""
-    from rich.console import Console
     from rich.progress import Progress
     from rich.table import Table
 
@@ -42,7 +41,7 @@ def command(case, position, path_spec, rate, overrides, out):
     with Progress(transient=True) as prog:
         task = prog.add_task("inverse chain", total=len(ang))
         res = run_inverse(c, model, ang, t, progress=lambda k: prog.update(task, completed=k + 1))
-    con = Console(width=200)
+    con = console()
     tab = Table(title=f"Inverse chain: {c.name}")
     for h in ["pos %"] + model.angle_names + ["max |c| N m", "resid m", "top muscles"]:
         tab.add_column(h, justify="right")

@@ -100,9 +100,14 @@ def _impedance_figure(imp: dict, out: Path):
 
 
 # ----------------------------------------------------------------------------- markdown
+def _md_cell(x) -> str:
+    """A table cell's text: pipes escaped (``|theta/a|`` would split the cell), no line breaks."""
+    return str(x).replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
+
+
 def _md_table(head, rows) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + \
-        ["| " + " | ".join(str(x) for x in r) + " |" for r in rows]
+    return ["| " + " | ".join(_md_cell(h) for h in head) + " |", "|" + "---|" * len(head)] + \
+        ["| " + " | ".join(_md_cell(x) for x in r) + " |" for r in rows]
 
 
 def _num(v, spec):
