@@ -1,5 +1,5 @@
 # Default case: the pilot's left arm (Pennestri 2007 4-body model, mirrored from the model file's
-# right arm) on a light collective (RPC test-bed variant: 1.21 kg, 0.350 m; METHODS.md 6) at 50%
+# right arm) on a light collective (RPC test-bed variant: 1.21 kg, 0.350 m; docs/methods.md 6) at 50%
 # of travel. COCKPIT GEOMETRY IS AN EXAMPLE LAYOUT (shoulder and pivot positions, travel,
 # elevation, hinge spring/damper are not measured values of a specific cockpit): replace them
 # with your cockpit's data.

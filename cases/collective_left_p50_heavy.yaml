@@ -1,4 +1,4 @@
-# Heavy long collective (RPC test-bed variant 3.03 kg, 800 mm; METHODS.md 6) for the left arm.
+# Heavy long collective (RPC test-bed variant 3.03 kg, 800 mm; docs/methods.md 6) for the left arm.
 # COCKPIT GEOMETRY IS AN EXAMPLE LAYOUT, derived from collective_left_p50 (itself an example): the hand
 # travel and the grip position are the light lever's. Pivot 0.8 m behind the light lever's 50 % grip
 # along the lever (10 deg above horizontal); angular travel scaled by 0.35/0.80 (-4.375..+6.5625 deg,

@@ -1,6 +1,6 @@
 # Right arm (the left-arm model mirrored in the x-z plane via side: right) on the cyclic at
 # neutral. Stick dynamics per axis from the identified poles -14.2404 +- 18.7329i with
-# m = 4.2 kg, b = 0.25 m and J = m b^2 (point-mass assumption; METHODS.md 6 takes K from the
+# m = 4.2 kg, b = 0.25 m and J = m b^2 (point-mass assumption; docs/methods.md 6 takes K from the
 # ARISTOTEL characterisation, not available here). COCKPIT GEOMETRY IS AN EXAMPLE LAYOUT.
 name: cyclic_right_neutral
 description: Right arm on the cyclic stick at neutral, seat-fixed shoulder.

@@ -36,7 +36,7 @@ extra_inceptors:
     hand_rotation_deg: [-80.0, 0.0, 0.0]
 activation: {objective: min_norm, shoulder_reserve: false}
 reflex: {enabled: true, kp: 0.8, kd: 0.08}
-# postural control (METHODS.md 2): the head is held level, looking ahead (its reference-posture
+# postural control (docs/methods.md 2): the head is held level, looking ahead (its reference-posture
 # orientation), and C1 over the pelvis as in the reference posture, by minimum-norm constant
 # torques at the 25 intervertebral levels (pilotsim.stages.posture). Remove the section for the
 # passive torso (posture = static equilibrium of the spine springs under gravity).

@@ -1,5 +1,5 @@
 """Time-domain (Exudyn, nonlinear, reflex on) vs linear BDFT on the default collective case
-(issue 5: within 1 dB and 5 degrees over 2-8 Hz at the METHODS.md amplitude 0.399 m/s^2)."""
+(issue 5: within 1 dB and 5 degrees over 2-8 Hz at the docs/methods.md amplitude 0.399 m/s^2)."""
 import math
 
 import numpy as np
@@ -10,7 +10,7 @@ from pilotsim.stages.direct import sine_run
 from pilotsim.stages.impedance import impedance_at
 from pilotsim.stages.inverse import operating_point
 
-A = 0.0101 * (2 * math.pi) ** 2  # METHODS.md 5: 0.0101 m displacement amplitude at 1 Hz
+A = 0.0101 * (2 * math.pi) ** 2  # docs/methods.md 5: 0.0101 m displacement amplitude at 1 Hz
 
 
 @pytest.fixture(scope="module")

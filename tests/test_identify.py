@@ -18,7 +18,7 @@ from pilotsim.stages.identify import (
     transient_check,
 )
 
-# Mayo 1989 second body type (METHODS.md 7): (5.19 s + 452.3)/(s^2 + 13.7 s + 452.3)
+# Mayo 1989 second body type (docs/methods.md 7): (5.19 s + 452.3)/(s^2 + 13.7 s + 452.3)
 B1, B0, A1, A0 = 5.19, 452.3, 13.7, 452.3
 FN_TRUE = math.sqrt(A0) / (2 * math.pi)  # 3.385 Hz
 ZETA_TRUE = A1 / (2 * math.sqrt(A0))  # 0.322

@@ -147,7 +147,7 @@ def test_velocity_level_constrained_part_vs_central_differences(path):
 
 
 def test_velocity_level_vs_central_differences(path):
-    """The free (elbow-swivel) part of qd follows METHODS.md's BDF reference (BDF2 here), whose
+    """The free (elbow-swivel) part of qd follows docs/methods.md's BDF reference (BDF2 here), whose
     truncation error dt^2 |q^(3)| / 3 is ~5e-3 relative for this path at dt = 0.01 s: tolerance 1e-2."""
     model, t, ang, res, kin = path
     qd_c, _ = _central(res, t)

@@ -1,5 +1,5 @@
 """Postural control of the seated torso (pilotsim.stages.posture): head orientation and C1
-alignment met by minimum-norm intervertebral torques (METHODS.md 2)."""
+alignment met by minimum-norm intervertebral torques (docs/methods.md 2)."""
 from pathlib import Path
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Published pilot models: registry, user references, lever-rotation conversion (METHODS.md 7)."""
+"""Published pilot models: registry, user references, lever-rotation conversion (docs/methods.md 7)."""
 import cmath
 import math
 
@@ -18,7 +18,7 @@ from pilotsim.references import (
     to_lever_rotation,
 )
 
-# Mayo 1989 coefficients as given in METHODS.md section 7 (b1, a1, a0 = b0)
+# Mayo 1989 coefficients as given in docs/methods.md section 7 (b1, a1, a0 = b0)
 MAYO = {"mayo-meso": (4.02, 13.31, 555.4), "mayo-ecto": (5.19, 13.7, 452.3)}
 L = 0.35
 
@@ -47,7 +47,7 @@ def test_mayo_coefficients_and_published_frequency_damping(name):
     np.testing.assert_allclose(ref.tf.num[0][0], [b1, a0])
     np.testing.assert_allclose(ref.tf.den[0][0], [1.0, a1, a0])
     assert abs(complex(ref.tf(0.0)) - 1.0) < 1e-12  # H(0) = 1
-    # METHODS.md 7: meso f_n 3.75 Hz zeta 0.28, ecto 3.38 Hz zeta 0.32 (2 decimals)
+    # docs/methods.md 7: meso f_n 3.75 Hz zeta 0.28, ecto 3.38 Hz zeta 0.32 (2 decimals)
     published = {"mayo-meso": (3.75, 0.28), "mayo-ecto": (3.38, 0.32)}[name]
     wn = abs(ct.poles(ref.tf)[0])
     assert wn / (2 * math.pi) == pytest.approx(published[0], abs=0.006)

@@ -33,8 +33,8 @@ def seated():
 
 def test_35_bodies_and_dof_count(seated):
     """35 bodies (head, C1-C7, T1-T12, L1-L5, pelvis as the 25th, 8 viscera, buttocks); the
-    constraints of METHODS.md 1.3 remove 25 x 2 (intervertebral AP + lateral) + 8 x 3 (viscera
-    rotations) + 4 (buttocks-pelvis) = 78 of 210 coordinates: 132 DOF (METHODS.md states 79,
+    constraints of docs/methods.md 1.3 remove 25 x 2 (intervertebral AP + lateral) + 8 x 3 (viscera
+    rotations) + 4 (buttocks-pelvis) = 78 of 210 coordinates: 132 DOF (the science brief states 79, docs/methods.md 1.3;
     which this constraint list cannot produce; see docs/fullpilot.md)."""
     s, q, _, lin = seated
     names = [b.name for b in s.model.bodies]

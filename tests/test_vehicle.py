@@ -14,14 +14,14 @@ from pilotsim.errors import DataError, ModelError
 from pilotsim.vehicle import (close_loop, coning_mode, critical_gearing, heave_model, hover_trim,
                               load_vehicle, loop_transfer, stability)
 
-# Mayo 1989 coefficients as written in METHODS.md section 7 (b1, a1, a0 = b0)
+# Mayo 1989 coefficients as written in docs/methods.md section 7 (b1, a1, a0 = b0)
 MAYO = {"mayo-meso": (4.02, 13.31, 555.4), "mayo-ecto": (5.19, 13.7, 452.3)}
 ALPHA = (-0.05, -0.1)  # drift-compensation poles [rad/s]: the registry's default choice
 L_REF = 0.35
 
 
 def mayo_lever(name: str, lever_length_m: float) -> ct.TransferFunction:
-    """Seat acceleration -> lever rotation, built here from METHODS.md section 7:
+    """Seat acceleration -> lever rotation, built here from docs/methods.md section 7:
     (1/L) (H - 1) / ((s - alpha1)(s - alpha2)), H - 1 = -s (s + a1 - b1) / (s^2 + a1 s + a0)."""
     b1, a1, a0 = MAYO[name]
     num = -np.array([1.0, a1 - b1, 0.0]) / lever_length_m

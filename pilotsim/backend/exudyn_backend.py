@@ -463,7 +463,7 @@ class ExudynSystem:
         if ramp > 0:
             T = float(ramp)
 
-            def r(t):  # cosine ramp 0 -> 1 over T (METHODS.md 5); only gravity is ramped
+            def r(t):  # cosine ramp 0 -> 1 over T (docs/methods.md 5); only gravity is ramped
                 return esym.IfThenElse(t < T, 0.5 - 0.5 * esym.cos(math.pi * t / T), esym.Real(1.0))
             gfx, gfy, gfz = fx, fy, fz
 

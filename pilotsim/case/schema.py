@@ -15,12 +15,12 @@ from pilotsim.schema import Strict
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
-#: RPC test-bed collective variants (METHODS.md section 6)
+#: RPC test-bed collective variants (docs/methods.md section 6)
 COLLECTIVE_PRESETS = {
     "light": {"mass_kg": 1.21, "length_m": 0.350},
     "heavy": {"mass_kg": 3.03, "length_m": 0.800},
 }
-#: identified cyclic poles (METHODS.md section 6)
+#: identified cyclic poles (docs/methods.md section 6)
 CYCLIC_POLE = complex(-14.2404, 18.7329)
 
 
@@ -126,7 +126,7 @@ class CollectiveSpec(Strict):
 
 class CyclicAxisSpec(Strict):
     """Per-axis stick dynamics (J s^2 + R s + K) Theta = -m b s^2 X. Defaults (None) derive J, R,
-    K from the identified poles with J = m b^2 (point-mass assumption; METHODS.md section 6 takes
+    K from the identified poles with J = m b^2 (point-mass assumption; docs/methods.md section 6 takes
     K from the ARISTOTEL characterisation, which is not available here)."""
 
     inertia_kg_m2: float | None = Field(None, gt=0)
@@ -138,7 +138,7 @@ class CyclicSpec(Strict):
     kind: Literal["cyclic"]
     pivot_m: Vec3
     length_m: float = Field(0.55, gt=0.1, le=1.2, description="pivot to grip centre [m]")
-    mass_kg: float = Field(4.2, gt=0, description="METHODS.md 6: m = 4.2 kg with b = 0.25 m")
+    mass_kg: float = Field(4.2, gt=0, description="docs/methods.md 6: m = 4.2 kg with b = 0.25 m")
     com_distance_m: float = Field(0.25, gt=0, description="b: pivot to CoM [m]")
     roll: CyclicAxisSpec = CyclicAxisSpec()
     pitch: CyclicAxisSpec = CyclicAxisSpec()
@@ -267,7 +267,7 @@ class CompareSpec(Strict):
 
 
 class PostureSpec(Strict):
-    """Postural control of the seated torso in the full-pilot operating point (METHODS.md 2: the
+    """Postural control of the seated torso in the full-pilot operating point (docs/methods.md 2: the
     inverse chain's head-orientation and C1-alignment constraints). The targets are met by
     constant postural torques at the intervertebral levels (the trunk and neck muscles' tone),
     the minimum-norm set that holds the posture; see :mod:`pilotsim.stages.posture`."""

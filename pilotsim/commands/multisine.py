@@ -1,4 +1,4 @@
-"""``pilotsim multisine CASE``: multisine seat excitation and identification (METHODS.md 9).
+"""``pilotsim multisine CASE``: multisine seat excitation and identification (docs/methods.md 9).
 
 A periodic random-phase multisine over ``multisine.band_hz`` with the axis's RMS acceleration;
 H1 estimate and coherence of the lever rotation per seat acceleration, second-order fit ->

@@ -1,4 +1,4 @@
-"""``pilotsim sweep CASE``: sine sweep of the seat (direct time-domain runs, METHODS.md 5).
+"""``pilotsim sweep CASE``: sine sweep of the seat (direct time-domain runs, docs/methods.md 5).
 
 One sine run per frequency (and axis) in worker processes, steady lever rotation per seat
 acceleration by harmonic fit after ``settle_s``; prints a table and writes the group ``/sweep``

@@ -1,4 +1,4 @@
-"""Hill-type muscle law of Pennestri et al. (2007), J Biomech 40(6):1350-1361 (METHODS.md 1.4).
+"""Hill-type muscle law of Pennestri et al. (2007), J Biomech 40(6):1350-1361 (docs/methods.md 1.4).
 
     f_m(x, v, a) = F0 (f1(x) f2(v) a + f3(x)),  x = l / L0,  v = ldot / V0
     f1(x) = exp((x - 0.95)^2 - 40 (x - 0.95)^4)
@@ -61,7 +61,7 @@ def muscle_force(l, ldot, a, F0, L0, V0):
 
 
 def reflex_activation(a0, l, ldot, l_ref, L0, V0, kp, kd):
-    """Total activation a0 + Kp (l - l_ref)/L0 + Kd ldot/V0, saturated to [0, 1] (METHODS.md 3)."""
+    """Total activation a0 + Kp (l - l_ref)/L0 + Kd ldot/V0, saturated to [0, 1] (docs/methods.md 3)."""
     return np.clip(a0 + kp * (l - l_ref) / L0 + kd * ldot / V0, 0.0, 1.0)
 
 
@@ -88,7 +88,7 @@ def law_derivatives(x, v):
 
 
 def d_force(l, ldot, a, F0, L0, V0, kp=0.0, kd=0.0):
-    """Partial derivatives (dF/dl, dF/dldot) [N/m, N s/m] including the reflex (METHODS.md 3),
+    """Partial derivatives (dF/dl, dF/dldot) [N/m, N s/m] including the reflex (docs/methods.md 3),
     in closed form (:func:`law_derivatives`); ``kp``/``kd`` are the reflex gains that act (the
     caller decides what the activation clip leaves of them, see
     :func:`pilotsim.backend.exudyn_backend.reflex_gain_factor`)."""

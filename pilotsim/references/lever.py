@@ -1,4 +1,4 @@
-"""Conversion of a published pilot model to a lever-rotation transfer function (METHODS.md 7).
+"""Conversion of a published pilot model to a lever-rotation transfer function (docs/methods.md 7).
 
 A hand-acceleration model H(s) (seat acceleration a -> absolute hand acceleration) gives the
 hand acceleration relative to the seat, (H - 1) a; divided by the lever length L and

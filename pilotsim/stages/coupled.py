@@ -1,4 +1,4 @@
-r"""Coupled pilot-vehicle time-domain simulation (collective bounce, METHODS.md 8).
+r"""Coupled pilot-vehicle time-domain simulation (collective bounce, docs/methods.md 8).
 
 The Exudyn arm model holds the collective lever in hover; the linear hover heave/coning/inflow
 model of the vehicle (:func:`pilotsim.vehicle.heave_model`) is co-simulated with it and its

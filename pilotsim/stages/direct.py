@@ -1,7 +1,7 @@
 """Direct (time-domain) analysis: sine runs, frequency sweeps and multisine identification.
 
 All runs start from an :class:`~pilotsim.stages.equilibrium.OperatingPoint` (``op.build`` gives
-the Exudyn system in the equilibrium posture with a0 and the reflex set; METHODS.md 5). The seat
+the Exudyn system in the equilibrium posture with a0 and the reflex set; docs/methods.md 5). The seat
 acceleration is applied by the backend as d'Alembert loads in the seat frame (translations x, y,
 z only); the output is the inceptor rotation relative to the operating position.
 
@@ -14,7 +14,7 @@ z only); the output is the inceptor rotation relative to the operating position.
   pickled OperatingPoint); Ctrl-C cancels the pool and re-raises ``KeyboardInterrupt`` before
   anything is written.
 * :func:`multisine_run`: periodic random-phase multisine over the band with the axis's RMS
-  (METHODS.md 9), H1 estimate and coherence over t >= settle_s, second-order fit -> f_n, zeta.
+  (docs/methods.md 9), H1 estimate and coherence over t >= settle_s, second-order fit -> f_n, zeta.
 * :func:`write_sweep` / :func:`write_multisine`: HDF5 groups ``sweep`` / ``multisine``.
 
 Muscle activation histories are *reconstructed* (the backend does not output them): the
@@ -70,7 +70,7 @@ def _check_axis(axis: str, where: str = "sweep.axis") -> np.ndarray:
 
 def sweep_amplitude(spec) -> float:
     """Seat acceleration amplitude A [m/s^2] of a sweep spec: ``amplitude_m_s2`` or
-    d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m`` (METHODS.md 5: 0.0101 m -> 0.399)."""
+    d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m`` (docs/methods.md 5: 0.0101 m -> 0.399)."""
     if spec.amplitude_m_s2 is not None:
         return float(spec.amplitude_m_s2)
     return float(spec.displacement_amplitude_at_1hz_m) * (2 * math.pi) ** 2
@@ -523,7 +523,7 @@ class MultisineResult:
 def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progress=None,
                   output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ) -> MultisineResult:
     """Periodic multisine on ``spec.band_hz`` with RMS ``spec.rms_m_s2[spec.axis]`` along
-    ``spec.axis`` (METHODS.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
+    ``spec.axis`` (docs/methods.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
 
     The period is (duration_s - settle_s)/8 (rounded down to whole samples): the analysis window
     is the last 8 periods; Welch segments of two periods (see :data:`SEGMENT_PERIODS`); the

@@ -1,8 +1,8 @@
 """Identification of frequency responses from time histories (numpy/scipy only).
 
 - :func:`harmonic_fit` / :func:`transient_check`: one sine excitation, steady-state amplitude
-  and phase by linear least squares (METHODS.md 5: sine runs at 1..8 Hz);
-- :func:`design_multisine`: periodic random-phase multisine over a band (METHODS.md 9: the RPC
+  and phase by linear least squares (docs/methods.md 5: sine runs at 1..8 Hz);
+- :func:`design_multisine`: periodic random-phase multisine over a band (docs/methods.md 9: the RPC
   test bed's pseudo-random excitation in [1, 7.5] Hz, RMS 1 m/s^2 vertical);
 - :func:`h1_estimate`: H1 = P_uy / P_uu with Welch averaging, and the coherence;
 - :func:`fit_second_order`: H(s) = (b1 s + b0)/(s^2 + a1 s + a0) -> natural frequency and damping;
@@ -334,7 +334,7 @@ def fit_second_order(freq_hz, H, *, weights=None, band=None, known=None) -> Seco
 
 def periodic_identification(t, u, y, *, period_s: float, lines_hz, band, segment_periods: int = 2,
                             basis: str = "acceleration") -> tuple[FRFEstimate, SecondOrderFit]:
-    """The multisine analysis of :func:`pilotsim.stages.direct.multisine_run` (METHODS.md 9) on
+    """The multisine analysis of :func:`pilotsim.stages.direct.multisine_run` (docs/methods.md 9) on
     given signals: H1 estimate with Welch segments of ``segment_periods`` periods, kept on the
     excited ``lines_hz`` inside ``band``, then the coherence-weighted second-order fit over the band
     (of the response per seat ``basis``). The estimate is returned as measured (per acceleration)."""

@@ -1,4 +1,4 @@
-"""Impedance and linear BDFT studies over lever positions and reflex gains (METHODS.md 4)."""
+"""Impedance and linear BDFT studies over lever positions and reflex gains (docs/methods.md 4)."""
 from __future__ import annotations
 
 import itertools

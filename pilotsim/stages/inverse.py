@@ -1,4 +1,4 @@
-"""Inverse chain: inverse kinematics -> inverse dynamics -> muscle activation (METHODS.md 2, 3).
+"""Inverse chain: inverse kinematics -> inverse dynamics -> muscle activation (docs/methods.md 2, 3).
 
 Position level: min H(theta(x)) subject to phi(x) = 0 (Exudyn joint constraints and Euler-
 parameter normalisation) and psi(x) = alpha(t) (grip point on the inceptor grip; for a weld grip
@@ -6,7 +6,7 @@ also the hand orientation). H is the Pennestri ergonomy potential
 ``sum w_i ((theta_i - theta_M,i)/Delta_i)^4`` plus the quadratic term
 ``sum w_i ((theta_i - theta_c,i)/Delta_i)^2`` (theta_c: comfort angle, default mid-range) that
 makes it positive definite. The elastic energy of the model's bushings (e.g. the 6-body limb's
-scapulothoracic joint) is added, as METHODS.md 2 adds the spine's elastic elements, plus a small
+scapulothoracic joint) is added, as docs/methods.md 2 adds the spine's elastic elements, plus a small
 numerical regularisation of the weight-0 angles (:func:`inverse_potential`). The potential is
 minimised on the constraint manifold by a Newton method in the
 null space of the constraint Jacobian with a projection back onto the manifold after each
@@ -15,7 +15,7 @@ finite differences (step :data:`_FD_STEP`) of the projected potential; one SVD o
 Jacobian per iteration gives the null-space basis and the chord (simplified Newton) projections of
 all stencil points and line-search trials (:class:`_Chart`).
 
-Velocity / acceleration levels: the M-weighted linear problems of METHODS.md with BDF reference
+Velocity / acceleration levels: the M-weighted linear problems of docs/methods.md with BDF reference
 values, solved as KKT systems; the time-derivative terms of the prescribed grip motion are taken
 by central differences of the constraint function along (qdot, 1).
 
@@ -209,9 +209,9 @@ def flat_angle_regularisation(model, theta) -> float:
 
 
 def inverse_potential(system, q) -> float:
-    """The potential minimised by the position-level IK (METHODS.md 2): the ergonomy H(theta(q))
+    """The potential minimised by the position-level IK (docs/methods.md 2): the ergonomy H(theta(q))
     plus the elastic energy of the model's bushings (and the regularisation of weight-0 angles,
-    :data:`FLAT_ANGLE_REGULARISATION`). H is read as an energy in J, as METHODS.md 2 does
+    :data:`FLAT_ANGLE_REGULARISATION`). H is read as an energy in J, as docs/methods.md 2 does
     (V_/x + phi_/x^T lambda + psi_/x^T mu = f, with the equivalent quadratic form K_e)."""
     th = joint_angles(system, q)
     return ergonomy(system.model, th) + flat_angle_regularisation(system.model, th) + bushing_energy(system, q)
@@ -592,7 +592,7 @@ def solve_activations(A, c_req, model, spec, a_start=None, *, stage="activation"
 
 
 def tlam(A, a0, model, spec):
-    """Torque-less activation modes and the TLAM co-contraction (METHODS.md 3).
+    """Torque-less activation modes and the TLAM co-contraction (docs/methods.md 3).
 
     V_TLAM spans the null space of A (SVD). The combination b solves
         min 1/2 b^T W_TLAM b   s.t.  g^T V b = K_TLAM,  0 <= a0 + V b <= 1,
@@ -731,7 +731,7 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
             # residual noise (~1e-13) is not amplified, small against the path's time scale
             h = 0.01 * dt
             gt = (g_t(q, tk + h) - g_t(q, tk - h)) / (2 * h)
-            # BDF reference values (METHODS.md 2): first order at the first step, BDF2 after
+            # BDF reference values (docs/methods.md 2): first order at the first step, BDF2 after
             if q_prev2 is None:
                 qd_r = (q - q_prev) / dt
             else:

@@ -1,7 +1,7 @@
 """Linearisation about a static equilibrium, equivalent impedance at the inceptor, linear BDFT.
 
 M, K, D are taken on the redundant coordinates and reduced to the constraint null space
-(METHODS.md 4). K is the finite-difference Jacobian of the full static residual
+(docs/methods.md 4). K is the finite-difference Jacobian of the full static residual
 f(q) - C_q^T lambda, i.e. it includes the constraint-reaction stiffness d(C_q^T lambda)/dq that
 Exudyn's own ``ComputeLinearizedSystem`` omits (a hanging pendulum would come out at 0 Hz without
 it; see tests/test_linear.py). The muscles' share of K and D is taken in closed form from the

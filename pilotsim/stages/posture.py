@@ -1,6 +1,6 @@
-"""Postural control of the seated torso: head orientation and C1 alignment (METHODS.md 2).
+"""Postural control of the seated torso: head orientation and C1 alignment (docs/methods.md 2).
 
-METHODS.md section 2 poses the full pilot's posture as an inverse kinetostatic problem: the hand
+docs/methods.md section 2 poses the full pilot's posture as an inverse kinetostatic problem: the hand
 targets, a head-orientation constraint and a C1-alignment constraint, with the spine's elastic
 elements in the potential that is minimised. In a seated body those posture constraints have
 no ground to react on: the only thing that can hold the head level and the trunk upright is the
@@ -13,12 +13,12 @@ the arm's reserve torques), and the posture is the static equilibrium under them
     P(q) = 0                           posture targets (below)
     min 1/2 |tau|^2                    the minimum-norm set of postural torques
 
-The first two lines are the stationarity conditions of METHODS.md's potential (spine elastic
+The first two lines are the stationarity conditions of docs/methods.md's potential (spine elastic
 energy, gravity) with the posture constraints; the multipliers of P are produced by the internal
 torques instead of an (impossible) external reaction, which is why tau, not a constraint
 force, appears. With ``levels`` torques of 3 components each and 5 (or fewer) targets the torques
 are under-determined; the minimum Euclidean norm (N m, seat axes) picks one set. This choice is
-ours, not METHODS.md's (which does not say how the posture is held), and is documented as such.
+ours, not the science brief's (which does not say how the posture is held; docs/methods.md 2), and is documented as such.
 
 Targets (case ``posture:``, :class:`pilotsim.case.schema.PostureSpec`):
 

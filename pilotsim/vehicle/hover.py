@@ -1,5 +1,5 @@
 """Hover trim and heave derivatives of a single main rotor (Padfield, Helicopter Flight Dynamics,
-ch. 3-4; pilotsim METHODS.md section 8).
+ch. 3-4; docs/methods.md section 8).
 
 Blade element theory with uniform inflow, untwisted rectangular blades, no tip loss:
 

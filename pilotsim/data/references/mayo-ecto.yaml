@@ -12,7 +12,7 @@ output: {quantity: hand vertical acceleration (absolute), units: m/s^2}
 num: [5.19, 452.3]
 den: [1.0, 13.7, 452.3]
 verified: >-
-  Coefficients as transcribed in pilotsim's docs (shared/science/METHODS.md section 7, citing
+  Coefficients as transcribed in pilotsim's docs (docs/methods.md section 7, citing
   Mayo 1989). The body-type label 'ectomorphic' is INFERRED (Mayo gives two body types and the
   other one is the mesomorphic); it has not been checked against the paper. Check: f_n =
   sqrt(452.3)/(2 pi) = 3.385 Hz, zeta = 13.7/(2 sqrt(452.3)) = 0.322.

@@ -12,13 +12,13 @@ num: [4.02, 555.4]
 den: [1.0, 13.31, 555.4]
 verified: >-
   Coefficients and the 'mesomorphic' body-type label as transcribed in pilotsim's
-  docs (shared/science/METHODS.md section 7, citing Mayo 1989). Check: f_n = sqrt(555.4)/(2 pi)
+  docs (docs/methods.md section 7, citing Mayo 1989). Check: f_n = sqrt(555.4)/(2 pi)
   = 3.75 Hz, zeta = 13.31/(2 sqrt(555.4)) = 0.28, as stated there. The paper title is the one used
   in secondary citations of the paper (e.g. the rotorcraft-pilot-coupling literature); the
   original paper was not re-read for this file.
-# Conversion to lever rotation (pilotsim.references.to_lever_rotation, METHODS.md section 7):
+# Conversion to lever rotation (pilotsim.references.to_lever_rotation, docs/methods.md section 7):
 # the two integrators of the hand acceleration are replaced by stable real poles [rad/s]
-# (METHODS.md gives no values; these are pilotsim's defaults, a modelling choice).
+# (the science brief gives no values, docs/methods.md 7; these are pilotsim's defaults, a modelling choice).
 params:
   alpha_rad_s: [-0.05, -0.1]
   axis_sign: 1

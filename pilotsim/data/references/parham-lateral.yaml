@@ -8,7 +8,7 @@ kind: null   # to be set with the coefficients: lever_rotation or hand_accelerat
 input: {quantity: cockpit lateral acceleration, units: m/s^2}
 output: {quantity: lateral stick (cyclic) motion, units: see the paper}
 verified: >-
-  Registry entry only. The coefficients of this model are not available to pilotsim (METHODS.md
+  Registry entry only. The coefficients of this model are not available to pilotsim (docs/methods.md
   section 7) and must not be invented. To use it, copy this file, add num/den (descending powers
   of s) or zeros/poles/gain from the paper with a verified: note saying where they were read, set
   kind, remove 'status: supply coefficients', and load the copy by path (or give it inline as a
