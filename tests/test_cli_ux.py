@@ -43,8 +43,13 @@ def test_tables_fit_a_100_column_terminal(tmp_path):
                  ["inverse", "collective_left_p50", "--position", "50", "--out", str(tmp_path / "b.h5")]):
         r = CliRunner(env={"COLUMNS": "100"}).invoke(main, args)
         assert r.exit_code == 0, r.output
-        table = [ln for ln in r.output.splitlines() if ln[:1] in "┏┃┡│└"]
-        assert table and max(len(ln) for ln in table) <= 100, max(len(ln) for ln in table)
+        # everything rich prints (tables, notes) fits; click's one-line notices are not tables
+        rich_lines = [ln for ln in r.output.splitlines()
+                      if not ln.startswith(("using ", "Warning:", "results:"))]
+        assert any("─" * 20 in ln for ln in rich_lines)  # the table's header rule
+        assert max(len(ln) for ln in rich_lines) <= 100, max(rich_lines, key=len)
+        # no number is cut with an ellipsis
+        assert "…" not in r.output
 
 
 def _tables(md: str):

@@ -40,7 +40,7 @@ def unstable_result(tmp_path_factory):
     out = tmp_path_factory.mktemp("unst") / "r.h5"
     r = CliRunner().invoke(main, ["impedance", "lever_antagonist", *UNSTABLE, "--out", str(out)])
     assert r.exit_code == 0, r.output
-    assert "1 of 1 settings are statically unstable" in r.output and "unstable (K<=0)" in r.output
+    assert "1 of 1 settings are statically unstable" in r.output and "(K<=0)" in r.output  # table cell
     return out
 
 

@@ -37,6 +37,51 @@ def console():
     return Console()
 
 
+def print_table(con, title: str, headers, rows, *, key_columns: int = 1) -> None:
+    """Print a compact rich table (no vertical rules) that fits the console: every column is at
+    least as wide as its longest cell, so numbers are never cut or folded; headers wrap at spaces
+    (``_`` in a header is shown as a space for that). When the columns do not fit side by side,
+    the table is printed in parts, each repeating the first ``key_columns`` columns."""
+    import io
+
+    from rich import box
+    from rich.table import Table
+
+    headers = [str(h).replace("_", " ") for h in headers]
+    rows = [[str(x) for x in r] for r in rows]
+    widths = [max([len(r[j]) for r in rows] + [max((len(w) for w in h.split()), default=1)])
+              for j, h in enumerate(headers)]
+
+    natural = [max(w, len(h)) for w, h in zip(widths, headers)]
+
+    def build(cols, label, caps):
+        t = Table(title=label, box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True)
+        for j in cols:
+            t.add_column(headers[j], justify="right", min_width=widths[j] + 2, max_width=caps[j] + 2)  # + padding
+        for r in rows:
+            t.add_row(*[r[j] for j in cols])
+        return t
+
+    def width(cols, caps):  # the width the part takes with these column caps (a wide render)
+        from rich.console import Console
+
+        wide = Console(width=10_000, file=io.StringIO(), color_system=None)
+        wide.print(build(cols, None, caps))
+        return max(map(len, wide.file.getvalue().splitlines()))
+
+    keys = list(range(min(key_columns, len(headers))))
+    parts, cur = [], list(keys)
+    for j in range(len(keys), len(headers)):
+        if len(cur) > len(keys) and width(cur + [j], widths) > con.width:
+            parts.append(cur)
+            cur = list(keys)
+        cur.append(j)
+    parts.append(cur)
+    for n, cols in enumerate(parts):
+        caps = natural if width(cols, natural) <= con.width else widths  # headers wrap only if needed
+        con.print(build(cols, title if n == 0 else f"(continued, part {n + 1} of {len(parts)})", caps))
+
+
 def command_line() -> list[str]:
     return list(sys.argv)
 

@@ -46,11 +46,13 @@ def _bode_figure(f, H, names, checks, out: Path, title: str):
 
     fig = Figure(figsize=(8, 6), layout="constrained")
     am, ap = fig.subplots(2, 1, sharex=True)
+    from pilotsim.viz.plots import phase_deg  # one phase convention (starts in (-180, 180])
+
     for k, n in enumerate(names):
         line, = am.semilogx(f, 20 * np.log10(np.abs(H[k])), label=f"{n} (linear)")
-        ap.semilogx(f, np.degrees(np.unwrap(np.angle(H[k]))), color=line.get_color())
+        ap.semilogx(f, phase_deg(H[k]), color=line.get_color())
         for fc, Hd in checks:
-            ref = np.interp(fc, f, np.degrees(np.unwrap(np.angle(H[k]))))
+            ref = np.interp(fc, f, phase_deg(H[k]))
             ph = np.degrees(np.angle(Hd[k]))
             ph = ph + 360 * np.round((ref - ph) / 360)
             am.plot(fc, 20 * np.log10(abs(Hd[k])), "o", color=line.get_color())

@@ -315,9 +315,10 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     echo(f"comparison: {target}")
     figures = []
     if plot_path:
-        curves = {labels[i] + (" (UNSTABLE)" if stable is not None and not stable[i] else ""): H[i] for i in idx}
+        curves = {labels[i]: H[i] for i in idx}
         curves.update({n: (f, refs_stage[n]["response"].data) for n in ref_tfs})
-        figures = list(bode_figure(f, curves, plot_path, title=title))
+        bad = [labels[i] for i in idx if stable is not None and not stable[i]]
+        figures = list(bode_figure(f, curves, plot_path, title=title, references=list(ref_tfs), unstable=bad))
         echo(f"Bode plot: {', '.join(map(str, figures))}")
     return {"metrics": metrics, "experimental": table, "references": ref_info, "figures": figures,
             "lever_length_m": float(lever_length), "band_hz": (lo, hi), "labels": labels}

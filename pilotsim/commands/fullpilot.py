@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import console, command_line, set_option, overwrite_option
+from pilotsim.commands._common import console, print_table, command_line, set_option, overwrite_option
 
 
 @click.command("fullpilot")
@@ -33,7 +33,6 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
     ``--set`` overrides apply to the torso case (or the two-arm case), e.g. ``--set seat.backrest=true``."""
     from pathlib import Path
 
-    from rich.table import Table
 
     from pilotsim import paths
     from pilotsim.errors import CaseError
@@ -56,15 +55,12 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
         cases.append(p)
     tc = load_case(cases[0], overrides)
     res = fp.compare(tc, cases[1])
-    tab = Table(title="collective: shoulder carried by the torso vs clamped to the seat (reflex on)")
-    for h in ("setting", "J kg m^2", "K N m/rad", "R N m s/rad", "f Hz", "zeta", "DOF"):
-        tab.add_column(h, justify="right")
     keys = ("clamped_case", "clamped_same", "carried")
-    for k in keys:
-        r = res[k]
-        tab.add_row(r.label, f"{r.J:.4f}", f"{r.K:.2f}", f"{r.R:.3f}", f"{r.f_hz:.3f}", f"{r.zeta:.3f}", str(r.dof))
     con = console()
-    con.print(tab)
+    print_table(con, "collective: shoulder carried by the torso vs clamped to the seat (reflex on)",
+                ("setting", "J kg m^2", "K N m/rad", "R N m s/rad", "f Hz", "zeta", "DOF"),
+                [[res[k].label, f"{res[k].J:.4f}", f"{res[k].K:.2f}", f"{res[k].R:.3f}", f"{res[k].f_hz:.3f}",
+                  f"{res[k].zeta:.3f}", str(res[k].dof)] for k in keys])
     d = fp.band_difference(res["carried"], res["clamped_same"])
     con.print(f"carried - clamped (same shoulder pose), 0.5-10 Hz: {d['db_min']:+.2f} .. {d['db_max']:+.2f} dB "
               f"(RMS {d['db_rms']:.2f} dB); static residual of the seated pilot "

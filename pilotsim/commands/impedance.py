@@ -1,7 +1,7 @@
 """pilotsim impedance CASE: equivalent impedance and linear BDFT at the inceptor."""
 import click
 
-from pilotsim.commands._common import console, command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import console, print_table, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("impedance")
@@ -19,7 +19,6 @@ from pilotsim.commands._common import console, command_line, out_option, parse_l
 def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay_s=None):
     """Equivalent inceptor impedance (J, K, R, frequency, damping) and linear BDFT."""
     from rich.progress import Progress
-    from rich.table import Table
 
     from pilotsim.case.load import load_case
     from pilotsim.io.hdf5 import write_stages
@@ -43,13 +42,8 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
         rows, freqs = study(c, positions=positions, gains=pairs, tlam_levels=tls,
                             progress=lambda: prog.advance(task))
     rows.sort(key=lambda x: (x.position_pct, x.tlam, x.kp, x.kd))
-    table = Table(title=f"Equivalent impedance at the inceptor: {c.name} ('total' rows: reflex on; "
-                        f"Kp = Kd = 0: intrinsic)")
-    for h in HEADER:
-        table.add_column(h, justify="right")
-    for row in format_rows(rows):
-        table.add_row(*row)
-    console().print(table)
+    print_table(console(), f"Equivalent impedance at the inceptor: {c.name} ('total' rows: reflex on; "
+                           f"Kp = Kd = 0: intrinsic)", HEADER, format_rows(rows))
     n_bad = sum(not x.stable for x in rows)
     if n_bad:
         click.echo(f"Warning: {n_bad} of {len(rows)} settings are statically unstable (K not positive "
@@ -65,5 +59,6 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
     if bode:
         from pilotsim.stages.compare import bode_figure
         curves = {lab: row.H for lab, row in zip(bdft["labels"], rows)}
-        paths = bode_figure(freqs, curves, bode)
+        paths = bode_figure(freqs, curves, bode, unstable=[lab for lab, row in zip(bdft["labels"], rows)
+                                                           if not row.stable])
         click.echo(f"Bode plot: {', '.join(map(str, paths))}")

@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import console, command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import console, print_table, command_line, out_option, parse_list, result_path, set_option
 
 
 @click.command("inverse")
@@ -16,7 +16,6 @@ from pilotsim.commands._common import console, command_line, out_option, parse_l
 def command(case, position, path_spec, rate, overrides, out):
     """Inverse kinematics, inverse dynamics and muscle activations holding the inceptor."""
     from rich.progress import Progress
-    from rich.table import Table
 
     from pilotsim.case.load import load_case
     from pilotsim.errors import CaseError
@@ -42,16 +41,19 @@ def command(case, position, path_spec, rate, overrides, out):
         task = prog.add_task("inverse chain", total=len(ang))
         res = run_inverse(c, model, ang, t, progress=lambda k: prog.update(task, completed=k + 1))
     con = console()
-    tab = Table(title=f"Inverse chain: {c.name}")
-    for h in ["pos %"] + model.angle_names + ["max |c| N m", "resid m", "top muscles"]:
-        tab.add_column(h, justify="right")
     idx = range(len(pct)) if t is None else np.linspace(0, len(pct) - 1, 5).astype(int)
+    rows, tops = [], []
     for k in idx:
         top = np.argsort(-res.activation[k])[:3]
-        tab.add_row(f"{pct[k]:.1f}", *[f"{np.degrees(v):.1f}" for v in res.theta[k]],
-                    f"{np.abs(res.torque[k]).max():.2f}", f"{res.constraint_residual[k]:.1e}",
-                    ", ".join(f"{model.muscle_names[i]} {res.activation[k, i]:.2f}" for i in top))
-    con.print(tab)
+        rows.append([f"{pct[k]:.1f}", *[f"{np.degrees(v):.1f}" for v in res.theta[k]],
+                     f"{np.abs(res.torque[k]).max():.2f}", f"{res.constraint_residual[k]:.1e}"])
+        tops.append(f"  {pct[k]:.1f} %: " + ", ".join(f"{model.muscle_names[i]} {res.activation[k, i]:.2f}"
+                                                     for i in top))
+    print_table(con, f"Inverse chain: {c.name} (joint angles in deg)", ["pos %"] + model.angle_names
+                + ["max |c| N m", "resid m"], rows)
+    con.print("top activations:")
+    for line in tops:
+        con.print(line)
     rz = res.info["reserve_torque"]
     if rz.size:
         con.print(f"reserve torques used (max |tau|): {np.abs(rz).max():.3f} N m "

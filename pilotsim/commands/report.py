@@ -60,7 +60,9 @@ def _bode(result, out: Path, title: str):
             fs, Hs = np.asarray(sw["frequency_hz"]), np.atleast_2d(sw["lever_rotation"])[0]
             # phase on the branch of the linear curve nearest to it (the linear curve is unwrapped)
             f_lin = np.asarray(bd["frequency_hz"].data)
-            ph_lin = np.rad2deg(np.unwrap(np.angle(np.atleast_2d(bd["lever_rotation"].data)[0])))
+            from pilotsim.viz.plots import phase_deg
+
+            ph_lin = phase_deg(np.atleast_2d(bd["lever_rotation"].data)[0])
             ph = np.rad2deg(np.angle(Hs))
             ref = np.interp(fs, f_lin, ph_lin)
             ph = ph + 360 * np.round((ref - ph) / 360)
@@ -72,31 +74,11 @@ def _bode(result, out: Path, title: str):
 
 
 def _impedance_figure(imp: dict, out: Path):
-    """K, f, zeta over position, one line per (Kp, Kd) setting."""
-    from matplotlib.figure import Figure
+    """K, f, zeta over position, one line per (Kp, Kd) setting, unstable settings marked
+    (:func:`pilotsim.viz.plots.plot_impedance`, the one plotting style)."""
+    from pilotsim.viz.plots import plot_impedance
 
-    pos = np.asarray(imp["position_pct"], float)
-    kp, kd = np.asarray(imp["kp"], float), np.asarray(imp["kd"], float)
-    K = np.asarray(imp["K_n_m_rad"], float).reshape(len(pos), -1)[:, 0]
-    f = np.asarray(imp["f_hz"], float).reshape(len(pos), -1)[:, 0]
-    z = np.asarray(imp["zeta"], float).reshape(len(pos), -1)[:, 0]
-    fig = Figure(figsize=(7, 6), layout="constrained")
-    axes = fig.subplots(3, 1, sharex=True)
-    for pair in sorted(set(zip(kp, kd))):
-        m = (kp == pair[0]) & (kd == pair[1])
-        lab = "intrinsic (Kp = Kd = 0)" if pair == (0.0, 0.0) else f"reflex Kp = {pair[0]:g}, Kd = {pair[1]:g}"
-        stable = K[m] > 0
-        axes[0].plot(pos[m], K[m], "o-", label=lab)
-        axes[1].plot(pos[m][stable], f[m][stable], "o-", label=lab)
-        axes[2].plot(pos[m][stable], z[m][stable], "o-", label=lab)
-    axes[0].axhline(0.0, color="k", linewidth=0.8)
-    for ax, lab in zip(axes, ("stiffness K [N m/rad]", "natural frequency [Hz]", "damping ratio [1]")):
-        ax.set_ylabel(lab, fontsize=8)
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("inceptor position [%]")
-    axes[0].legend(fontsize=7)
-    axes[0].set_title("equivalent impedance at the inceptor (unstable settings: K < 0, no f/zeta)")
-    return _save(fig, out)
+    return _save(plot_impedance(imp), out)
 
 
 # ----------------------------------------------------------------------------- markdown
@@ -314,7 +296,7 @@ def command(ctx, case, out_dir, quick, workers, overrides):
     for suf in (".png", ".svg"):
         figures[f"activation ({suf[1:]})"] = plot_result(result, "activation", out / f"activation{suf}") \
             if has_grip else None
-    for p in _impedance_figure(read_stage(result, "impedance"), out / "impedance.png"):
+    for p in _impedance_figure(read_stage(result, "impedance", with_units=True), out / "impedance.png"):
         figures[f"impedance ({p.suffix[1:]})"] = p
     figures = {k: v for k, v in figures.items() if v is not None}
     md = write_markdown(result, out, case=c, figures=figures, wall_s=time.perf_counter() - t_all)

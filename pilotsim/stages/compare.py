@@ -251,51 +251,11 @@ def compare_table(experimental, model) -> TableComparison:
 
 
 # --------------------------------------------------------------------------- figure
-def bode_figure(freq_hz, curves: dict, path, units: str = "rad/(m/s^2)", *, title: str | None = None):
-    """Write a Bode plot (magnitude and phase [deg] vs frequency [Hz]) as PNG and SVG.
+def bode_figure(freq_hz, curves: dict, path, units: str = "rad/(m/s^2)", *, title: str | None = None,
+                references=(), unstable=()):
+    """Write a Bode plot as PNG and SVG; kept for callers of this module: the figure is drawn by
+    :func:`pilotsim.viz.plots.bode_figure` (pilotsim's one plotting module and style: dB re
+    ``units``, references dashed, unstable settings dotted red). Returns (png_path, svg_path)."""
+    from pilotsim.viz.plots import bode_figure as _bode
 
-    Parameters
-    ----------
-    freq_hz : default frequencies [Hz] for curves given as plain complex arrays.
-    curves : label -> complex array on ``freq_hz``, (freq_hz, H) or a control LTI.
-    path : output file; the PNG and SVG are written next to each other (suffix replaced).
-    units : units of |H| for a linear magnitude axis, or 'dB' for 20 log10|H|.
-
-    Returns
-    -------
-    (png_path, svg_path)
-    """
-    from matplotlib.figure import Figure  # no pyplot: no global backend state (Agg canvas)
-
-    f0 = np.asarray(freq_hz, dtype=float)
-    path = Path(path)
-    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    for label, value in curves.items():
-        if isinstance(value, ct.LTI):
-            f, H = f0, np.asarray(value(2j * np.pi * f0), dtype=complex).reshape(-1)
-        elif isinstance(value, tuple):
-            f, H = (np.asarray(v) for v in value)
-        else:
-            f, H = f0, np.asarray(value, dtype=complex)
-        if f.shape != H.shape:
-            raise DataError(f"bode_figure: curve '{label}': {H.shape} values for {f.shape} frequencies")
-        mag = 20 * np.log10(np.abs(H)) if units == "dB" else np.abs(H)
-        ax_m.plot(f, mag, label=str(label))
-        ax_p.plot(f, np.rad2deg(np.unwrap(np.angle(H))), label=str(label))
-    ax_m.set_xscale("log")
-    if units != "dB":
-        ax_m.set_yscale("log")
-    ax_m.set_ylabel("magnitude [dB]" if units == "dB" else f"magnitude [{units}]")
-    ax_p.set_ylabel("phase [deg]")
-    ax_p.set_xlabel("frequency [Hz]")
-    for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", alpha=0.3)
-    ax_m.legend(fontsize="small")
-    if title:
-        ax_m.set_title(title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    png, svg = path.with_suffix(".png"), path.with_suffix(".svg")
-    fig.savefig(png, dpi=120)
-    fig.savefig(svg)
-    return png, svg
+    return _bode(freq_hz, curves, Path(path), units, title=title, references=references, unstable=unstable)

@@ -1,8 +1,19 @@
-"""Figures of result-file groups (matplotlib, no pyplot: safe headless, no global state).
+"""pilotsim's one plotting module (matplotlib, no pyplot: safe headless, no global state).
+
+One style for every figure:
+
+* Bode plots: magnitude in dB re a stated unit (``|H| [dB re 1 rad/(m/s^2)]``), phase in deg
+  unwrapped and shifted by whole turns so that it starts within (-180, 180] (:func:`phase_deg`);
+  model curves solid, references dashed, estimates with markers, fits dashed, statically unstable
+  settings dotted red and labelled UNSTABLE; one colour per curve across models and references
+  (a reference never takes a model's colour); a legend on every figure with more than one curve;
+* parameter plots: one curve per setting group with a legend, unstable settings marked;
+* time histories and activations: every line labelled (run / axis / muscle), distinct colours.
 
 Each ``plot_*`` function takes group dicts as returned by
 ``pilotsim.io.hdf5.read_stage(path, stage, with_units=True)`` and returns a
-:class:`matplotlib.figure.Figure`; :func:`plot_result` reads the file and saves the figure.
+:class:`matplotlib.figure.Figure`; :func:`plot_result` reads the file and saves the figure;
+:func:`bode_figure` draws curves given as arrays or ``control`` LTI objects.
 """
 from __future__ import annotations
 
@@ -44,10 +55,99 @@ def _bode_axes(fig):
     return ax_m, ax_p
 
 
-def _plot_frf(ax_m, ax_p, f, H, label, **kw):
+def phase_deg(H) -> np.ndarray:
+    """Phase [deg] of a frequency response along its frequency axis: unwrapped, then shifted by a
+    whole number of turns so that its first value lies in (-180, 180] (no -500 deg curves)."""
+    ph = np.rad2deg(np.unwrap(np.angle(np.asarray(H, dtype=complex)), axis=-1))
+    if ph.size:
+        first = ph[..., :1]
+        ph = ph - 360.0 * np.ceil((first - 180.0) / 360.0)
+    return ph
+
+
+#: line style per kind of curve (colour is assigned per curve, see :class:`_Colours`)
+CURVE_STYLE = {
+    "model": {"linestyle": "-", "linewidth": 1.5},
+    "reference": {"linestyle": "--", "linewidth": 1.3},
+    "fit": {"linestyle": "--", "linewidth": 1.3},
+    "estimate": {"linestyle": "-", "linewidth": 0.8, "marker": "o", "markersize": 3},
+    "points": {"linestyle": "none", "marker": "o", "markersize": 5},
+    "unstable": {"linestyle": ":", "linewidth": 1.5, "color": "red"},
+}
+
+
+class _Colours:
+    """One colour per curve of a figure (tab10, then tab20b/tab20c), models and references alike."""
+
+    def __init__(self):
+        import matplotlib
+
+        self._c = [matplotlib.colormaps["tab10"](i) for i in range(10)] + \
+            [matplotlib.colormaps[m](i) for m in ("tab20b", "tab20c") for i in range(0, 20, 2)]
+        self.i = 0
+
+    def next(self):
+        c = self._c[self.i % len(self._c)]
+        self.i += 1
+        return c
+
+
+def _plot_frf(ax_m, ax_p, f, H, label, *, kind="model", colours=None, **kw):
+    """One curve on the magnitude (dB) and phase axes in the style of ``kind``."""
     H = np.asarray(H)
-    ax_m.plot(f, 20 * np.log10(np.maximum(np.abs(H), 1e-300)), label=label, **kw)
-    ax_p.plot(f, np.rad2deg(np.unwrap(np.angle(H))), label=label, **kw)
+    style = dict(CURVE_STYLE[kind])
+    if "color" not in style and "color" not in kw and colours is not None:
+        style["color"] = colours.next()
+    style.update(kw)
+    line, = ax_m.plot(f, 20 * np.log10(np.maximum(np.abs(H), 1e-300)), label=label, **style)
+    style["color"] = line.get_color()
+    ax_p.plot(f, phase_deg(H), **style)
+    return line
+
+
+def magnitude_label(units: str, what: str = "|H|") -> str:
+    return f"{what} [dB re 1 {units}]" if units and units != "dB" else f"{what} [dB]"
+
+
+def bode_figure(freq_hz, curves: dict, path=None, units: str = "rad/(m/s^2)", *, title: str | None = None,
+                references=(), unstable=(), points: dict | None = None):
+    """Bode plot of ``curves`` (label -> complex array on ``freq_hz``, ``(freq_hz, H)`` or a
+    ``control`` LTI) in the pilotsim style. ``references``: labels drawn dashed; ``unstable``:
+    labels drawn dotted red and marked UNSTABLE; ``points``: label -> (f, H) markers (e.g. direct
+    runs). ``units``: the unit of H ('dB' is accepted for a unitless label). With ``path`` the PNG
+    and SVG are written next to each other and their paths returned, else the Figure."""
+    import control as ct
+
+    f0 = np.asarray(freq_hz, dtype=float)
+    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
+    ax_m, ax_p = _bode_axes(fig)
+    colours = _Colours()
+    refs, bad = set(map(str, references)), set(map(str, unstable))
+    for label, value in curves.items():
+        if isinstance(value, ct.LTI):
+            f, H = f0, np.asarray(value(2j * np.pi * f0), dtype=complex).reshape(-1)
+        elif isinstance(value, tuple):
+            f, H = (np.asarray(v) for v in value)
+        else:
+            f, H = f0, np.asarray(value, dtype=complex)
+        if f.shape != H.shape:
+            raise DataError(f"bode_figure: curve '{label}': {H.shape} values for {f.shape} frequencies")
+        lab = str(label)
+        if lab in bad:
+            _plot_frf(ax_m, ax_p, f, H, f"{lab} (UNSTABLE: not a steady-state response)", kind="unstable")
+        elif lab in refs:
+            _plot_frf(ax_m, ax_p, f, H, f"ref: {lab}", kind="reference", colours=colours)
+        else:
+            _plot_frf(ax_m, ax_p, f, H, lab, colours=colours)
+    for label, (fp, Hp) in (points or {}).items():
+        _plot_frf(ax_m, ax_p, np.asarray(fp), np.asarray(Hp), str(label), kind="points", colours=colours)
+    ax_m.set_ylabel(magnitude_label("" if units == "dB" else units))
+    ax_m.legend(fontsize=7, loc="best")
+    if title:
+        ax_m.set_title(title, fontsize=9)
+    if path is None:
+        return fig
+    return tuple(save_figure(fig, Path(path).with_suffix(".png"), both=True))
 
 
 def _references(comparison: dict | None):
@@ -94,25 +194,40 @@ def plot_bode(bdft: dict, comparison: dict | None = None, *, output: str = "leve
     stable = np.ones(len(H), bool) if stable is None or len(stable) != len(H) else stable
     fig = Figure(figsize=(7, 6), layout="constrained")
     ax_m, ax_p = _bode_axes(fig)
+    colours = _Colours()
     for h, lab, ok in zip(H, labels, stable):
         if ok:
-            _plot_frf(ax_m, ax_p, f, h, lab)
+            _plot_frf(ax_m, ax_p, f, h, lab, colours=colours)
         else:
-            _plot_frf(ax_m, ax_p, f, h, f"{lab} (UNSTABLE: not a steady-state response)",
-                      linestyle=":", color="red")
+            _plot_frf(ax_m, ax_p, f, h, f"{lab} (UNSTABLE: not a steady-state response)", kind="unstable")
     for lab, fr, Hr in _references(comparison):
         for h in np.atleast_2d(Hr):
-            _plot_frf(ax_m, ax_p, fr, h, f"ref: {lab}", linestyle="--", linewidth=1.2)
-            lab = None
-    units = _u(bdft[output])
-    ax_m.set_ylabel(f"|{output}| [dB re 1 {units}]" if units else f"|{output}| [dB]")
+            _plot_frf(ax_m, ax_p, fr, h, f"ref: {lab}", kind="reference", colours=colours)
+    ax_m.set_ylabel(magnitude_label(_u(bdft[output]), f"|{output}|"))
     ax_m.legend(fontsize=7, loc="best")
-    ax_m.set_title(title or f"BDFT {output}")
+    ax_m.set_title(title or f"BDFT {output}", fontsize=9)
     return fig
 
 
+def _scale_labels(group: dict, name: str, n: int) -> list[str] | None:
+    """Text labels of the ``n`` values of the axis scale ``name`` of a group (names as they are,
+    numbers with their unit), or None."""
+    if not name or name not in group:
+        return None
+    v = _v(group[name])
+    if isinstance(v, list):
+        return [str(x) for x in v] if len(v) == n else None
+    a = np.atleast_1d(np.asarray(v))
+    if a.ndim != 1 or len(a) != n:
+        return None
+    u = _u(group[name])
+    return [f"{x:g} {u}".strip() if u and u != "1" else f"{name} {x:g}" for x in a]
+
+
 def _time_series(group: dict, t_name: str):
-    """(name, units, (n_t, k) array, column labels) of group datasets with a time axis."""
+    """(name, units, (n_t, m) array, m column labels) of group datasets with a time axis; the
+    columns are every combination of the other axes, labelled by their scales (run frequency,
+    inceptor axis, muscle ...), else by index."""
     n_t = len(np.asarray(_v(group[t_name])))
     out = []
     for k, ds in group.items():
@@ -126,42 +241,47 @@ def _time_series(group: dict, t_name: str):
             [i for i, s in enumerate(a.shape) if s == n_t] or [None])[-1]
         if axis is None or a.shape[axis] != n_t:
             continue
+        other = [i for i in range(a.ndim) if i != axis]
+        names = [(dims[i] if i < len(dims) else "") for i in other]
+        labels = [(_scale_labels(group, nm, a.shape[i]) or [f"[{j}]" for j in range(a.shape[i])])
+                  for nm, i in zip(names, other)]
         a = np.moveaxis(a, axis, 0).reshape(n_t, -1)
-        labels = None
-        if a.ndim == 2 and len(dims) == 2 and dims[1 - axis] in group:
-            lab = _v(group[dims[1 - axis]])
-            if isinstance(lab, list) and len(lab) == a.shape[1]:
-                labels = lab
-        out.append((k, _u(ds), a, labels))
+        cols = [", ".join(labels[m][j] for m, j in enumerate(idx)) for idx in np.ndindex(*[len(x) for x in labels])] \
+            if labels else [k]
+        out.append((k, _u(ds), a, cols))
     return out
 
 
 def plot_time(group: dict, *, stage: str = "sweep", max_panels: int = 6,
-              max_lines: int = 12) -> Figure:
-    """Time histories of the datasets of ``group`` that have a ``time_s`` axis."""
+              max_lines: int = 16) -> Figure:
+    """Time histories of the datasets of ``group`` that have a ``time_s`` axis, every line
+    labelled (legend); at most ``max_lines`` lines per panel, the panel title says how many."""
     _need(group, ["time_s"], f"group '{stage}'")
     t = np.asarray(_v(group["time_s"]))
     series = _time_series(group, "time_s")[:max_panels]
     if not series:
         raise DataError(f"group '{stage}': no dataset has an axis of the length of time_s "
                         f"({len(t)})")
-    fig = Figure(figsize=(8, 1.9 * len(series) + 0.8), layout="constrained")
+    fig = Figure(figsize=(9, 2.1 * len(series) + 0.8), layout="constrained")
     axes = fig.subplots(len(series), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (name, units, a, labels) in zip(axes, series):
-        for j in range(min(a.shape[1], max_lines)):
-            ax.plot(t, a[:, j], linewidth=0.9, label=labels[j] if labels else None)
+        colours = _Colours()
+        n = min(a.shape[1], max_lines)
+        for j in range(n):
+            ax.plot(t, a[:, j], linewidth=0.9, color=colours.next(), label=labels[j])
         ax.set_ylabel(f"{name}\n[{units}]", fontsize=8)
         ax.grid(True, alpha=0.3)
-        if labels:
-            ax.legend(fontsize=6, ncol=3, loc="upper right")
+        if a.shape[1] > n:
+            ax.set_title(f"first {n} of {a.shape[1]} lines", fontsize=7, loc="right")
+        ax.legend(fontsize=6, ncol=1 if n <= 4 else 2, loc="center left", bbox_to_anchor=(1.01, 0.5))
     axes[-1].set_xlabel("time [s]")
-    axes[0].set_title(f"/{stage}")
+    axes[0].set_title(f"/{stage}", loc="left")
     return fig
 
 
 def plot_activation(group: dict) -> Figure:
     """Muscle activations ``a`` (n_steps, n_muscles) over ``path_param`` / ``position_pct``
-    (or ``time_s``, or the step index)."""
+    (or ``time_s``, or the step index); one colour per muscle (up to 30, then line styles)."""
     _need(group, ["a"], "group 'activation'")
     a = np.atleast_2d(np.asarray(_v(group["a"])))
     names = list(_v(group["muscle"])) if "muscle" in group else [f"m{i}" for i in range(a.shape[1])]
@@ -171,15 +291,17 @@ def plot_activation(group: dict) -> Figure:
         raise DataError(f"group 'activation': {x_name} has {len(x)} values but a has {len(a)} rows")
     fig = Figure(figsize=(9, 5.5), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
-    cmap = __import__("matplotlib").colormaps["tab20"]
+    colours = _Colours()
+    n_col = len(colours._c)
     for j in range(a.shape[1]):
-        ax.plot(x, a[:, j], color=cmap(j % 20), linestyle="-" if j < 20 else "--",
+        ax.plot(x, a[:, j], color=colours.next(), linestyle=("-", "--", ":")[(j // n_col) % 3],
+                marker="o" if len(x) < 8 else None, markersize=3,
                 label=names[j] if j < len(names) else f"m{j}")
     ax.set_xlabel(f"{x_name} [{_u(group[x_name])}]" if x_name else "step")
     ax.set_ylabel(f"activation [{_u(group['a']) or '1'}]")
     ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=1, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    ax.legend(fontsize=7, ncol=1 if a.shape[1] <= 20 else 2, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.set_title("muscle activations")
     return fig
 
@@ -249,14 +371,15 @@ def plot_identification(ident) -> Figure:
     ax_p = fig.add_subplot(3, 1, 2, sharex=ax_m)
     ax_c = fig.add_subplot(3, 1, 3, sharex=ax_m)
     ax_m.set_xscale("log")
-    _plot_frf(ax_m, ax_p, f, H, "H1 estimate", marker="o", markersize=3, linewidth=0.8)
+    colours = _Colours()
+    _plot_frf(ax_m, ax_p, f, H, "H1 estimate", kind="estimate", colours=colours)
     _plot_frf(ax_m, ax_p, f, fitted, f"second-order fit (f_n {ident.fit.f_n_hz:.2f} Hz, "
-              f"zeta {ident.fit.zeta:.3f})", linestyle="--")
+              f"zeta {ident.fit.zeta:.3f})", kind="fit", colours=colours)
     ax_c.plot(f, coh, marker="o", markersize=3, linewidth=0.8, label="coherence")
     ax_c.set_ylim(0, 1.05)
     ax_c.set_ylabel("coherence [1]")
     ax_c.set_xlabel("frequency [Hz]")
-    ax_m.set_ylabel("|H| [dB re 1 output/input]")
+    ax_m.set_ylabel(magnitude_label("output/input"))
     ax_p.set_ylabel("phase [deg]")
     for ax in (ax_m, ax_p, ax_c):
         ax.grid(True, which="both", alpha=0.3)
