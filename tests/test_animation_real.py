@@ -12,7 +12,7 @@ from pilotsim.io.hdf5 import read_stage
 from pilotsim.viz.animation import animation_from_stage, frame_times
 
 CASE = "collective_left_p50"
-BODIES = ["seat", "seat_back", "humerus", "ulna", "radius", "hand", "inceptor"]
+BODIES = ["seat", "humerus", "ulna", "radius", "hand", "inceptor"]  # no backrest in the arm cases
 
 
 @pytest.fixture(scope="module")
@@ -146,9 +146,35 @@ def test_default_case_animation_in_chromium(result, tmp_path):
     assert errors == []
     assert info["n_frames"] == n_frames
     assert info["bodies"] == BODIES
-    assert scene["bodies"] == {"seat": "BoxGeometry", "seat_back": "BoxGeometry", "humerus": "CylinderGeometry",
+    assert scene["bodies"] == {"seat": "BoxGeometry", "humerus": "CylinderGeometry",
                                "ulna": "CylinderGeometry", "radius": "CylinderGeometry", "hand": "BoxGeometry",
                                "inceptor": "CylinderGeometry"}
     assert sorted(scene["muscles"]) == sorted(anim.muscle_names)
     assert scene["n_clips"] == len(BODIES) + 2 * len(anim.muscle_names)
     assert set(scene["times"]) == {n_frames}
+
+
+def test_direct_runs_write_animations(tmp_path):
+    """sweep and multisine keep their poses with --animate FILE and write the meshcat HTML; the
+    arm-only scene has the seat pan but no backrest (the case has none)."""
+    from click.testing import CliRunner
+
+    from pilotsim.cli import main
+
+    for args in (["sweep", "lever_antagonist", "--freqs", "2", "--workers", "1", "--no-progress"],
+                 ["multisine", "lever_antagonist", "--set", "multisine.duration_s=20"]):
+        html = tmp_path / f"{args[0]}.html"
+        r = CliRunner().invoke(main, [*args, "--out", str(tmp_path / f"{args[0]}.h5"), "--animate", str(html)])
+        assert r.exit_code == 0, r.output
+        text = html.read_text(encoding="utf-8")
+        assert html.stat().st_size > 10_000 and "seat_back" not in text and '"seat"' in text
+        assert "animation:" in r.output and "frames" in r.output
+
+
+def test_backrest_drawn_only_when_built():
+    from pilotsim.case.load import load_case
+    from pilotsim.model.assembly import build_from_case
+    from pilotsim.stages.animation_data import has_backrest
+
+    assert not has_backrest(build_from_case(load_case("full_pilot_two_arms")))
+    assert has_backrest(build_from_case(load_case("full_pilot_two_arms", ["seat.backrest=true"])))

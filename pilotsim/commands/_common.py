@@ -106,3 +106,18 @@ overwrite_option = click.option("--overwrite", is_flag=True, expose_value=False,
 def out_option(f):
     f = overwrite_option(f)
     return click.option("--out", default=None, help="result file (default results/<case>/results.h5)")(f)
+
+
+animate_option = click.option("--animate", "animate", default=None, metavar="HTML",
+                              help="also write the run as a meshcat animation (one self-contained HTML file)")
+
+
+def write_run_animation(op, history, path, title: str) -> None:
+    """The direct run ``history`` (kept with ``keep_poses``) as an offline meshcat HTML file."""
+    from pilotsim.stages.direct import run_animation
+    from pilotsim.viz.animation import write_animation_html
+
+    anim = run_animation(op, history, title=title)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    write_animation_html(path, anim)
+    click.echo(f"animation: {path} ({len(anim.time_s)} frames, {len(anim.bodies)} bodies)")

@@ -4,7 +4,6 @@ from __future__ import annotations
 import click
 
 from pilotsim.commands._common import overwrite_option
-
 from pilotsim.stages.identify import BASIS_POWER
 
 

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import click
 
-from pilotsim.commands._common import overwrite_option
-
+from pilotsim.commands._common import animate_option, overwrite_option, write_run_animation
 from pilotsim.commands.sweep import default_out, load, operating_point_for, print_table
 
 
@@ -25,7 +24,8 @@ from pilotsim.commands.sweep import default_out, load, operating_point_for, prin
 @click.option("--out", type=click.Path(dir_okay=False), default=None,
               help="result file (default results/<case name>/results.h5)")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="override a case key")
-def command(case, axis, rms, duration, position, out, overrides):
+@animate_option
+def command(case, axis, rms, duration, position, out, overrides, animate):
     """Multisine run of CASE: H1 estimate, coherence and second-order fit (f_n, zeta)."""
     from pilotsim.stages.direct import multisine_run, write_multisine
 
@@ -43,7 +43,8 @@ def command(case, axis, rms, duration, position, out, overrides):
         upd["rms_m_s2"] = {**spec.rms_m_s2, ax: rms}
     spec = spec.model_copy(update=upd)
     op = operating_point_for(c, position)
-    res = multisine_run(op, spec, reflex=c.spec.reflex, gravity_ramp_s=c.spec.sweep.gravity_ramp_s)
+    res = multisine_run(op, spec, reflex=c.spec.reflex, gravity_ramp_s=c.spec.sweep.gravity_ramp_s,
+                        keep_poses=bool(animate))
     print_table(res.freq_hz, res.H, None, res.angle_names,
                 f"{c.name}: multisine {ax}, RMS {res.rms_m_s2:g} m/s^2, {res.band_hz[0]:g}-{res.band_hz[1]:g} Hz, "
                 f"{res.freq_hz.size} lines, run {spec.duration_s:g} s in {res.wall_s:.1f} s")
@@ -59,3 +60,6 @@ def command(case, axis, rms, duration, position, out, overrides):
     path.parent.mkdir(parents=True, exist_ok=True)
     write_multisine(path, res, op, case_text=c.resolved_text)
     click.echo(f"wrote {path} (/multisine)")
+    if animate:
+        write_run_animation(op, res.history, animate,
+                            f"pilotsim multisine: {c.name}, seat {ax}, RMS {res.rms_m_s2:g} m/s^2")

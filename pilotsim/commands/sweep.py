@@ -9,10 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-
-from pilotsim.commands._common import overwrite_option
 import numpy as np
 
+from pilotsim.commands._common import animate_option, overwrite_option, write_run_animation
 from pilotsim.errors import CaseError
 
 
@@ -89,7 +88,10 @@ def print_table(freqs, H, settled, names, title):
               help="result file (default results/<case name>/results.h5)")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="override a case key")
 @click.option("--no-progress", is_flag=True, help="no progress bar")
-def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_progress):
+@animate_option
+@click.option("--animate-freq", type=float, default=None, help="frequency [Hz] of the animated run "
+              "(default: the first of the sweep)")
+def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_progress, animate, animate_freq):
     """Sine sweep of CASE: lever rotation per seat acceleration by direct time-domain runs."""
     from pilotsim.stages.direct import sweep, sweep_amplitude, write_sweep
 
@@ -101,7 +103,7 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
     op = operating_point_for(c, position)
     A = sweep_amplitude(spec) if amplitude is None else amplitude
     res = sweep(op, spec, axes=axes if len(axes) > 1 else axes[0], freqs_hz=freqs, amplitude=A,
-                workers=workers, progress=not no_progress, reflex=c.spec.reflex)
+                workers=workers, progress=not no_progress, reflex=c.spec.reflex, keep_poses=bool(animate))
     results = res if isinstance(res, dict) else {axes[0]: res}
     for a, r in results.items():
         print_table(r.freqs_hz, r.H, r.settled, r.angle_names,
@@ -114,3 +116,12 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
     path.parent.mkdir(parents=True, exist_ok=True)
     write_sweep(path, res, op, case_text=c.resolved_text)
     click.echo(f"wrote {path} (/sweep)")
+    if animate:
+        r = results[axes[0]]
+        fa = float(r.freqs_hz[0]) if animate_freq is None else float(animate_freq)
+        if not np.any(np.isclose(r.freqs_hz, fa)):
+            raise click.BadParameter(f"{fa:g} Hz is not a frequency of this sweep ({', '.join(f'{f:g}' for f in r.freqs_hz)})",
+                                     param_hint="--animate-freq")
+        run = r.runs[int(np.argmin(np.abs(r.freqs_hz - fa)))]
+        write_run_animation(op, run.history, animate,
+                            f"pilotsim sweep: {c.name}, seat {axes[0]} {A:.3g} m/s^2 at {fa:g} Hz")

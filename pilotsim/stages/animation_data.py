@@ -92,9 +92,17 @@ def _solid(name, shape, local, color):
     return BodyShape(name, "sphere", (r,), color, "z", tuple(centre)), np.eye(3)
 
 
-def _seat(T):
+def has_backrest(model) -> bool:
+    """True when the model was built with backrest contact elements (case ``seat.backrest``)."""
+    return any(getattr(j, "contact", None) == "backrest" for j in model.joints)
+
+
+def _seat(T, backrest: bool):
+    """The seat pan (the seat frame the excitation moves; always shown) and, only when the model
+    has backrest contacts, the seat back."""
     bodies, pos, rot = [], [], []
-    for name, (c, size) in (("seat", SEAT_PAN), ("seat_back", SEAT_BACK)):
+    parts = (("seat", SEAT_PAN),) + ((("seat_back", SEAT_BACK),) if backrest else ())
+    for name, (c, size) in parts:
         bodies.append(BodyShape(name, "box", size, SEAT))
         pos.append(np.tile(c, (T, 1)))
         rot.append(np.tile(np.eye(3), (T, 1, 1)))
@@ -109,7 +117,7 @@ def _assemble(model, t, poses, activation, frames, title) -> AnimationData:
         c0, R0 = frames[body]
         return lambda p: R0.T @ (np.asarray(p, float) - c0)
 
-    bodies, pos, rot = _seat(T)
+    bodies, pos, rot = _seat(T, has_backrest(model))
     hands = {model.grip_body} | {inc.grip_body for inc in model.inceptors}
     for b in model.bodies:
         shp, Rs = _solid(b.name, b.shape or {}, local_of(b.name), HAND if b.name in hands else BONE)

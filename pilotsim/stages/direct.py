@@ -421,7 +421,8 @@ def _progress_bar(enabled: bool):
 
 
 def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None = None, workers=None,
-          progress: bool = True, reflex=None, output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ):
+          progress: bool = True, reflex=None, output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ,
+          keep_poses: bool = False):
     """Sine runs over ``freqs_hz`` (default ``sweep_spec.freqs_hz``) along ``axes`` (default
     ``[sweep_spec.axis]``), in ``workers`` processes (default ``sweep_spec.workers``; 0 = all
     cores; 1 = in this process).
@@ -429,7 +430,8 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     ``reflex``: the case's ReflexSpec for the start transient (transient_kd for t < transient_s
     when enabled). Returns a :class:`SweepResult` for one axis, or a dict axis -> SweepResult
     when ``axes`` is a list of several. Ctrl-C cancels pending runs, stops the workers and
-    re-raises ``KeyboardInterrupt``.
+    re-raises ``KeyboardInterrupt``. ``keep_poses``: every run keeps its body poses
+    (:func:`run_animation`).
     """
     single = axes is None or isinstance(axes, str)
     axes = [sweep_spec.axis] if axes is None else ([axes] if isinstance(axes, str) else list(axes))
@@ -441,7 +443,7 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     A = sweep_amplitude(sweep_spec) if amplitude is None else float(amplitude)
     kw = dict(duration_s=float(sweep_spec.duration_s), settle_s=float(sweep_spec.settle_s),
               dt_s=float(sweep_spec.dt_s), gravity_ramp_s=float(sweep_spec.gravity_ramp_s),
-              output_rate_hz=output_rate_hz)
+              output_rate_hz=output_rate_hz, keep_poses=bool(keep_poses))
     if reflex is not None and reflex.enabled:
         kw.update(kd_transient=float(reflex.transient_kd), t_transient=float(reflex.transient_s))
     jobs = [(a, float(f)) for a in axes for f in freqs]
@@ -521,7 +523,7 @@ class MultisineResult:
 
 
 def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progress=None,
-                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ) -> MultisineResult:
+                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False) -> MultisineResult:
     """Periodic multisine on ``spec.band_hz`` with RMS ``spec.rms_m_s2[spec.axis]`` along
     ``spec.axis`` (docs/methods.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
 
@@ -553,7 +555,7 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     try:
         t, theta, acc, hist, system = _run(op, exc, duration_s=float(spec.duration_s), dt_s=dt,
                                            gravity_ramp_s=gravity_ramp_s, kd_transient=kd_t, t_transient=t_t,
-                                           progress=progress, output_rate_hz=output_rate_hz)
+                                           progress=progress, output_rate_hz=output_rate_hz, keep_poses=keep_poses)
     except SolveError as e:
         raise SolveError(f"multisine run: {e}") from None
     wall = time.perf_counter() - t0
