@@ -78,3 +78,11 @@ def test_stable_setting_has_flag_one_and_no_warning(tmp_path):
     assert list(read_stage(out, "impedance")["stable"]) == [1]
     r = CliRunner().invoke(main, ["compare", str(out), "--ref", "mayo-meso"])
     assert r.exit_code == 0 and "UNSTABLE" not in r.output
+
+
+def test_show_says_unstable(unstable_result):
+    r = CliRunner().invoke(main, ["show", str(unstable_result)])
+    assert r.exit_code == 0, r.output
+    lines = r.output.splitlines()
+    head = next(i for i, ln in enumerate(lines) if "f_hz [Hz]" in ln and "position_pct [%]" in ln)
+    assert lines[head + 1].split()[-2:] == ["unstable", "-"] and "nan" not in lines[head + 1]

@@ -41,14 +41,28 @@ def _walk(data: dict, prefix=""):
 
 
 def impedance_table(stage: dict) -> list[str]:
-    """Lines of the table of the impedance parameters present in ``stage`` (with units)."""
+    """Lines of the table of the impedance parameters present in ``stage`` (with units): one row
+    per setting, the first inceptor axis (matrix diagonal [0, 0]); statically unstable settings
+    (``stable`` = 0) say so instead of a NaN frequency."""
+    from pilotsim.stages.impedance import stable_flags
+
     cols = [c for c in IMPEDANCE_COLUMNS if c in stage]
     if not cols:
         return []
-    vals = [np.atleast_1d(np.asarray(stage[c].data)) for c in cols]
+    vals = []
+    for c in cols:
+        a = np.asarray(stage[c].data)
+        a = a.reshape(len(a), -1)[:, 0] if a.ndim > 1 else np.atleast_1d(a)  # [i, 0, 0] / [i, 0]
+        vals.append(a)
     n = max(len(v) for v in vals)
+    stable = stable_flags(stage)
     heads = [f"{c} [{stage[c].units}]" for c in cols]
     rows = [[_fmt(v[i]) if i < len(v) else "" for v in vals] for i in range(n)]
+    if stable is not None and len(stable) == n and not stable.all():
+        for i in np.nonzero(~stable)[0]:
+            for j, c in enumerate(cols):
+                if c in ("f_hz", "zeta"):
+                    rows[i][j] = "unstable" if c == "f_hz" else "-"
     w = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(heads)]
     out = ["  ".join(h.rjust(w[j]) for j, h in enumerate(heads))]
     out += ["  ".join(r[j].rjust(w[j]) for j in range(len(cols))) for r in rows]
