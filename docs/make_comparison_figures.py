@@ -60,10 +60,10 @@ def main(argv):
     # metrics table from the stored stage
     at = cmp["_attrs"]
     rows = []
-    for key, m in cmp["metrics"].items():
-        if key == "_attrs":
-            continue
-        a = m["_attrs"]
+    from pilotsim.commands.compare import metric_rows
+
+    for m in metric_rows(cmp["metrics"]):
+        a = m
         i = int(a["setting"])
         rows.append((i, a["reference"], "| " + " | ".join([
             a["label"] + ("" if K[i] > 0 else " (unstable, K < 0)"), a["reference"],
@@ -72,13 +72,13 @@ def main(argv):
             f"{float(m['f_n_hz_model']):.2f} / {float(m['f_n_hz_ref']):.2f}",
             f"{float(m['zeta_model']):.3f} / {float(m['zeta_ref']):.3f}"]) + " |"))
     rows.sort(key=lambda r: (r[0], REFS.index(r[1]) if r[1] in REFS else 99))
-    st = [m for k, m in cmp["metrics"].items() if k != "_attrs" and K[int(m["_attrs"]["setting"])] > 0]
+    st = [m for m in metric_rows(cmp["metrics"]) if K[int(m["setting"])] > 0]
     rng = lambda key, ms=st: (min(float(m[key]) for m in ms), max(float(m[key]) for m in ms))  # noqa: E731
     fm, fr, db, pr = rng("f_n_hz_model"), rng("f_n_hz_ref"), rng("rms_db_error"), rng("peak_ratio")
     zr = rng("zeta_ref")
     # the settings with the case's reflex (label without "Kp=0 ") and the intrinsic ones, apart
-    refl = [m for m in st if "Kp=0 " not in labels[int(m["_attrs"]["setting"])]]
-    intr = [m for m in st if "Kp=0 " in labels[int(m["_attrs"]["setting"])]]
+    refl = [m for m in st if "Kp=0 " not in labels[int(m["setting"])]]
+    intr = [m for m in st if "Kp=0 " in labels[int(m["setting"])]]
     fx, zx, px, dx = rng("f_n_hz_model", refl), rng("zeta_model", refl), rng("peak_ratio", refl), rng("rms_db_error", refl)
     fi = rng("f_n_hz_model", intr) if intr else (float("nan"), float("nan"))
     unstable = [labels[i] for i in range(len(labels)) if not K[i] > 0]

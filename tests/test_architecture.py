@@ -16,7 +16,7 @@ LAYER = {
     "backend": 2,
     "stages": 3, "vehicle": 3,
     "viz": 4, "orchestration": 4,
-    "commands": 5, "cli": 5, "__main__": 5, "<root>": 0,
+    "commands": 5, "cli": 5, "__main__": 5, "api": 5, "<root>": 0,
 }
 
 

@@ -47,4 +47,5 @@ def load_case(name_or_path, overrides=()) -> Case:
         keys = ", ".join(str(o).split("=", 1)[0] for o in overrides)
         spec = validate(CaseFile, raw_set, f"{path} with --set {keys}")  # raises: the --set's fault
     text = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
+    paths.report_resolved(name_or_path, "cases", path)
     return Case(spec=spec, path=path, resolved_text=text)

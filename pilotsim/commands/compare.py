@@ -15,7 +15,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line
+from pilotsim.commands._common import command_line, overwrite_option
 
 DEFAULT_REFS = ("mayo-meso", "mayo-ecto")
 EXP_COLUMNS = ("position_pct", "f_hz", "zeta")
@@ -148,9 +148,60 @@ def impedance_table(imp: dict, rows: str = "total") -> list[dict]:
     return list(out.values())
 
 
+def _metrics_group(per_setting, labels, stable) -> dict:
+    """``/comparison/metrics``: one (setting, reference) array per metric, with the settings'
+    index, label and stability and the reference names as dimension scales."""
+    from pilotsim.io.hdf5 import Dataset
+
+    if not per_setting:
+        return {}
+    refs = [r["reference"] for r in per_setting[0][1]]
+    keys = [k for k in per_setting[0][1][0] if k != "reference"]
+    idx = [i for i, _ in per_setting]
+    g = {"setting": Dataset(np.array(idx), "1", description="bdft_linear setting index"),
+         "reference": refs,
+         "label": Dataset([labels[i] for i in idx], "", ("setting",)),
+         "stable": Dataset(np.array([-1 if stable is None else int(stable[i]) for i in idx], np.int8), "1",
+                           ("setting",), "1 stable, 0 unstable (scores not meaningful), -1 unknown")}
+    for k in keys:
+        g[k] = Dataset(np.array([[row[k] for row in rows] for _, rows in per_setting], float), _units(k),
+                       ("setting", "reference"))
+    return g
+
+
+def metric_rows(metrics: dict) -> list[dict]:
+    """The rows of a ``/comparison/metrics`` group (``read_stage(...)['metrics']``): one dict per
+    (setting, reference) with ``setting``, ``label``, ``reference``, ``stable`` and the metrics."""
+    val = lambda d: getattr(d, "data", d)  # noqa: E731
+    if "setting" not in metrics:
+        return []
+    idx = np.atleast_1d(val(metrics["setting"]))
+    refs = list(val(metrics["reference"]))
+    labels = list(val(metrics.get("label", [str(i) for i in idx])))
+    stable = np.atleast_1d(val(metrics.get("stable", np.full(len(idx), -1))))
+    keys = [k for k in metrics if k not in ("_attrs", "setting", "reference", "label", "stable")]
+    out = []
+    for a, i in enumerate(idx):
+        for b, ref in enumerate(refs):
+            out.append({"setting": int(i), "label": labels[a], "reference": ref, "stable": int(stable[a]),
+                        **{k: float(np.asarray(val(metrics[k]))[a, b]) for k in keys}})
+    return out
+
+
+def default_compare_path(result) -> Path:
+    """``compare``'s own result file next to its input: ``<stem>_compare.h5``."""
+    result = Path(result)
+    return result.with_name(f"{result.stem}_compare.h5")
+
+
 def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lever_length=None, band=None,
-                plot_path=None, experimental=None, impedance_rows="total", echo=print, title=None) -> dict:
+                plot_path=None, experimental=None, impedance_rows="total", echo=print, title=None,
+                out=None) -> dict:
     """Compare the result's ``bdft_linear`` with references, write stage ``comparison``.
+
+    ``out``: the file to write; None writes into ``result`` itself. Into any other file the
+    compared groups (``bdft_linear``, ``impedance`` when present) are copied too, with the input's
+    case text, so that the comparison file stands on its own (``pilotsim plot --what bode``).
 
     Returns ``{'metrics': {setting label: [row dicts]}, 'experimental': TableComparison | None,
     'references': {name: Reference-like info}, 'figures': [paths], 'lever_length_m', 'band_hz'}``.
@@ -161,6 +212,7 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     from pilotsim.references import load_reference, to_lever_rotation
     from pilotsim.stages.compare import bode_figure, compare_frf, compare_table
 
+    out_file = out
     b = read_stage(result, "bdft_linear")
     f, H, labels = np.asarray(b["frequency_hz"]), np.atleast_2d(b["lever_rotation"]), list(b["labels"])
     # the case: --case, else the result's provenance
@@ -208,18 +260,24 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     idx = range(len(labels)) if setting is None else [setting]
     if setting is not None and not 0 <= setting < len(labels):
         raise DataError(f"--setting {setting}: bdft_linear has settings 0..{len(labels) - 1}")
-    metrics, out = {}, {}
+    from pilotsim.stages.impedance import stable_flags
+
+    stable = stable_flags(b, read_stage(result, "impedance") if "impedance" in list_stages(result) else None)
+    if stable is None or len(stable) != len(labels):
+        stable = None
+    metrics, per_setting = {}, []
     for i in idx:
         cmp = compare_frf(f, H[i], ref_tfs, band=(lo, hi)) if ref_tfs else None
         if cmp is None:
             continue
-        echo(f"[{i}] {labels[i]}")
+        unstable = stable is not None and not stable[i]
+        echo(f"[{i}] {labels[i]}" + ("  UNSTABLE setting (K not positive definite): its linear BDFT is not "
+                                     "a steady-state response, the scores below do not measure agreement"
+                                     if unstable else ""))
         echo(cmp.format())
         metrics[labels[i]] = cmp.rows()
-        for row in cmp.rows():
-            g = {k: Dataset(np.array(v), _units(k)) for k, v in row.items() if k != "reference"}
-            g["_attrs"] = {"setting": int(i), "label": labels[i], "reference": row["reference"]}
-            out[f"setting_{i}_{row['reference']}"] = g
+        per_setting.append((i, cmp.rows()))
+    out = _metrics_group(per_setting, labels, stable)
     w = 2 * np.pi * f
     refs_stage = {}
     for name, tf in ref_tfs.items():
@@ -244,21 +302,32 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
             **{k: Dataset(col(k), u, ("position_pct",)) for k, u in (
                 ("f_exp_hz", "Hz"), ("f_model_hz", "Hz"), ("f_error_pct", "%"), ("zeta_exp", "1"),
                 ("zeta_model", "1"), ("zeta_error", "1"))}}
-    write_stage(result, "comparison", data, {"lever_length_m": float(lever_length), "band_hz": [lo, hi],
-                                             "integrator_poles_rad_s": list(alpha),
-                                             "references": list(ref_tfs)},
-                command_line=command_line())
+    from pilotsim.io.hdf5 import write_stages
+
+    attrs = {"lever_length_m": float(lever_length), "band_hz": [lo, hi], "integrator_poles_rad_s": list(alpha),
+             "references": list(ref_tfs), "input_file": str(Path(result).resolve())}
+    target = Path(result) if out_file is None else Path(out_file)
+    stages = {"comparison": (data, attrs)}
+    if target.resolve() != Path(result).resolve():
+        for st in ("bdft_linear", "impedance"):
+            if st in list_stages(result):
+                g = read_stage(result, st, with_units=True)
+                stages[st] = (g, g.pop("_attrs", None))
+    write_stages(target, stages, case_text=read_provenance(result).get("case_text"), command_line=command_line())
+    echo(f"comparison: {target}")
     figures = []
     if plot_path:
         curves = {labels[i]: H[i] for i in idx}
         curves.update({n: (f, refs_stage[n]["response"].data) for n in ref_tfs})
-        figures = list(bode_figure(f, curves, plot_path, title=title))
+        bad = [labels[i] for i in idx if stable is not None and not stable[i]]
+        figures = list(bode_figure(f, curves, plot_path, title=title, references=list(ref_tfs), unstable=bad))
         echo(f"Bode plot: {', '.join(map(str, figures))}")
     return {"metrics": metrics, "experimental": table, "references": ref_info, "figures": figures,
             "lever_length_m": float(lever_length), "band_hz": (lo, hi), "labels": labels}
 
 
 @click.command("compare")
+@overwrite_option
 @click.argument("result")
 @click.option("--ref", "refs", multiple=True, default=None,
               help="reference model name or YAML file (repeatable; default: the case's compare.references, "
@@ -277,8 +346,12 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
               "(default: the case's inceptor length)")
 @click.option("--band", default=None, help="metric band FROM:TO [Hz] (default: the case's compare.band_hz)")
 @click.option("--plot", "plot_path", default=None, help="Bode figure (PNG + SVG)")
-def command(result, refs, case, ref_files, experimental, impedance_rows, setting, lever_length, band, plot_path):
-    """Overlay and score pilotsim's BDFT against reference pilot models."""
+@click.option("--out", default=None, help="comparison file (default: RESULT's name + _compare.h5 next to it; "
+              "RESULT itself adds the group 'comparison' to it)")
+def command(result, refs, case, ref_files, experimental, impedance_rows, setting, lever_length, band, plot_path,
+            out):
+    """Overlay and score pilotsim's BDFT against reference pilot models. The input is not modified:
+    the comparison (with a copy of the compared groups) goes to its own file."""
     run_compare(result, refs=refs or None, case=case, ref_files=ref_files, setting=setting,
                 lever_length=lever_length, band=band, plot_path=plot_path, experimental=experimental,
-                impedance_rows=impedance_rows, echo=click.echo)
+                impedance_rows=impedance_rows, echo=click.echo, out=out or default_compare_path(result))

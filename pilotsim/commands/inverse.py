@@ -2,7 +2,8 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import MAX_RANGE_VALUES, FiniteFloat, check_output, command_line, out_option, parse_list, result_path, set_option
+from pilotsim.commands._common import (MAX_RANGE_VALUES, FiniteFloat, check_output, command_line, console,
+                                      out_option, parse_list, print_table, result_path, set_option)
 
 
 @click.command("inverse")
@@ -15,9 +16,7 @@ from pilotsim.commands._common import MAX_RANGE_VALUES, FiniteFloat, check_outpu
 @out_option
 def command(case, position, path_spec, rate, overrides, out):
     """Inverse kinematics, inverse dynamics and muscle activations holding the inceptor."""
-    from rich.console import Console
     from rich.progress import Progress
-    from rich.table import Table
 
     from pilotsim.case.load import load_case
     from pilotsim.errors import CaseError
@@ -49,17 +48,20 @@ def command(case, position, path_spec, rate, overrides, out):
     with Progress(transient=True) as prog:
         task = prog.add_task("inverse chain", total=len(ang))
         res = run_inverse(c, model, ang, t, progress=lambda k: prog.update(task, completed=k + 1))
-    con = Console(width=200)
-    tab = Table(title=f"Inverse chain: {c.name}")
-    for h in ["pos %"] + model.angle_names + ["max |c| N m", "resid m", "top muscles"]:
-        tab.add_column(h, justify="right")
+    con = console()
     idx = range(len(pct)) if t is None else np.linspace(0, len(pct) - 1, 5).astype(int)
+    rows, tops = [], []
     for k in idx:
         top = np.argsort(-res.activation[k])[:3]
-        tab.add_row(f"{pct[k]:.1f}", *[f"{np.degrees(v):.1f}" for v in res.theta[k]],
-                    f"{np.abs(res.torque[k]).max():.2f}", f"{res.constraint_residual[k]:.1e}",
-                    ", ".join(f"{model.muscle_names[i]} {res.activation[k, i]:.2f}" for i in top))
-    con.print(tab)
+        rows.append([f"{pct[k]:.1f}", *[f"{np.degrees(v):.1f}" for v in res.theta[k]],
+                     f"{np.abs(res.torque[k]).max():.2f}", f"{res.constraint_residual[k]:.1e}"])
+        tops.append(f"  {pct[k]:.1f} %: " + ", ".join(f"{model.muscle_names[i]} {res.activation[k, i]:.2f}"
+                                                     for i in top))
+    print_table(con, f"Inverse chain: {c.name} (joint angles in deg)", ["pos %"] + model.angle_names
+                + ["max |c| N m", "resid m"], rows)
+    con.print("top activations:")
+    for line in tops:
+        con.print(line)
     rz = res.info["reserve_torque"]
     if rz.size:
         con.print(f"reserve torques used (max |tau|): {np.abs(rz).max():.3f} N m "
@@ -71,14 +73,16 @@ def command(case, position, path_spec, rate, overrides, out):
         "sample": Dataset(np.arange(n), "1"),
         "time_s": Dataset(res.t, "s", ("sample",)),
         "position_pct": Dataset(pct, "%", ("sample",)),
-        "lever_angle": Dataset(res.lever_angle, "rad"),
+        "inceptor_axis": list(model.inceptor.axis_names),
+        "lever_angle": Dataset(res.lever_angle, "rad", ("sample", "inceptor_axis")),
         "joint": model.angle_names,
         "theta": Dataset(res.theta, "rad", ("sample", "joint")),
         "constraint_residual": Dataset(res.constraint_residual, "m", ("sample",)),
         "ergonomy": Dataset(res.ergonomy, "1", ("sample",)),
-        "q": Dataset(res.q, "m|1 (Exudyn ODE2: position, Euler parameters)"),
-        "qd": Dataset(res.qd, "m/s|1/s"),
-        "qdd": Dataset(res.qdd, "m/s^2|1/s^2"),
+        "coordinate": _coordinate_names(model, res.q.shape[1]),
+        "q": Dataset(res.q, "m|1 (Exudyn ODE2: position, Euler parameters)", ("sample", "coordinate")),
+        "qd": Dataset(res.qd, "m/s|1/s", ("sample", "coordinate")),
+        "qdd": Dataset(res.qdd, "m/s^2|1/s^2", ("sample", "coordinate")),
     }
     dyn = {"sample": Dataset(np.arange(n), "1"), "joint": model.angle_names,
            "torque": Dataset(res.torque, "N*m", ("sample", "joint")),
@@ -104,3 +108,12 @@ def command(case, position, path_spec, rate, overrides, out):
     path.parent.mkdir(parents=True, exist_ok=True)
     write_stages(path, stages, case_text=c.resolved_text, command_line=command_line())
     click.echo(f"results: {path}")
+
+
+def _coordinate_names(model, n: int) -> list[str]:
+    """Names of the ODE2 coordinates of the free arm: ``<body>.x|y|z`` (CoM position) and
+    ``<body>.ep0..ep3`` (Euler parameters), 7 per body in the order of the Exudyn system."""
+    from pilotsim.stages.inverse import _free_arm
+
+    names = [f"{b}.{c}" for b in _free_arm(model).body_names for c in ("x", "y", "z", "ep0", "ep1", "ep2", "ep3")]
+    return names if len(names) == n else [f"q{i}" for i in range(n)]

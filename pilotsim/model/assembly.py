@@ -237,12 +237,14 @@ def load_model_file(name_or_path, relative_to: Path | None = None) -> tuple[Mode
                          f"{', '.join(paths.list_shipped('models')) or 'none'})")
     hit = _MODEL_CACHE.get(str(path))
     if hit is not None and all(_stamp(Path(p[0])) == p for p in hit[1]):
+        paths.report_resolved(name_or_path, "models", path)
         return hit[0], path
     raw = read_raw(path, error=ModelError)
     parts = [path]
     if is_composition(raw):   # a pilot composed from a torso and limb files (pilotsim.model.compose)
         raw, parts = compose_raw(raw, path, with_sources=True)
     mf = validate(ModelFile, raw, str(path), error=ModelError)
+    paths.report_resolved(name_or_path, "models", path)
     if len(_MODEL_CACHE) > 64:
         _MODEL_CACHE.clear()
     _MODEL_CACHE[str(path)] = (mf, [_stamp(p) for p in parts])

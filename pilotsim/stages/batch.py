@@ -6,7 +6,7 @@ stable name and an output folder). It comes from
 * a **grid file** (YAML, :class:`GridFile`): ``base`` case, Cartesian ``grid``, zipped ``zip``
   lists and/or a ``population`` of virtual pilots (each sample overrides ``pilot.sex``,
   ``pilot.stature_m``, ``pilot.body_mass_kg``, ``pilot.age_yr``); the case list is the product
-  (grid) x (zip rows) x (population samples);
+  (base cases, when ``base`` is a list) x (grid) x (zip rows) x (population samples);
 * plain case files (names, paths or globs), one task each.
 
 Each task runs :func:`run_case` (the same function in a local process pool and on a Dask
@@ -67,7 +67,8 @@ class PopulationGrid(Strict):
 class GridFile(Strict):
     """A batch: one base case expanded by parameter lists and/or a pilot population."""
 
-    base: str = Field(description="case name or path (relative to the grid file)")
+    base: str | list[str] = Field(description="case name or path (relative to the grid file); a list "
+                                  "of cases is one more grid axis (e.g. two cockpit layouts), outermost")
     name: str | None = Field(None, pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,63}$",
                              description="prefix of the case names (default: base case stem): letters, "
                              "digits, '_', '.', '+', '-'; no path separators")
@@ -83,6 +84,8 @@ class GridFile(Strict):
 
     @model_validator(mode="after")
     def _lists(self):
+        if isinstance(self.base, list) and not self.base:
+            raise ValueError("base: empty list of cases")
         for sect in ("grid", "zip"):
             for k, v in getattr(self, sect).items():
                 if not v:
@@ -268,23 +271,26 @@ def _population_spec(pop: PopulationGrid, grid_path: Path) -> PopulationSpec:
 
 
 def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
-    """The cases of a grid file (see the module docstring), in a stable order."""
+    """The cases of a grid file (see the module docstring), in a stable order: (base cases) x
+    (grid rows) x (zip rows) x (population samples)."""
     path = Path(path).resolve()
     g = load_grid(path)
-    base = _base_path(g.base, path.parent)
-    if base == path:
-        raise CaseError(f"{path}: base: {g.base!r} is this grid file itself; expected a case file")
-    base_raw = read_raw(base)
-    if "base" in base_raw and "model" not in base_raw:
-        raise CaseError(f"{path}: base: {g.base!r} ({base}) is a grid file; expected a case file "
-                        f"(grids do not include grids)")
-    for sect in ("grid", "zip"):
-        for key in getattr(g, sect):
-            _check_key(key, base_raw, f"{path}: {sect}")
-    for item in list(g.set) + list(extra_overrides):
-        if "=" not in item:
-            raise CaseError(f"{path}: set {item!r}: expected KEY.PATH=VALUE")
-        _check_key(item.split("=", 1)[0].strip(), base_raw, f"{path}: set")
+    base_list = g.base if isinstance(g.base, list) else [g.base]
+    bases = [_base_path(b, path.parent) for b in base_list]
+    for b, base in zip(base_list, bases):
+        if base == path:
+            raise CaseError(f"{path}: base: {b!r} is this grid file itself; expected a case file")
+        base_raw = read_raw(base)
+        if "base" in base_raw and "model" not in base_raw:
+            raise CaseError(f"{path}: base: {b!r} ({base}) is a grid file; expected a case file "
+                            f"(grids do not include grids)")
+        for sect in ("grid", "zip"):
+            for key in getattr(g, sect):
+                _check_key(key, base_raw, f"{path}: {sect}")
+        for item in list(g.set) + list(extra_overrides):
+            if "=" not in item:
+                raise CaseError(f"{path}: set {item!r}: expected KEY.PATH=VALUE")
+            _check_key(item.split("=", 1)[0].strip(), base_raw, f"{path}: set")
     lengths = {k: len(v) for k, v in g.zip.items()}
     if len(set(lengths.values())) > 1:
         raise CaseError(f"{path}: zip: lists must have equal lengths, got "
@@ -307,12 +313,15 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
     else:
         samples = [None]
         width = 0
-    prefix = g.name or base.stem
+    several = len(bases) > 1
+    if several and len({b.stem for b in bases}) < len(bases):
+        raise CaseError(f"{path}: base: two cases with the same name ({', '.join(b.stem for b in bases)})")
+    prefix = g.name or bases[0].stem
     fixed = list(g.set) + list(extra_overrides)
     tasks = []
-    for grow, zrow, (k, sample) in itertools.product(grid_rows, zip_rows, enumerate(samples)):
-        params: dict = {}
-        parts: list[str] = []
+    for base, grow, zrow, (k, sample) in itertools.product(bases, grid_rows, zip_rows, enumerate(samples)):
+        params: dict = {"base": base.stem} if several else {}
+        parts: list[str] = [_short("", base.stem)] if several else []
         for key, v in itertools.chain(zip(grid_keys, grow), zip(zip_keys, zrow)):
             params[key] = v
             parts.append(_short(key, v))
@@ -323,7 +332,7 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
             params["pilot.bmi"] = sample["bmi"]
             parts.append(f"pop{k:0{width}d}")
         ovs = tuple(fixed + [_override(key, v) for key, v in params.items()
-                             if key not in ("population.index", "pilot.bmi")])
+                             if key not in ("base", "population.index", "pilot.bmi")])
         name = case_name(prefix, parts, base.name, ovs)
         tasks.append(CaseTask(name=name, base=str(base), overrides=ovs, params=params,
                               out_dir=str(Path(out_dir).resolve()), analysis=g.analysis))
@@ -436,9 +445,10 @@ def impedance_analysis(case, stage_cb: Callable[[str], None]):
         at = {(x.kp, x.kd): x for x in rows if x.position_pct == pos and x.tlam == rows[0].tlam}
         for which, setting in (("intrinsic", (0.0, 0.0)), ("reflex", (kp, kd))):
             x = at[setting]
-            stable = bool(x.K[0, 0] > 0)  # f and zeta only mean something for K > 0
-            metrics[f"f_hz_{tag}_{which}"] = (float(x.f_hz[0]) if stable else float("nan"), "Hz")
-            metrics[f"zeta_{tag}_{which}"] = (float(x.zeta[0]) if stable else float("nan"), "1")
+            # f and zeta are NaN where K <= 0 (Impedance.f_hz)
+            metrics[f"f_hz_{tag}_{which}"] = (float(x.f_hz[0]), "Hz")
+            metrics[f"zeta_{tag}_{which}"] = (float(x.zeta[0]), "1")
+            metrics[f"stable_{tag}_{which}"] = (float(x.stable), "1")
         cmp = compare_frf(freqs, at[(kp, kd)].H, refs, band=band, basis="velocity")
         metrics[f"peak_hz_{tag}"] = (float(cmp.model.peak_hz), "Hz")
         metrics[f"peak_mag_{tag}"] = (float(cmp.model.peak_mag), "rad/(m/s)")
@@ -834,8 +844,6 @@ def run_batch(tasks: list[CaseTask], out_dir, *, runner=None, resume: bool = Fal
     Ctrl-C stops the runner and re-raises ``KeyboardInterrupt``; every result file is written
     atomically, so what exists is complete.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with batch_lock(out):

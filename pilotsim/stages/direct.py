@@ -1,7 +1,7 @@
 """Direct (time-domain) analysis: sine runs, frequency sweeps and multisine identification.
 
 All runs start from an :class:`~pilotsim.stages.equilibrium.OperatingPoint` (``op.build`` gives
-the Exudyn system in the equilibrium posture with a0 and the reflex set; METHODS.md 5). The seat
+the Exudyn system in the equilibrium posture with a0 and the reflex set; docs/methods.md 5). The seat
 acceleration is applied by the backend as d'Alembert loads in the seat frame (translations x, y,
 z only); the output is the inceptor rotation relative to the operating position.
 
@@ -14,7 +14,7 @@ z only); the output is the inceptor rotation relative to the operating position.
   pickled OperatingPoint); Ctrl-C cancels the pool and re-raises ``KeyboardInterrupt`` before
   anything is written.
 * :func:`multisine_run`: periodic random-phase multisine over the band with the axis's RMS
-  (METHODS.md 9), H1 estimate and coherence over t >= settle_s, second-order fit -> f_n, zeta.
+  (docs/methods.md 9), H1 estimate and coherence over t >= settle_s, second-order fit -> f_n, zeta.
 * :func:`write_sweep` / :func:`write_multisine`: HDF5 groups ``sweep`` / ``multisine``.
 
 Muscle activation histories are *reconstructed* (the backend does not output them): the
@@ -42,7 +42,7 @@ import numpy as np
 from pilotsim.backend.exudyn_backend import Excitation
 from pilotsim.errors import CaseError, DataError, SolveError
 from pilotsim.stages.identify import (design_multisine, fit_second_order, h1_estimate, harmonic_fit,
-                                      transient_check)
+                                      periodic_identification, transient_check)
 
 #: seat translation axes the direct runs support (the backend's d'Alembert loads are
 #: translational; rotations of the cockpit are linear-stage only)
@@ -70,7 +70,7 @@ def _check_axis(axis: str, where: str = "sweep.axis") -> np.ndarray:
 
 def sweep_amplitude(spec) -> float:
     """Seat acceleration amplitude A [m/s^2] of a sweep spec: ``amplitude_m_s2`` or
-    d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m`` (METHODS.md 5: 0.0101 m -> 0.399)."""
+    d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m`` (docs/methods.md 5: 0.0101 m -> 0.399)."""
     if spec.amplitude_m_s2 is not None:
         return float(spec.amplitude_m_s2)
     return float(spec.displacement_amplitude_at_1hz_m) * (2 * math.pi) ** 2
@@ -421,7 +421,8 @@ def _progress_bar(enabled: bool):
 
 
 def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None = None, workers=None,
-          progress: bool = True, reflex=None, output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ):
+          progress: bool = True, reflex=None, output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ,
+          keep_poses: bool = False):
     """Sine runs over ``freqs_hz`` (default ``sweep_spec.freqs_hz``) along ``axes`` (default
     ``[sweep_spec.axis]``), in ``workers`` processes (default ``sweep_spec.workers``; 0 = all
     cores; 1 = in this process).
@@ -429,7 +430,8 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     ``reflex``: the case's ReflexSpec for the start transient (transient_kd for t < transient_s
     when enabled). Returns a :class:`SweepResult` for one axis, or a dict axis -> SweepResult
     when ``axes`` is a list of several. Ctrl-C cancels pending runs, stops the workers and
-    re-raises ``KeyboardInterrupt``.
+    re-raises ``KeyboardInterrupt``. ``keep_poses``: every run keeps its body poses
+    (:func:`run_animation`).
     """
     single = axes is None or isinstance(axes, str)
     axes = [sweep_spec.axis] if axes is None else ([axes] if isinstance(axes, str) else list(axes))
@@ -441,7 +443,7 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     A = sweep_amplitude(sweep_spec) if amplitude is None else float(amplitude)
     kw = dict(duration_s=float(sweep_spec.duration_s), settle_s=float(sweep_spec.settle_s),
               dt_s=float(sweep_spec.dt_s), gravity_ramp_s=float(sweep_spec.gravity_ramp_s),
-              output_rate_hz=output_rate_hz)
+              output_rate_hz=output_rate_hz, keep_poses=bool(keep_poses))
     if reflex is not None and reflex.enabled:
         kw.update(kd_transient=float(reflex.transient_kd), t_transient=float(reflex.transient_s))
     jobs = [(a, float(f)) for a in axes for f in freqs]
@@ -516,12 +518,14 @@ class MultisineResult:
     muscle_names: list[str]
     settings: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    #: (t, seat acceleration, inceptor angles) of the analysed window at the solver rate
+    analysis: tuple | None = None
 
 
 def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progress=None,
-                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ) -> MultisineResult:
+                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False) -> MultisineResult:
     """Periodic multisine on ``spec.band_hz`` with RMS ``spec.rms_m_s2[spec.axis]`` along
-    ``spec.axis`` (METHODS.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
+    ``spec.axis`` (docs/methods.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
 
     The period is (duration_s - settle_s)/8 (rounded down to whole samples): the analysis window
     is the last 8 periods; Welch segments of two periods (see :data:`SEGMENT_PERIODS`); the
@@ -551,7 +555,7 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     try:
         t, theta, acc, hist, system = _run(op, exc, duration_s=float(spec.duration_s), dt_s=dt,
                                            gravity_ramp_s=gravity_ramp_s, kd_transient=kd_t, t_transient=t_t,
-                                           progress=progress, output_rate_hz=output_rate_hz)
+                                           progress=progress, output_rate_hz=output_rate_hz, keep_poses=keep_poses)
     except SolveError as e:
         raise SolveError(f"multisine run: {e}") from None
     wall = time.perf_counter() - t0
@@ -563,19 +567,19 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     band = tuple(float(b) for b in spec.band_hz)
     Hs, cohs, fits = [], [], []
     for j in range(theta.shape[1]):
-        est = h1_estimate(tw, uw, theta[i0:, j], nperseg=SEGMENT_PERIODS * n_per, band=band)
-        on_line = np.isin(np.round(est.freq_hz * period).astype(int), np.round(lines * period).astype(int)) & \
-            (np.abs(est.freq_hz * period - np.round(est.freq_hz * period)) < 1e-6)
-        f_est, H_est, c_est = est.freq_hz[on_line], est.H[on_line], est.coherence[on_line]
-        Hs.append(H_est)
-        cohs.append(c_est)
-        fits.append(fit_second_order(f_est, H_est, weights=c_est))
+        est, fit = periodic_identification(tw, uw, theta[i0:, j], period_s=period, lines_hz=lines, band=band,
+                                           segment_periods=SEGMENT_PERIODS)
+        f_est = est.freq_hz
+        Hs.append(est.H)
+        cohs.append(est.coherence)
+        fits.append(fit)
     settings = dict(duration_s=float(spec.duration_s), settle_s=float(spec.settle_s), dt_s=dt, seed=int(spec.seed),
-                    period_s=period, n_periods=MULTISINE_PERIODS, analysis_start_s=float(t[i0]),
-                    gravity_ramp_s=gravity_ramp_s)
+                    period_s=period, n_periods=MULTISINE_PERIODS, segment_periods=SEGMENT_PERIODS,
+                    analysis_start_s=float(t[i0]), gravity_ramp_s=gravity_ramp_s)
     return MultisineResult(spec.axis, rms, band, lines, f_est, np.array(Hs), np.array(cohs),
                            np.array([f.f_n_hz for f in fits]), np.array([f.zeta for f in fits]), fits, hist,
-                           angle_names(system), list(system.model.muscle_names), settings, wall)
+                           angle_names(system), list(system.model.muscle_names), settings, wall,
+                           analysis=(np.asarray(tw), np.asarray(uw), np.asarray(theta[i0:])))
 
 
 # ----------------------------------------------------------------------------- HDF5
@@ -600,8 +604,18 @@ def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names) -> dict:
     }
 
 
+def _op_position(op) -> float:
+    """The lever position [% of travel] of an operating point: the one asked for, else the case's
+    (``position_pct`` None = the case position); NaN for an inceptor without one (cyclic)."""
+    if op.position_pct is not None:
+        return float(op.position_pct)
+    inc = getattr(getattr(op, "model", None), "inceptor", None)
+    pct = getattr(getattr(inc, "spec", None), "position_pct", None)
+    return float("nan") if pct is None else float(pct)
+
+
 def _op_attrs(op) -> dict:
-    return {"position_pct": float("nan") if op.position_pct is None else float(op.position_pct),
+    return {"position_pct": _op_position(op),
             "kp": float(op.kp), "kd": float(op.kd), "reflex_delay_s": float(getattr(op, "reflex_delay_s", 0.0))}
 
 
@@ -666,6 +680,14 @@ def write_multisine(path, res: MultisineResult, op=None, *, case_text=None, comm
         "fit_rms_db_error": Dataset(np.array([f.rms_db_error for f in res.fit]), "dB", ("inceptor_axis",)),
         "labels": [f"multisine {res.axis} {n}" for n in res.angle_names],
     }
+    if res.analysis is not None:  # the analysed signals: pilotsim identify reproduces the fit from them
+        ta, ua, ya = res.analysis
+        data.update({
+            "analysis_time_s": Dataset(ta, "s", description="analysed window (last periods) at the solver rate"),
+            "analysis_seat_acc_m_s2": Dataset(ua, "m/s^2", ("analysis_time_s",), "seat acceleration, analysed"),
+            "analysis_lever_angle_rad": Dataset(ya, "rad", ("analysis_time_s", "inceptor_axis"),
+                                                "inceptor rotation relative to the operating position, analysed"),
+        })
     data.update(_history_data([res.history], (), res.angle_names, res.muscle_names))
     attrs = {"axis": res.axis, "rms_m_s2": res.rms_m_s2, "band_hz": list(res.band_hz), "wall_s": res.wall_s,
              **{k: float(v) for k, v in res.settings.items()}}
