@@ -31,7 +31,7 @@ def _run(*args):
 def main(argv):
     from pilotsim.commands.compare import run_compare
     from pilotsim.io.hdf5 import read_provenance, read_stage
-    from pilotsim.stages.compare import bode_figure
+    from pilotsim.viz.plots import bode_figure
 
     if argv:
         result = Path(argv[0])

@@ -56,10 +56,17 @@ def test_every_part_has_a_layer():
     assert parts <= set(LAYER), sorted(parts - set(LAYER))
 
 
+#: the package root re-exports the public API lazily (PEP 562 ``__getattr__`` in
+#: pilotsim/__init__.py): the one edge that goes up, by design (``import pilotsim`` stays light)
+FACADE = {("pilotsim", "pilotsim.api")}
+
+
 def test_layers_import_only_downwards():
     bad = []
     for m, deps in _imports().items():
         for d in deps:
+            if (m, d) in FACADE:
+                continue
             if LAYER[_part(d)] > LAYER[_part(m)]:
                 bad.append(f"{m} -> {d}")
     assert not bad, bad

@@ -7,7 +7,8 @@ import pytest
 
 from pilotsim.errors import DataError
 from pilotsim.references import load_reference, to_lever_rotation
-from pilotsim.stages.compare import bode_figure, compare_frf, compare_table
+from pilotsim.stages.compare import compare_frf, compare_table
+from pilotsim.viz.plots import bode_figure
 
 F = np.linspace(0.5, 10.0, 200)
 G = ct.tf([5.19, 452.3], [1.0, 13.7, 452.3])  # a known second-order system

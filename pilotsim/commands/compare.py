@@ -208,9 +208,10 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
     """
     from pilotsim import paths
     from pilotsim.errors import DataError
-    from pilotsim.io.hdf5 import Dataset, list_stages, read_provenance, read_stage, write_stage
+    from pilotsim.io.hdf5 import Dataset, list_stages, read_provenance, read_stage
     from pilotsim.references import load_reference, to_lever_rotation
-    from pilotsim.stages.compare import bode_figure, compare_frf, compare_table
+    from pilotsim.stages.compare import compare_frf, compare_table
+    from pilotsim.viz.plots import bode_figure
 
     out_file = out
     b = read_stage(result, "bdft_linear")

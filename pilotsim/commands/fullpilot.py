@@ -81,7 +81,7 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
                 case_text=tc.resolved_text, command_line=command_line())
     click.echo(f"results: {out}")
     if bode:
-        from pilotsim.stages.compare import bode_figure
+        from pilotsim.viz.plots import bode_figure
         paths_ = bode_figure(f, {res[k].label: res[k].H for k in keys}, bode)
         click.echo(f"Bode plot: {', '.join(map(str, paths_))}")
 

@@ -59,7 +59,7 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
                  case_text=c.resolved_text, command_line=command_line())
     click.echo(f"results: {path}")
     if bode:
-        from pilotsim.stages.compare import bode_figure
+        from pilotsim.viz.plots import bode_figure
         curves = {lab: row.H for lab, row in zip(bdft["labels"], rows)}
         paths = bode_figure(freqs, curves, bode, unstable=[lab for lab, row in zip(bdft["labels"], rows)
                                                            if not row.stable])

@@ -19,7 +19,6 @@ are those of the body/lever resonance. The dB/phase errors do not depend on ``ba
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -248,14 +247,3 @@ def compare_table(experimental, model) -> TableComparison:
             "zeta_error": m["zeta"] - e["zeta"] if both else None,
         })
     return TableComparison(rows)
-
-
-# --------------------------------------------------------------------------- figure
-def bode_figure(freq_hz, curves: dict, path, units: str = "rad/(m/s^2)", *, title: str | None = None,
-                references=(), unstable=()):
-    """Write a Bode plot as PNG and SVG; kept for callers of this module: the figure is drawn by
-    :func:`pilotsim.viz.plots.bode_figure` (pilotsim's one plotting module and style: dB re
-    ``units``, references dashed, unstable settings dotted red). Returns (png_path, svg_path)."""
-    from pilotsim.viz.plots import bode_figure as _bode
-
-    return _bode(freq_hz, curves, Path(path), units, title=title, references=references, unstable=unstable)
