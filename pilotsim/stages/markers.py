@@ -1,0 +1,223 @@
+"""Marker-driven inverse kinematics of the free arm (issue 17).
+
+Frame by frame, the posture q on the constraint manifold phi(q) = 0 (the model's joints and the
+Euler-parameter normalisation; shoulder at the case's ``shoulder_position_m``, no inceptor) that
+minimises
+
+    f(q) = sum_m w_m |p_m(q) - x_m(t)|^2  +  w_reg * H(theta(q))
+
+with p_m the model marker m (a body point), x_m(t) the recorded position [m] in the seat frame,
+w_m a dimensionless weight per marker (default 1) and H the ergonomy potential of
+:func:`pilotsim.stages.inverse.ergonomy` (dimensionless, summed over the motor angles; plus the
+small regularisation of weight-0 angles :func:`~pilotsim.stages.inverse.flat_angle_regularisation`).
+``w_reg`` [m^2] is a NUMERICAL regularisation weight, not a physiological parameter
+(:data:`ERGONOMY_WEIGHT_M2`): it fixes the angles the markers cannot see (the wrist when all markers
+are on the forearm and above) at the ergonomy's optimum for them, and biases the observed angles
+by about w_reg * dH/dtheta / (sum_m w_m |dp_m/dtheta|^2) (measured in tests/test_markers.py).
+
+The problem is a nonlinear least-squares problem (H = sum_i w_i (u_i^4 + v_i^2) is a sum of
+squares of sqrt(w_i) u_i^2 and sqrt(w_i) v_i), solved by Levenberg-Marquardt steps in the null
+space of the constraint Jacobian, each step projected back onto the manifold
+(:meth:`ExudynSystem.project`), warm-started from the previous frame's posture. Marker
+Jacobians are analytic (position and Euler parameters of the marker's body), angle Jacobians are
+central differences (:func:`pilotsim.stages.inverse.angle_jacobian`). A missing sample (NaN) drops
+that marker from its frame. Models with bushing joints (the 6-body limb) are not supported here:
+their elastic energy is not part of f.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import null_space
+
+from pilotsim.backend.exudyn_backend import ExudynSystem, quat_to_matrix_derivatives
+from pilotsim.errors import CaseError, SolveError
+from pilotsim.stages.inverse import FLAT_ANGLE_REGULARISATION, angle_jacobian, ergonomy, joint_angles
+
+#: default regularisation weight w_reg [m^2]: one unit of ergonomy costs as much as a marker
+#: residual of sqrt(1e-5) m = 3.2 mm. A numerical parameter chosen so that the bias it puts on the
+#: observed angles stays well below the effect of 1 mm marker noise (tests/test_markers.py,
+#: docs/recordings.md); larger values pull the posture towards the ergonomic comfort posture.
+ERGONOMY_WEIGHT_M2 = 1e-5
+
+
+@dataclass
+class MarkerIK:
+    """Marker-driven IK over a recording (rows = frames)."""
+
+    t: np.ndarray                  # (T,) s
+    q: np.ndarray                  # (T, n) coordinates of the free arm
+    theta: np.ndarray              # (T, n_angles) rad
+    angle_names: list[str]
+    recorded: list[str]            # recorded marker names (map keys)
+    model_markers: list[str]       # model markers they drive
+    residual: np.ndarray           # (T, M) |p_m(q) - x_m| [m] (NaN where the sample is missing)
+    rms_mm: np.ndarray             # (M,) RMS of the residual over the frames [mm]
+    constraint_residual: np.ndarray  # (T,) max |phi(q)|
+    iterations: np.ndarray         # (T,) LM iterations
+    ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2
+    info: dict = field(default_factory=dict)
+
+
+def marker_system(model) -> ExudynSystem:
+    """The free arm (no inceptor, no muscles, no gravity: kinematics only)."""
+    return ExudynSystem(model, inceptor=False, muscles=False, gravity=False)
+
+
+def resolve_markers(model, names, extra=None, *, where="markers") -> dict:
+    """{model marker: (body, reference-posture point in the model frame)} for ``names`` from the
+    model's markers and ``extra`` ({name: (body, point)}, same frame as ``model.markers``)."""
+    table = dict(model.markers)
+    bodies = {"base"} | {b.name for b in model.bodies}
+    for k, (body, p) in (extra or {}).items():
+        if body not in bodies:
+            raise CaseError(f"{where}: marker '{k}': unknown body '{body}' (bodies: {', '.join(sorted(bodies))})")
+        table[k] = (body, np.asarray(p, float))
+    out = {}
+    for n in names:
+        if n not in table:
+            raise CaseError(f"{where}: unknown model marker '{n}' (model markers: {', '.join(table) or 'none'})")
+        out[n] = table[n]
+    return out
+
+
+def marker_positions(system, q, markers: dict) -> np.ndarray:
+    """(M, 3) positions [m] of ``markers`` ({name: (body, point)}) at q."""
+    return np.array([system.point(q, b, p) for b, p in markers.values()])
+
+
+def _point_jacobian(system, q, body, p_ref) -> np.ndarray:
+    J = np.zeros((3, system.n))
+    if body == "base":
+        return J
+    idx = system.ltg[body]
+    c = system.ref[body] + q[idx]
+    _, dR = quat_to_matrix_derivatives(c[3:7])
+    J[:, idx[:3]] = np.eye(3)
+    J[:, idx[3:7]] = (dR @ system.local(body, p_ref)).T
+    return J
+
+
+class _Problem:
+    """Residual vector r(q) and its Jacobian: sqrt(w_m) (p_m - x_m), then the ergonomy terms."""
+
+    def __init__(self, system, markers, weights, w_reg):
+        self.s = system
+        self.mk = list(markers.values())
+        self.sw = np.sqrt(np.asarray(weights, float))
+        model = system.model
+        self.lo = np.array([a.lo for a in model.angles])
+        self.hi = np.array([a.hi for a in model.angles])
+        self.mid = 0.5 * (self.lo + self.hi)
+        self.half = np.array([a.half_range for a in model.angles])
+        self.comfort = np.array([a.comfort for a in model.angles])
+        self.off = np.array([a.offset for a in model.angles])
+        w = np.array([a.weight for a in model.angles])
+        self.sa = np.sqrt(w_reg * w)
+        self.sflat = np.where(w == 0.0, math.sqrt(w_reg * FLAT_ANGLE_REGULARISATION), 0.0)
+
+    def residual(self, q, x, present):
+        r = [self.sw[m] * (self.s.point(q, b, p) - x[m]) for m, (b, p) in enumerate(self.mk) if present[m]]
+        th = joint_angles(self.s, q)
+        u = (th - self.mid) / self.half
+        v = (th - self.comfort) / self.half
+        r += [self.sa * u ** 2, self.sa * v, self.sflat * (th - self.off)]
+        return np.concatenate(r), th
+
+    def jacobian(self, q, th, present):
+        J = [self.sw[m] * _point_jacobian(self.s, q, b, p) for m, (b, p) in enumerate(self.mk) if present[m]]
+        Ja = angle_jacobian(self.s, q)
+        u = (th - self.mid) / self.half
+        J += [(self.sa * 2 * u / self.half)[:, None] * Ja, (self.sa / self.half)[:, None] * Ja,
+              self.sflat[:, None] * Ja]
+        return np.vstack(J)
+
+
+def _solve_frame(prob, q, x, present, *, tol, max_iter):
+    s = prob.s
+    r, th = prob.residual(q, x, present)
+    f = float(r @ r)
+    lam = None
+    it = 0
+    for it in range(1, max_iter + 1):
+        J = prob.jacobian(q, th, present)
+        N = null_space(s.C(q))
+        Jr = J @ N
+        A = Jr.T @ Jr
+        g = Jr.T @ r
+        if lam is None:
+            lam = 1e-6 * max(float(np.trace(A)) / max(A.shape[0], 1), 1e-30)
+        accepted = False
+        for _ in range(30):
+            dz = -np.linalg.solve(A + lam * np.eye(A.shape[0]), g)
+            q1 = s.project(q + N @ dz)
+            r1, th1 = prob.residual(q1, x, present)
+            f1 = float(r1 @ r1)
+            if f1 <= f:
+                accepted = True
+                break
+            lam *= 4.0
+        if not accepted:
+            break
+        lam = max(lam / 3.0, 1e-30)
+        df = f - f1
+        q, r, th, f = q1, r1, th1, f1
+        if float(np.linalg.norm(dz)) < tol or df <= 1e-15 * max(f, 1e-30):
+            break
+    return q, th, it
+
+
+def marker_ik(model, t, x, marker_map: dict, *, weights=None, extra_markers=None,
+              ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, q0=None, tol=1e-10, max_iter=50,
+              progress=None, where="markers") -> MarkerIK:
+    """Marker-driven IK of ``model`` (free arm) frame by frame.
+
+    ``x``: (T, M, 3) recorded positions [m] in the seat frame, columns in the order of
+    ``marker_map`` ({recorded name: model marker}); ``weights``: per recorded marker (default 1);
+    ``extra_markers``: {name: (body, point)} added to the model's markers (reference posture,
+    the frame of ``model.markers``); ``ergonomy_weight_m2``: w_reg (:data:`ERGONOMY_WEIGHT_M2`);
+    ``q0``: start posture of the first frame (default: the reference posture)."""
+    if any(j.type == "bushing" for j in model.joints):
+        raise CaseError(f"{where}: model '{model.name}' has bushing joints: marker IK supports the "
+                        f"free arm without bushings (e.g. upper_limb_pennestri2007)")
+    if not ergonomy_weight_m2 > 0:
+        raise CaseError(f"{where}: the ergonomy weight must be > 0 (got {ergonomy_weight_m2!r})")
+    rec_names = list(marker_map)
+    model_names = [marker_map[k] for k in rec_names]
+    markers = resolve_markers(model, model_names, extra_markers, where=where)
+    mk = {f"{i}": markers[n] for i, n in enumerate(model_names)}
+    x = np.asarray(x, float)
+    if x.ndim != 3 or x.shape[1:] != (len(rec_names), 3):
+        raise CaseError(f"{where}: expected marker positions of shape (T, {len(rec_names)}, 3), got {x.shape}")
+    w = np.ones(len(rec_names)) if weights is None else np.array([float(weights.get(k, 1.0)) for k in rec_names]
+                                                                    if isinstance(weights, dict) else weights, float)
+    s = marker_system(model)
+    prob = _Problem(s, mk, w, ergonomy_weight_m2)
+    q = np.zeros(s.n) if q0 is None else np.asarray(q0, float).copy()
+    q = s.project(q)
+    T = x.shape[0]
+    Q, TH, its, cres = [], [], [], []
+    for k in range(T):
+        present = np.isfinite(x[k]).all(axis=1)
+        if not present.any():
+            raise SolveError(f"{where}: frame {k} (t = {t[k]:.3f} s): no mapped marker has a sample")
+        q, th, it = _solve_frame(prob, q, x[k], present, tol=tol, max_iter=max_iter)
+        Q.append(q)
+        TH.append(th)
+        its.append(it)
+        cres.append(float(np.abs(s.phi(q)).max()))
+        if progress:
+            progress(k)
+    Q = np.array(Q)
+    P = np.array([marker_positions(s, qq, mk) for qq in Q])
+    res = np.linalg.norm(P - x, axis=2)
+    with np.errstate(invalid="ignore"):
+        rms = 1e3 * np.sqrt(np.nanmean(res ** 2, axis=0))
+    n_dof = int(s.n - s.C(Q[-1]).shape[0])
+    s.close_solver()
+    return MarkerIK(np.asarray(t, float), Q, np.array(TH), list(model.angle_names), rec_names, model_names,
+                    res, rms, np.array(cres), np.array(its), float(ergonomy_weight_m2),
+                    {"model": model.name, "n_dof": n_dof,
+                     "ergonomy_end": float(ergonomy(model, TH[-1]))})
