@@ -372,11 +372,15 @@ class LeverSignalSpec(Strict):
 
 
 class RecordingSpec(Strict):
-    """A recorded collective task: the lever position drives the model's inverse chain and the EMG
-    channels are compared with the model's activations (pilotsim emg-compare, docs/recordings.md)."""
+    """A recording: a collective task whose lever position drives the model's inverse chain and
+    whose EMG channels are compared with the model's activations (pilotsim emg-compare), and/or
+    markers that drive the marker IK of the free arm (pilotsim track); docs/recordings.md."""
 
     file: str = Field(description="C3D or CSV recording, relative to the case file")
-    lever: LeverSignalSpec
+    lever: LeverSignalSpec | None = Field(None, description="the collective's position channel (needed by "
+                                          "emg-compare)")
+    markers: dict[str, str] = Field(default_factory=dict, description="recorded marker -> model marker it "
+                                    "records (pilotsim track; positions in the seat frame)")
     emg: dict[str, list[str]] = Field(default_factory=dict, description="EMG channel -> model muscle(s) it "
                                       "records (their activations are combined weighted by F0)")
     window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
@@ -410,8 +414,8 @@ class CaseFile(Strict):
     multisine: MultisineSpec = MultisineSpec()
     compare: CompareSpec = CompareSpec()
     output: OutputSpec = OutputSpec()
-    recording: RecordingSpec | None = Field(None, description="a recorded collective task (lever position "
-                                            "and EMG) to run the model on and compare with")
+    recording: RecordingSpec | None = Field(None, description="a recording (lever position, EMG, markers) "
+                                            "to run the model on and compare with")
     posture: PostureSpec | None = Field(None, description="postural control of the torso (full-pilot models "
                                                           "only); null: the torso posture is its passive "
                                                           "static equilibrium")

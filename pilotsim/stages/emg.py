@@ -211,6 +211,9 @@ class Tracking:
 def _lever_signal(case, rec, model):
     """Lever angle [rad] over the recording's analog time base from ``recording.lever``."""
     spec = case.spec.recording.lever
+    if spec is None:
+        raise DataError(f"{case.path}: recording.lever: not given (the collective's position channel is "
+                        f"needed to run the chain on a recorded collective task)")
     raw = rec.channel(spec.channel)
     v = spec.scale * raw + spec.offset
     inc = model.inceptor
