@@ -221,3 +221,45 @@ def marker_ik(model, t, x, marker_map: dict, *, weights=None, extra_markers=None
                     res, rms, np.array(cres), np.array(its), float(ergonomy_weight_m2),
                     {"model": model.name, "n_dof": n_dof,
                      "ergonomy_end": float(ergonomy(model, TH[-1]))})
+
+
+def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every: int = 1,
+                  progress=None) -> MarkerIK:
+    """Marker IK on the recording of ``case.spec.recording`` (its ``markers`` map, ``window_s``):
+    the case's model (side, subject scaling, ``shoulder_position_m``) as a free arm, recorded
+    positions taken as seat-frame positions. Every mapped marker is checked before any frame is
+    solved (CaseError: model marker unknown; DataError: recorded marker not in the file)."""
+    from pathlib import Path
+
+    from pilotsim.errors import DataError
+    from pilotsim.io.recording import read_recording
+    from pilotsim.stages.equilibrium import model_at
+
+    spec = case.spec.recording
+    if spec is None:
+        raise CaseError(f"{case.path}: recording: the case has no recording section")
+    if not spec.markers:
+        raise CaseError(f"{case.path}: recording.markers: no marker map (recorded marker -> model marker)")
+    model = model_at(case, None)
+    resolve_markers(model, list(spec.markers.values()), where=f"{case.path}: recording.markers")
+    f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
+    rec = read_recording(f)
+    x = np.stack([rec.marker(k) for k in spec.markers], axis=1)        # (T, M, 3)
+    t = rec.marker_times
+    if x.shape[0] == 0:
+        raise DataError(f"{f}: no marker frames")
+    if spec.window_s is not None:
+        t0, t1 = spec.window_s
+        if not (t[0] - 1e-9 <= t0 < t1 <= t[-1] + 1e-9):
+            raise CaseError(f"{case.path}: recording.window_s: {[t0, t1]} is outside the marker frames "
+                            f"{t[0]:g}-{t[-1]:g} s of {f}")
+        keep = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        t, x = t[keep], x[keep]
+    t, x = t[::every], x[::every]
+    empty = [k for k, m in zip(spec.markers, np.isfinite(x).all(axis=2).T) if not m.any()]
+    if empty:
+        raise DataError(f"{f}: marker '{empty[0]}' has no sample in the tracked frames")
+    out = marker_ik(model, t, x, dict(spec.markers), ergonomy_weight_m2=ergonomy_weight_m2, progress=progress,
+                    where=f"{case.path}: recording.markers")
+    out.info["source"] = f
+    return out
