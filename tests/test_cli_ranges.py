@@ -74,7 +74,7 @@ def test_cli_option_errors_one_line(args, option, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     r = CliRunner().invoke(main, args)
     assert r.exit_code == 2, (r.exit_code, r.output)
-    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    lines = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]  # info lines
     assert len(lines) == 1 and lines[0].startswith("Error: "), r.output
     assert option in lines[0] and "Traceback" not in r.output
     assert not any(tmp_path.iterdir()), "nothing may be written"

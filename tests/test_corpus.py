@@ -255,7 +255,9 @@ def run_entry(e: Entry, folder: Path):
         os.chdir(cwd)
     after = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
     written = sorted(str(p.relative_to(folder)) for p in after if before.get(p) != after[p])
-    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    # the CLI's informational 'using <kind> ...' lines (which file a bare name resolved to, on
+    # stderr, issue 16) are not part of the error
+    lines = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]
     return r.exit_code, lines, written, r
 
 

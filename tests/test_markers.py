@@ -203,7 +203,9 @@ def test_c3d_round_trip_and_track_command(truth, tmp_path):
     r = _cli("track", str(case_file), "--set", "recording.markers={ACRO: acromion, WRIST: lateral_wrist}",
              "--out", str(out2))
     assert r.exit_code == 2 and "arm.c3d" in r.output and "WRIST" in r.output, r.output
-    assert not out2.exists() and len(r.output.strip().splitlines()) == 1
+    err = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]  # info lines
+    assert not out2.exists() and len(err) == 1
     r = _cli("track", str(case_file), "--set", "recording.markers={ACRO: shoulder_tip}", "--out", str(out2))
     assert r.exit_code == 2 and "track.yaml" in r.output and "shoulder_tip" in r.output, r.output
-    assert not out2.exists() and len(r.output.strip().splitlines()) == 1
+    err = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]  # info lines
+    assert not out2.exists() and len(err) == 1
