@@ -29,7 +29,7 @@ def _noop(task):
 
 
 def _tasks(n, out):
-    from pilotsim.stages.batch import CaseTask, expand_grid
+    from pilotsim.orchestration.batch import CaseTask, expand_grid
 
     tasks = expand_grid(ROOT / "cases" / "grids" / "population_50.yaml", out)
     if n > len(tasks):
@@ -38,7 +38,7 @@ def _tasks(n, out):
 
 
 def _run(label, tasks, out, runner):
-    from pilotsim.stages.batch import run_batch, write_summary
+    from pilotsim.orchestration.batch import run_batch, write_summary
 
     t0 = time.perf_counter()
     rep = run_batch(tasks, out, runner=runner, progress=False)
@@ -53,7 +53,7 @@ def _run(label, tasks, out, runner):
 
 
 def _dispatch(label, runner, n=200):
-    from pilotsim.stages.batch import CaseTask
+    from pilotsim.orchestration.batch import CaseTask
 
     tasks = [CaseTask(name=f"noop{i}", base="", overrides=(), params={}, out_dir="") for i in range(n)]
     list(runner.completed([runner.submit(_noop, t) for t in tasks[:4]]))  # warm-up (worker start)
@@ -70,7 +70,7 @@ def _dispatch(label, runner, n=200):
 def main():
     from distributed import LocalCluster
 
-    from pilotsim.stages.batch import DaskRunner, LocalRunner
+    from pilotsim.orchestration.batch import DaskRunner, LocalRunner
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=50)

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 from pilotsim.cli import main
 from pilotsim.errors import CaseError
 from pilotsim.io.hdf5 import list_stages, read_stage
-from pilotsim.stages.batch import (CASE_STAGE, RUN_LOG, SUMMARY_BDFT_STAGE, SUMMARY_STAGE, expand_grid,
+from pilotsim.orchestration.batch import (CASE_STAGE, RUN_LOG, SUMMARY_BDFT_STAGE, SUMMARY_STAGE, expand_grid,
                                    expand_inputs, result_is_valid)
 
 ROOT = Path(__file__).resolve().parents[1]

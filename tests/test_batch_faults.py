@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from pilotsim.cli import main
-from pilotsim.stages.batch import BATCH_LOCK, batch_lock, expand_grid, result_is_valid
+from pilotsim.orchestration.batch import BATCH_LOCK, batch_lock, expand_grid, result_is_valid
 import test_batch as tb   # its helpers (a module import: its tests are not collected twice)
 
 SMALL, _check_no_corrupt, _grid, _log_lines = tb.SMALL, tb._check_no_corrupt, tb._grid, tb._log_lines
@@ -43,7 +43,7 @@ def _wait_gone(pids, timeout=20.0):
 
 
 def test_batch_on_a_folder_locked_by_another_holder_is_refused_in_process(tmp_path):
-    from pilotsim.stages.batch import _flock
+    from pilotsim.orchestration.batch import _flock
 
     g = _grid(tmp_path, set=SMALL, grid={"reflex.kp": [0.0]})
     out = tmp_path / "out"

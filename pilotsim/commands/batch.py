@@ -21,7 +21,7 @@ def command(inputs, workers, scheduler, scheduler_file, resume, out, dry_run, no
     """Run grid files (base case x parameter lists x pilot population) and case files as one
     batch: one result file per case in the output folder, plus summary.csv / summary.h5. Exit code
     3 when any case failed (the summary is written all the same)."""
-    from pilotsim.stages.batch import expand_inputs, make_runner, run_batch, write_summary
+    from pilotsim.orchestration.batch import expand_inputs, make_runner, run_batch, write_summary
 
     tasks, out_dir = expand_inputs(list(inputs), out, overrides)
     if dry_run:
@@ -29,7 +29,7 @@ def command(inputs, workers, scheduler, scheduler_file, resume, out, dry_run, no
             click.echo(f"{t.name}  {' '.join(t.overrides)}")
         click.echo(f"{len(tasks)} cases -> {out_dir}")
         return
-    from pilotsim.stages.batch import batch_lock
+    from pilotsim.orchestration.batch import batch_lock
 
     with batch_lock(out_dir):   # one batch per output folder, summary included
         runner = make_runner(workers, scheduler, scheduler_file)

@@ -16,7 +16,7 @@ def population_band(summary, percentiles=(5.0, 50.0, 95.0)) -> dict:
     """
     from pilotsim.errors import DataError
     from pilotsim.io.hdf5 import list_stages, read_stage
-    from pilotsim.stages.batch import SUMMARY_BDFT_STAGE
+    from pilotsim.orchestration.batch import SUMMARY_BDFT_STAGE
 
     if SUMMARY_BDFT_STAGE not in list_stages(summary):
         raise DataError(f"{summary}: no '{SUMMARY_BDFT_STAGE}' stage (no successful case, or cases with "
@@ -32,7 +32,7 @@ def frequency_vs_stature(summary, which: str = "reflex") -> dict:
     """position_pct -> (stature_m, f_hz) of the ok cases (``which``: 'reflex' or 'intrinsic')."""
     from pilotsim.errors import DataError
     from pilotsim.io.hdf5 import read_stage
-    from pilotsim.stages.batch import SUMMARY_STAGE
+    from pilotsim.orchestration.batch import SUMMARY_STAGE
 
     t = read_stage(summary, SUMMARY_STAGE)
     if "param_pilot.stature_m" not in t:

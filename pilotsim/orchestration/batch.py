@@ -299,7 +299,7 @@ def expand_grid(path, out_dir, extra_overrides=()) -> list[CaseTask]:
         * (g.population.n if g.population is not None else 1)
     if n_cases > MAX_BATCH_CASES:
         raise CaseError(f"{path}: grid: {n_cases} cases (product of the grid lists x zip rows x population); "
-                        f"expected at most {MAX_BATCH_CASES} (pilotsim.stages.batch.MAX_BATCH_CASES)")
+                        f"expected at most {MAX_BATCH_CASES} (pilotsim.orchestration.batch.MAX_BATCH_CASES)")
     grid_keys = list(g.grid)
     grid_rows = list(itertools.product(*(g.grid[k] for k in grid_keys))) if grid_keys else [()]
     zip_keys = list(g.zip)
@@ -467,19 +467,20 @@ FULLPILOT_COUPLING_HZ = (1.0, 2.0, 5.0)
 
 def fullpilot_analysis(case, stage_cb: Callable[[str], None]):
     """The seated pilot with both hands on the controls (a ``full_pilot_two_arms``-like case):
-    operating point (:func:`pilotsim.stages.fullpilot.point_for_case`: 4-body or 6-body limbs, with the
+    operating point (:func:`pilotsim.stages.operating.operating_point`: 4-body or 6-body limbs, with the
     case's posture and seat contacts), 3 x 3 impedance, collective BDFT and the cyclic-to-collective coupling."""
     import numpy as np
 
     from pilotsim.io.hdf5 import Dataset
     from pilotsim.stages import fullpilot as fp
     from pilotsim.stages.linear import equivalent_impedance
+    from pilotsim.stages.operating import operating_point
 
     if len(case.spec.extra_inceptors) != 1 or case.spec.inceptor is None:
         raise CaseError(f"{case.path}: extra_inceptors: the fullpilot analysis needs both hands on the controls "
                         f"(inceptor + one extra inceptor, e.g. cases/full_pilot_two_arms.yaml)")
     stage_cb("full pilot operating point")
-    point = fp.point_for_case(case)
+    point = operating_point(case)
     stage_cb("full pilot linearisation")
     _, lm = fp.two_arm_linear(point)
     imp = equivalent_impedance(lm)
