@@ -66,3 +66,16 @@ def test_simulate_command_and_bad_input(tmp_path):
     for args, key in ((["--duration", "0"], "--duration"), (["--activation", "1.5"], "--activation")):
         r = CliRunner().invoke(main, ["simulate", "collective_left_p50", *args, "--out", str(bad)])
         assert r.exit_code == 2 and key in r.output and "Traceback" not in r.output and not bad.exists()
+
+
+def test_non_finite_impedance_is_a_solver_error_not_an_unstable_setting(tmp_path):
+    """A stiffness beyond double precision (issue 19: 1e308 stored K = inf, then reported as
+    'unstable') stops the impedance stage with one line, exit 3, nothing written."""
+    from pilotsim.cli import main
+
+    out = tmp_path / "x.h5"
+    r = CliRunner().invoke(main, ["impedance", "collective_left_p50", "--set", "inceptor.stiffness_n_m_rad=1e308",
+                                  "--position", "50", "--out", str(out)])
+    err = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]
+    assert r.exit_code == 3 and len(err) == 1 and "non-finite" in err[0] and "50 %" in err[0], r.output
+    assert not out.exists()

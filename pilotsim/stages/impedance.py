@@ -46,10 +46,20 @@ class ImpedanceRow:
 def impedance_at(op, *, freqs_hz, axis="z", kp=None, kd=None, displacement=False):
     s = op.build(kp=kp, kd=kd)
     q = s.get_q()
-    lam = equilibrium_multipliers(s, q)
-    lm = linearize(s, q, lam)
-    imp = equivalent_impedance(lm)
-    H = frequency_response(lm, freqs_hz, input_axis=axis, displacement=displacement)
+    # overflow of absurd inputs (e.g. a stiffness of 1e308) is detected below, as one error line,
+    # instead of numpy's floating-point warnings
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        lam = equilibrium_multipliers(s, q)
+        lm = linearize(s, q, lam)
+        imp = equivalent_impedance(lm)
+        H = frequency_response(lm, freqs_hz, input_axis=axis, displacement=displacement)
+    bad = [k for k, v in (("J", imp.J), ("K", imp.K), ("R", imp.R), ("BDFT", H)) if not np.all(np.isfinite(v))]
+    if bad:
+        pos = getattr(op, "position_pct", None)
+        raise SolveError(f"impedance{f' at {pos:g} %' if pos is not None else ''}: the linear model gives "
+                         f"non-finite {'/'.join(bad)} (inf or NaN): a stiffness, damping or mass of the case or "
+                         f"model is beyond double precision for this computation; try physical values "
+                         f"(e.g. inceptor.stiffness_n_m_rad below 1e6 N m/rad)")
     return lm, imp, H
 
 
