@@ -16,7 +16,7 @@ from pilotsim.case.load import load_case
 from pilotsim.errors import ModelError
 from pilotsim.model.muscle_law import f1, f2, f3, law_derivatives
 from pilotsim.stages.direct import sine_run
-from pilotsim.stages.impedance import equilibrium_multipliers, impedance_at
+from pilotsim.stages.impedance import equilibrium_multipliers
 from pilotsim.stages.inverse import operating_point
 from pilotsim.stages.linear import equivalent_impedance, frequency_response, linearize, state_space
 

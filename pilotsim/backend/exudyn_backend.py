@@ -509,7 +509,7 @@ class _PathKinematics:
 
     def full(self, q, qd=None, *, hessian=False):
         """(l, ldot, B, b[, Hb]) as :meth:`ExudynSystem.muscle_kinematics`."""
-        n, nm = self.n, self.nm
+        n = self.n
         l, ld, (e, A, ls, u, W) = self.state(q, qd)
         npt = len(self.loc)
         idx = self.idx
@@ -1112,9 +1112,13 @@ class ExudynSystem:
         if self.reflex_delay_s > 0 and self.muscle_items:
             _, par = self._geo_arrays()
             l, _ = self.muscle_kinematics(self.get_q(INI))
-            r = self.reflex.kp * (l - par[:, 0]) / par[:, 1]
-            for co, ri in zip(self.muscle_items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
-                self.mbs.SetObjectParameter(co, "damping", ri)
+            self._write_reflex_terms(self.reflex.kp * (l - par[:, 0]) / par[:, 1])
+
+    def _write_reflex_terms(self, r) -> None:
+        """The reflex activation terms ``r`` of a delayed-reflex system into the muscles' ``damping``
+        parameters, shifted by :data:`DELAY_OFFSET` (the user functions read them from there)."""
+        for co, ri in zip(self.muscle_items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
+            self.mbs.SetObjectParameter(co, "damping", ri)
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Path length of every model muscle (sum of its segments) at ODE2 coordinates ``q``."""
@@ -1578,7 +1582,7 @@ class ExudynSystem:
         nm = len(self.muscle_items)
         bufL, bufV = np.zeros((cap, nm)), np.zeros((cap, nm))
         state = {"k0": None}
-        sd, mbs, items = self.mbs.systemData, self.mbs, self.muscle_items
+        sd = self.mbs.systemData
         g = self.reflex
         m_step = tau / dt
 
@@ -1597,9 +1601,7 @@ class ExudynSystem:
             Ld = bufL[i0 % cap] if fr == 0.0 else (1 - fr) * bufL[i0 % cap] + fr * bufL[(i0 + 1) % cap]
             Vd = bufV[i0 % cap] if fr == 0.0 else (1 - fr) * bufV[i0 % cap] + fr * bufV[(i0 + 1) % cap]
             kde = g.kd_transient if t + dt < g.t_transient else g.kd
-            r = g.kp * (Ld - l_ref) / L0 + kde * Vd / V0
-            for co, ri in zip(items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
-                mbs.SetObjectParameter(co, "damping", ri)
+            self._write_reflex_terms(g.kp * (Ld - l_ref) / L0 + kde * Vd / V0)
         return hook
 
     def dof(self) -> dict:

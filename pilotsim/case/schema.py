@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Union
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import AfterValidator, Field, field_validator, model_validator
 
 from pilotsim.schema import Strict
 
@@ -41,6 +41,16 @@ COLLECTIVE_PRESETS = {
 #: identified cyclic poles (docs/methods.md section 6)
 CYCLIC_POLE = complex(-14.2404, 18.7329)
 
+
+
+def _increasing(v: list[float]) -> list[float]:
+    if not v[0] < v[1]:
+        raise ValueError("expected [min, max] with min < max")
+    return v
+
+
+#: an inceptor travel [min, max] in degrees, min < max (collective lever and each cyclic axis)
+TravelDeg = Annotated[list[float], Field(min_length=2, max_length=2), AfterValidator(_increasing)]
 
 class PilotSpec(Strict):
     """The pilot: scales the model's segment geometry and inertia (stature, body mass) and its muscle
@@ -83,7 +93,7 @@ class CollectiveSpec(Strict):
     stiffness_n_m_rad: float = Field(0.0, ge=0)
     damping_n_m_s_rad: float = Field(0.0, ge=0)
     spring_neutral_pct: float = Field(50.0, ge=0, le=100, description="lever position where the spring is unloaded")
-    travel_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = [-10.0, 15.0]
+    travel_deg: TravelDeg = [-10.0, 15.0]
     position_pct: float = Field(50.0, ge=0, le=100)
     grip: Literal["weld", "spherical"] = "weld"
     hand: str | None = Field(None, description="name of the model's grip (model 'grips:') holding this "
@@ -96,13 +106,6 @@ class CollectiveSpec(Strict):
         None, ge=0, le=100, description="lever position [% of travel] at which hand_rotation_deg is given "
         "(the hand's seat-frame orientation there); None: position_pct. Moving the lever for an analysis "
         "(impedance.positions_pct) keeps it (CollectiveSpec.at_position)")
-
-    @field_validator("travel_deg")
-    @classmethod
-    def _travel(cls, v):
-        if not v[0] < v[1]:
-            raise ValueError("expected [min, max] with min < max")
-        return v
 
     @model_validator(mode="after")
     def _preset(self):
@@ -161,7 +164,7 @@ class CyclicSpec(Strict):
     roll: CyclicAxisSpec = CyclicAxisSpec()
     pitch: CyclicAxisSpec = CyclicAxisSpec()
     position_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = [0.0, 0.0]
-    travel_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = [-15.0, 15.0]
+    travel_deg: TravelDeg = [-15.0, 15.0]
     grip: Literal["weld", "spherical"] = "weld"
     hand: str | None = Field(None, description="name of the model's grip (model 'grips:') holding this "
                              "inceptor; default: the model's single 'grip'")
@@ -172,13 +175,6 @@ class CyclicSpec(Strict):
     hand_rotation_reference_deg: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
         None, description="stick [roll, pitch] [deg] at which hand_rotation_deg is given (the hand's seat-frame "
         "orientation there); None: position_deg")
-
-    @field_validator("travel_deg")
-    @classmethod
-    def _travel(cls, v):
-        if not v[0] < v[1]:
-            raise ValueError("expected [min, max] with min < max")
-        return v
 
     @property
     def hand_reference_angles(self) -> list[float]:

@@ -223,13 +223,3 @@ def md_table(head, rows) -> list[str]:
     """Lines of a markdown table (used by both report chains), cells escaped (:func:`_md_cell`)."""
     return ["| " + " | ".join(_md_cell(h) for h in head) + " |", "|" + "---|" * len(head)] + \
         ["| " + " | ".join(_md_cell(x) for x in r) + " |" for r in rows]
-
-
-def save_figure(fig, out):
-    """Write ``fig`` as PNG and SVG next to each other; return both paths."""
-    paths = []
-    for suf in (".png", ".svg"):
-        p = out.with_suffix(suf)
-        fig.savefig(p, dpi=120)
-        paths.append(p)
-    return paths

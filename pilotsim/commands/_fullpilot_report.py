@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pilotsim.commands._common import md_table as _md_table, save_figure as _save
+from pilotsim.commands._common import md_table as _md_table
+from pilotsim.viz.plots import save_figure
 
 CHECK_FREQS_HZ = (2.0, 5.0)
 QUICK_CHECK_FREQS_HZ = (2.0,)
@@ -65,7 +66,7 @@ def _bode_figure(f, H, names, checks, out: Path, title: str):
     am.legend(fontsize=7)
     for a in (am, ap):
         a.grid(True, which="both", alpha=0.3)
-    return _save(fig, out)
+    return save_figure(fig, out, both=True)
 
 
 def _coupling_figure(f, G, out: Path, title: str):
@@ -80,7 +81,7 @@ def _coupling_figure(f, G, out: Path, title: str):
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, out)
+    return save_figure(fig, out, both=True)
 
 
 def _wholebody_figure(wbo, out: Path, title: str):
@@ -101,7 +102,7 @@ def _wholebody_figure(wbo, out: Path, title: str):
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7)
     a1.set_title(title, fontsize=9)
-    return _save(fig, out)
+    return save_figure(fig, out, both=True)
 
 
 def full_pilot_report(case, out: Path, *, quick: bool, con, command_line) -> Path:

@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, set_option
+from pilotsim.commands._common import check_output, command_line, set_option
 
 OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
 
@@ -27,6 +27,9 @@ def command(case, objectives, plot, out, overrides):
     from pilotsim.case.load import load_case
     from pilotsim.stages.emg import track_collective
 
+    for p_, where in ((out, "--out"), (plot, "--plot")):
+        if p_ is not None:
+            check_output(p_, where)   # before any computation: nothing half-done
     c = load_case(case, overrides)
     objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or [None])
     runs = []
@@ -44,26 +47,10 @@ def command(case, objectives, plot, out, overrides):
             click.echo(f"  {ch:<16}{tr.objective:<22}{a.r:>7.3f}{a.rms:>7.3f}{a.lag_s:>8.3f}"
                        f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}")
     if plot is not None:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from pilotsim.viz.plots import save_figure
+        from pilotsim.viz.recordings import emg_compare_figure
 
-        chans = list(tr0.agreement)
-        fig, axes = plt.subplots(len(chans), 1, figsize=(8, 1.2 + 1.6 * len(chans)), sharex=True, squeeze=False)
-        for ax, ch in zip(axes[:, 0], chans):
-            ax.plot(tr0.t, tr0.envelope[ch], "k--", lw=1.2, label="EMG envelope (recorded)")
-            for k, tr in enumerate(runs):
-                a = tr.activation[ch]
-                ax.plot(tr.t, a / a.max() if a.max() > 0 else a, color=f"C{k}", lw=1.2,
-                        label=f"model, {tr.objective}: r {tr.agreement[ch].r:.2f}")
-            ax.set_ylabel(f"{ch}\n[1, peak]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7, loc="upper right")
-        axes[-1, 0].set_xlabel("time [s]")
-        fig.suptitle(f"{c.name}: model activation vs EMG (each normalised to its peak)", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
+        save_figure(emg_compare_figure(runs, f"{c.name}: model activation vs EMG (each normalised to its peak)"), plot)
         click.echo(f"figure: {plot}")
     if out is not None:
         from pilotsim.io.hdf5 import Dataset, write_stage

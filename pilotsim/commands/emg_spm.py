@@ -17,6 +17,8 @@ from typing import Annotated
 
 import click
 import numpy as np
+
+from pilotsim.commands._common import check_output
 from pydantic import Field
 
 from pilotsim.schema import Strict
@@ -81,6 +83,9 @@ def command(trials, plot, out):
     """SPM regression of time-normalised EMG envelopes on the trials' scores (spm1d)."""
     from pilotsim.stages.emg import spm_regression
 
+    for p_, where in ((out, "--out"), (plot, "--plot")):
+        if p_ is not None:
+            check_output(p_, where)   # before any computation: nothing half-done
     ts, Y, x = load_trials(trials)
     r = spm_regression(Y, x, alpha=ts.alpha, two_tailed=ts.two_tailed, where=str(trials))
     click.echo(f"{trials}: {len(x)} trials, scores {x.min():g}-{x.max():g}, {ts.nodes} nodes; SPM{{t}} regression, "
@@ -94,31 +99,10 @@ def command(trials, plot, out):
         for c in r.clusters:
             click.echo(f"  {c.start_pct:5.1f} - {c.end_pct:5.1f}   {c.p:>10.3g}{c.slope:>14.4g}{c.r:>7.3f}{c.p_linear:>12.3g}")
     if plot is not None:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from pilotsim.viz.plots import save_figure
+        from pilotsim.viz.recordings import spm_figure
 
-        q = np.linspace(0, 100, Y.shape[1])
-        fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-        cmap = plt.get_cmap("viridis")
-        span = max(np.ptp(x), 1e-12)
-        for y, s in zip(Y, x):
-            ax[0].plot(q, y, color=cmap((s - x.min()) / span), lw=1)
-        ax[0].set_ylabel("EMG envelope [1, trial peak]")
-        ax[0].set_title("trials coloured by score (dark: low, light: high)", fontsize=9)
-        ax[1].plot(q, r.z, "k", lw=1.5, label="SPM{t}")
-        for z in ((r.zstar, -r.zstar) if ts.two_tailed else (r.zstar,)):
-            ax[1].axhline(z, color="C3", ls="--", lw=1, label=f"t* = {r.zstar:.2f}" if z > 0 else None)
-        for c in r.clusters:
-            ax[1].axvspan(c.start_pct, c.end_pct, color="C3", alpha=0.15)
-        ax[1].set_xlabel("time [% of window]")
-        ax[1].set_ylabel("SPM{t}")
-        ax[1].legend(fontsize=8)
-        for a in ax:
-            a.grid(True, alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
+        save_figure(spm_figure(Y, x, r, two_tailed=ts.two_tailed), plot)
         click.echo(f"figure: {plot}")
     if out is not None:
         from pilotsim.io.hdf5 import Dataset, write_stage

@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import FiniteFloat
+from pilotsim.commands._common import FiniteFloat, check_output
 
 
 def _emg_channels(rec) -> list[str]:
@@ -35,6 +35,9 @@ def command(file, channels, band, envelope_hz, plot, out):
     from pilotsim.io.recording import read_recording
     from pilotsim.stages.emg import EmgProcessing, envelope
 
+    for p_, where in ((out, "--out"), (plot, "--plot")):
+        if p_ is not None:
+            check_output(p_, where)   # before any computation: nothing half-done
     rec = read_recording(file)
     click.echo(f"{rec.path}: {rec.duration_s:.2f} s")
     nan = np.isnan(rec.markers[..., 0]).mean() * 100 if rec.markers.size else 0.0
@@ -61,20 +64,10 @@ def command(file, channels, band, envelope_hz, plot, out):
         rms = float(np.sqrt(np.nanmean((x - np.nanmean(x)) ** 2)))
         click.echo(f"  {n:<22}{rms:>10.3g} {unit or '?':<2}{t[int(np.argmax(e))]:>9.2f}{float(e.mean()):>10.3f}")
     if plot is not None:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from pilotsim.viz.plots import save_figure
+        from pilotsim.viz.recordings import emg_envelopes_figure
 
-        fig, ax = plt.subplots(figsize=(8, 0.5 + 0.45 * len(env)))
-        for k, (n, e) in enumerate(env.items()):
-            ax.plot(t, k + 0.9 * e, lw=1)
-        ax.set_yticks(range(len(env)), [n.split(".")[0] for n in env])
-        ax.set_xlabel("time [s]")
-        ax.set_title(f"{rec.path.name}: EMG linear envelopes (each normalised to its peak)", fontsize=9)
-        ax.grid(True, axis="x", alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
+        save_figure(emg_envelopes_figure(t, env, f"{rec.path.name}: EMG linear envelopes (each normalised to its peak)"), plot)
         click.echo(f"figure: {plot}")
     if out is not None:
         from pilotsim.io.hdf5 import Dataset, write_stage

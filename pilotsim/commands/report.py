@@ -25,7 +25,8 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, md_table as _md_table, save_figure as _save, set_option
+from pilotsim.commands._common import command_line, md_table as _md_table, set_option
+from pilotsim.viz.plots import save_figure
 
 QUICK_FREQS_HZ = (1.5, 3.0, 6.0)
 QUICK_SWEEP = {"duration_s": 6.0, "settle_s": 3.0}
@@ -61,7 +62,7 @@ def _bode(result, out: Path, title: str):
             ax_p.plot(fs, ph, "ko")
             ax_m.legend(fontsize=7, loc="best")
     out.parent.mkdir(parents=True, exist_ok=True)
-    return _save(fig, out)
+    return save_figure(fig, out, both=True)
 
 
 def _impedance_figure(imp: dict, out: Path):
@@ -69,7 +70,7 @@ def _impedance_figure(imp: dict, out: Path):
     (:func:`pilotsim.viz.plots.plot_impedance`, the one plotting style)."""
     from pilotsim.viz.plots import plot_impedance
 
-    return _save(plot_impedance(imp), out)
+    return save_figure(plot_impedance(imp), out, both=True)
 
 
 # ----------------------------------------------------------------------------- markdown

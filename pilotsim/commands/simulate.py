@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import command_line, set_option
+from pilotsim.commands._common import check_output, command_line, set_option
 
 
 @click.command("simulate")
@@ -28,6 +28,9 @@ def command(case, duration, dt, activation, out, animate, overrides):
     from pilotsim.case.load import load_case
     from pilotsim.stages.free_run import free_run
 
+    for p_, where in ((out, "--out"), (animate, "--animate")):
+        if p_ is not None:
+            check_output(p_, where)   # before any computation: nothing half-done
     c = load_case(case, overrides)
     with Progress(transient=True) as prog:
         task = prog.add_task("free run", total=duration)

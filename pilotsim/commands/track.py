@@ -48,26 +48,10 @@ def command(case, ergonomy_weight, every, plot, out, overrides):
     for k, n in enumerate(ik.angle_names):
         click.echo(f"  {n:<22}{th[:, k].min():>9.2f}{th[:, k].max():>9.2f}")
     if plot is not None:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from pilotsim.viz.plots import save_figure
+        from pilotsim.viz.recordings import marker_ik_figure
 
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for k, n in enumerate(ik.angle_names):
-            a1.plot(ik.t, th[:, k], lw=1.2, label=n)
-        a1.set_ylabel("angle [deg]")
-        a1.legend(fontsize=7, ncol=2)
-        a1.grid(True, alpha=0.3)
-        for k, r in enumerate(ik.recorded):
-            a2.plot(ik.t, 1e3 * ik.residual[:, k], lw=1, label=f"{r} (RMS {ik.rms_mm[k]:.2f} mm)")
-        a2.set_ylabel("marker residual [mm]")
-        a2.set_xlabel("time [s]")
-        a2.legend(fontsize=7)
-        a2.grid(True, alpha=0.3)
-        fig.suptitle(f"{c.name}: marker IK on {Path(ik.info['source']).name}", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
+        save_figure(marker_ik_figure(ik, f"{c.name}: marker IK on {Path(ik.info['source']).name}"), plot)
         click.echo(f"figure: {plot}")
     if out is not None:
         from pilotsim.io.hdf5 import Dataset, write_stage

@@ -48,14 +48,17 @@ class _PoseView:
 
 
 def case_activations_or(case, model, value: float | None) -> np.ndarray:
-    """One activation for every muscle (``value``) or the case's fixed activations (unlisted
-    muscles at ``default_activation``)."""
+    """One activation for every muscle (``value``) or the case's fixed activations
+    (:func:`pilotsim.stages.equilibrium.case_activations`; without ``muscle_activation`` every
+    muscle at ``default_activation``)."""
+    from pilotsim.stages.equilibrium import case_activations
+
     if value is not None:
         if not 0.0 <= value <= 1.0:
             raise CaseError(f"--activation: expected a value in [0, 1], got {value}")
         return np.full(len(model.muscles), float(value))
-    fixed = case.spec.muscle_activation or {}
-    return np.array([fixed.get(m.name, case.spec.default_activation) for m in model.muscles])
+    a = case_activations(case, model)
+    return np.full(len(model.muscles), float(case.spec.default_activation)) if a is None else a
 
 
 def free_run(case, *, duration_s: float, dt_s: float = 1e-3, activation: float | None = None,

@@ -45,8 +45,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pilotsim.backend.exudyn_backend import Excitation, ExudynSystem
 from pilotsim.errors import CaseError, SolveError
-from pilotsim.numerics import (  # noqa: F401 - re-exported: the static solver's old home
-    lsq_multipliers, null_basis, projected_residual, single_thread_blas, static_solve)
+from pilotsim.numerics import (  # noqa: F401 - projected_residual, single_thread_blas: re-exported for callers
+    lsq_multipliers, projected_residual, single_thread_blas, static_solve)
 
 ATTACH = "T3"
 PREFIX = "l_"

@@ -58,8 +58,8 @@ def impedance_at(op, *, freqs_hz, axis="z", kp=None, kd=None, displacement=False
         pos = getattr(op, "position_pct", None)
         raise SolveError(f"impedance{f' at {pos:g} %' if pos is not None else ''}: the linear model gives "
                          f"non-finite {'/'.join(bad)} (inf or NaN): a stiffness, damping or mass of the case or "
-                         f"model is beyond double precision for this computation; try physical values "
-                         f"(e.g. inceptor.stiffness_n_m_rad below 1e6 N m/rad)")
+                         f"model is beyond double precision for this computation; check those values (e.g. "
+                         f"inceptor.stiffness_n_m_rad) for a unit or exponent error")
     return lm, imp, H
 
 
