@@ -79,7 +79,7 @@ def _checked_model_files(case):
     """(model name, folder) of the files whose muscles `check` validates: the case's model, or for
     a pilot composed at load time its tree (printed) and each distinct limb file."""
     from pilotsim import paths
-    from pilotsim.model.compose import CompositionFile, composition_tree, is_composition
+    from pilotsim.model.compose import composition_tree, is_composition
     from pilotsim.schema import read_raw
 
     where = case.path.parent if case.path else None
@@ -87,10 +87,10 @@ def _checked_model_files(case):
     raw = read_raw(path) if path is not None else {}
     if not is_composition(raw):
         return [(case.spec.model, where)]
-    for line in composition_tree(raw, path):
+    lines, cf = composition_tree(raw, path)
+    for line in lines:
         click.echo(f"  {line}")
-    limbs = CompositionFile.model_validate(raw).compose.limbs
-    return [(m, path.parent) for m in dict.fromkeys(p.model for p in limbs)]
+    return [(m, path.parent) for m in dict.fromkeys(p.model for p in cf.compose.limbs)]
 
 
 def _muscle_checks(model_name, where):

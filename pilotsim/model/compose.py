@@ -289,12 +289,12 @@ class _Limb:
         return nm
 
 
-def composition_tree(raw: dict, path: Path) -> list[str]:
-    """Lines of the composed tree for `pilotsim check`: torso, then each limb with its side,
-    prefix, attachment and grip."""
+def composition_tree(raw: dict, path: Path) -> tuple[list[str], "CompositionFile"]:
+    """Lines of the composed tree for `pilotsim check` (torso, then each limb with its side,
+    prefix, attachment and grip) and the validated composition."""
     cf = validate(CompositionFile, raw, str(path), error=ModelError)
     lines = [f"pilot {cf.name} (composed at load time)", f"  torso: {cf.compose.torso}"]
     for p in cf.compose.limbs:
         lines.append(f"    +- {p.side} limb {p.model} as '{p.prefix}*' on {p.attach.body}:{p.attach.point} "
                      f"{[round(x, 4) for x in p.attach.point_m]}" + (f", grip '{p.grip}'" if p.grip else ""))
-    return lines
+    return lines, cf

@@ -19,9 +19,10 @@ from __future__ import annotations
 def is_composed(case) -> bool:
     """True when the case's pilot has a torso (a composed seated pilot): its operating point is
     the seated equilibrium, not the arm-only inverse chain."""
-    from pilotsim.model.assembly import build_from_case
+    from pilotsim.model.assembly import load_model_file
 
-    return "pelvis" in build_from_case(case).body_names
+    mf, _ = load_model_file(case.spec.model, case.path.parent if case.path else None)  # cached, no build
+    return any(b.name == "pelvis" for b in mf.bodies)
 
 
 def operating_point(case, position_pct: float | None = None, *, kp: float | None = None,
