@@ -367,6 +367,68 @@ class LeverSignalSpec(Strict):
     offset: float = 0.0
 
 
+class RegistrationSpec(Strict):
+    """Lab frame -> seat frame of a recording (pilotsim.stages.registration; docs/recordings.md).
+
+    ``points``: recorded marker -> its seat-frame position, given as [x, y, z] [m] or as the name
+    of a model marker on the base (fixed in the seat frame, e.g. ``acromion``); a least-squares
+    rigid fit (Kabsch/Umeyama) over them (>= 3 points, not collinear), optionally with a uniform
+    scale. ``thorax``: the ISB thorax frame (Wu et al. 2005, J Biomech 38:981-992,
+    doi:10.1016/j.jbiomech.2004.05.042) of four recorded markers {IJ, C7, PX, T8} gives the
+    rotation (seat x = thorax X forward, seat y = -Z (left), seat z = Y (up)); ``points`` then give
+    the translation only (>= 1 point)."""
+
+    method: Literal["points", "thorax"] = "points"
+    points: dict[str, Union[Vec3, str]] = Field(description="recorded marker -> seat-frame point [m] "
+                                                "or a base model marker")
+    thorax: dict[Literal["IJ", "C7", "PX", "T8"], str] | None = Field(
+        None, description="method thorax: recorded markers of the ISB thorax landmarks (all four)")
+    window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="static window whose mean marker positions give one transform; None: the whole "
+        "recording (mean positions)")
+    per_frame: bool = Field(False, description="one transform per marker frame (follows the trunk) "
+                            "instead of one for the window")
+    scale: bool = Field(False, description="method points: fit a uniform scale too (Umeyama 1991)")
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.method == "thorax" and (self.thorax is None or len(self.thorax) != 4):
+            raise ValueError("method thorax needs thorax: {IJ, C7, PX, T8} (four recorded markers)")
+        if self.method == "thorax" and self.scale:
+            raise ValueError("scale: only with method points")
+        return self
+
+
+class SegmentPairSpec(Strict):
+    recorded: Annotated[list[str], Field(min_length=2, max_length=2)] = Field(
+        description="two recorded markers spanning a segment (their mean distance)")
+    model: Annotated[list[str], Field(min_length=2, max_length=2)] = Field(
+        description="the two model markers at the same landmarks (distance in the reference posture)")
+
+
+class ScalingSpec(Strict):
+    """Subject scaling from marker distances: the uniform length factor k minimising
+    sum (d_recorded - k d_model)^2 over ``segments``, applied as pilot.stature_m = k x the model's
+    reference stature (the case's anthropometric scaling, docs/methods.md 1.5)."""
+
+    segments: list[SegmentPairSpec] = Field(min_length=1)
+
+
+class MvcSpec(Strict):
+    """An MVC (or other normalisation) trial: each mapped channel's envelope is divided by the peak
+    of its envelope in this trial (same processing)."""
+
+    file: str = Field(description="C3D or CSV recording of the MVC trial, relative to the case file")
+    channels: dict[str, str] = Field(default_factory=dict, description="channel of the task recording -> "
+                                     "its label in the MVC file (default: the same label)")
+    window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
+
+
+class TlamVariantSpec(Strict):
+    tlam_level: float = Field(ge=0, description="K_TLAM of this variant")
+    tlam_weights: dict[str, NonNeg] = Field(default_factory=dict, description="as activation.tlam_weights")
+
+
 class RecordingSpec(Strict):
     """A recording: a collective task whose lever position drives the model's inverse chain and
     whose EMG channels are compared with the model's activations (pilotsim emg-compare), and/or
@@ -382,6 +444,18 @@ class RecordingSpec(Strict):
     window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
     rate_hz: float = Field(50.0, gt=0, le=1000, description="model time base of the inverse chain [Hz]")
     processing: EmgProcessingSpec = EmgProcessingSpec()
+    mvc: MvcSpec | None = Field(None, description="normalisation trial; None: each envelope by its own peak")
+    registration: RegistrationSpec | None = Field(None, description="lab -> seat frame; None: the recorded "
+                                                  "positions are seat-frame positions")
+    scaling: ScalingSpec | None = Field(None, description="subject scaling from marker distances (track)")
+    marker_filter_hz: float | None = Field(
+        6.0, gt=0, description="zero-phase low-pass of the marker trajectories before the IK of 'track "
+        "--chain' [Hz] (4th-order Butterworth); 6 Hz is the value Winter uses for gait marker data (Winter "
+        "DA, Biomechanics and Motor Control of Human Movement; UNVERIFIED for arm tasks: a parameter); "
+        "None: unfiltered")
+    tlam_variants: dict[str, TlamVariantSpec] = Field(
+        default_factory=dict, description="TLAM weighting variants compared with the EMG (emg-compare, "
+        "track --chain), each run for every objective")
 
 
 class OutputSpec(Strict):

@@ -1,4 +1,6 @@
-"""``pilotsim track CASE``: marker-driven inverse kinematics of the arm on the case's recording."""
+"""``pilotsim track CASE``: marker-driven inverse kinematics of the arm on the case's recording,
+optionally registered to the seat frame and scaled to the subject, and (``--chain``) the inverse
+dynamics and activations along it compared with the recorded EMG."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,6 +10,8 @@ import numpy as np
 
 from pilotsim.commands._common import FiniteFloat, check_output, command_line, set_option
 
+OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
+
 
 @click.command("track")
 @click.argument("case")
@@ -16,27 +20,53 @@ from pilotsim.commands._common import FiniteFloat, check_output, command_line, s
                    "pilotsim.stages.markers.ERGONOMY_WEIGHT_M2)")
 @click.option("--every", type=click.IntRange(min=1), default=1, show_default=True,
               help="track every N-th marker frame")
+@click.option("--chain", is_flag=True, help="inverse dynamics and activations along the tracked motion, "
+              "compared with the recording's mapped EMG channels (recording.emg)")
+@click.option("--objective", "objectives", multiple=True, type=click.Choice(OBJECTIVES + ("all",)),
+              help="with --chain: activation objective(s) (repeatable; 'all': the four; default: the case's)")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="figure: joint angles and marker residuals over time (PNG/SVG/PDF by suffix)")
+@click.option("--emg-plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="with --chain: figure of model activation vs EMG per channel, variants overlaid")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="write the result to this HDF5 file (stage 'marker_ik')")
+              help="write the result to this HDF5 file (stages 'marker_ik', with --chain 'marker_chain')")
 @set_option
-def command(case, ergonomy_weight, every, plot, out, overrides):
+def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out, overrides):
     """Joint angles of the free arm from the recorded markers (recording.markers of the case)."""
     from rich.progress import Progress
 
     from pilotsim.case.load import load_case
-    from pilotsim.stages.markers import ERGONOMY_WEIGHT_M2, track_markers
+    from pilotsim.errors import CaseError
+    from pilotsim.stages.markers import ERGONOMY_WEIGHT_M2, chain_along, compare_with_emg, track_markers
 
     c = load_case(case, overrides)
-    for p, where in ((out, "--out"), (plot, "--plot")):
+    for p, where in ((out, "--out"), (plot, "--plot"), (emg_plot, "--emg-plot")):
         if p is not None:
             check_output(p, where)
+    if (objectives or emg_plot) and not chain:
+        raise CaseError("--objective/--emg-plot: need --chain")
+    if chain and not (c.spec.recording and c.spec.recording.emg) and emg_plot:
+        raise CaseError(f"{c.path}: recording.emg: --emg-plot needs mapped EMG channels")
     w = ERGONOMY_WEIGHT_M2 if ergonomy_weight is None else ergonomy_weight
     with Progress(transient=True) as prog:
         task = prog.add_task("marker IK", total=None)
-        ik = track_markers(c, ergonomy_weight_m2=w, every=every,
+        ik = track_markers(c, ergonomy_weight_m2=w, every=every, filter_markers=chain,
                            progress=lambda k: prog.update(task, completed=k + 1))
+    reg, sc = ik.info["registration"], ik.info["scaling"]
+    if sc is not None:
+        click.echo(f"{c.path}: subject scaling from {len(sc.pairs)} marker distance(s): length factor "
+                   f"{sc.k:.3f} -> stature {sc.stature_m:.3f} m")
+        for a, b, ma, mb, dr, dm in sc.pairs:
+            click.echo(f"  {a}-{b}: {1e3 * dr:.1f} mm recorded, {ma}-{mb}: {1e3 * dm:.1f} mm model "
+                       f"(ratio {dr / dm:.3f})")
+    if reg is not None:
+        click.echo(f"{c.path}: registration ({reg.method}{', per frame' if reg.per_frame else ''}"
+                   f"{f', scale {reg.s:.4f}' if reg.s != 1.0 else ''}): residual per point [mm] " +
+                   ", ".join(f"{n} {r:.1f}" for n, r in zip(reg.points, reg.rms_mm)))
+        if "frame_residual" in reg.info:
+            fr = 1e3 * np.sqrt(np.nanmean(reg.info["frame_residual"] ** 2, axis=0))
+            click.echo("  same transform on every frame, RMS [mm]: " +
+                       ", ".join(f"{n} {r:.1f}" for n, r in zip(reg.points, fr)))
     click.echo(f"{c.path}: recording {ik.info['source']}, {len(ik.t)} frames {ik.t[0]:.2f}-{ik.t[-1]:.2f} s; "
                f"{len(ik.recorded)} markers, ergonomy weight {w:g} m^2; max constraint residual "
                f"{ik.constraint_residual.max():.1e}")
@@ -47,14 +77,57 @@ def command(case, ergonomy_weight, every, plot, out, overrides):
     th = np.degrees(ik.theta)
     for k, n in enumerate(ik.angle_names):
         click.echo(f"  {n:<22}{th[:, k].min():>9.2f}{th[:, k].max():>9.2f}")
+    ch = runs = None
+    if chain:
+        from pilotsim.stages.tau import time_to_closure
+
+        cs = ik.info["case"]
+        from pilotsim.stages.equilibrium import model_at
+
+        model = model_at(cs, None)
+        objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or None)
+        with Progress(transient=True) as prog:
+            task = prog.add_task("inverse dynamics + activations", total=len(ik.t))
+            ch = chain_along(cs, model, ik.t, ik.q, objectives=objs,
+                             progress=lambda k: prog.update(task, completed=k + 1))
+        click.echo(f"  inverse dynamics: peak |torque| [N m] " +
+                   ", ".join(f"{n} {v:.2f}" for n, v in zip(ch.angle_names, np.abs(ch.torque).max(axis=0))))
+        for lb, nf in ch.failed.items():
+            if nf:
+                click.echo(f"  {lb}: the muscles cannot produce the torques in {nf} of {len(ch.t)} frames "
+                           f"(NaN there; activation.shoulder_reserve: true adds reserve torques)")
+        from pilotsim.stages.markers import marker_positions, marker_system, resolve_markers
+
+        s = marker_system(model)
+        distal = resolve_markers(model, [ik.model_markers[-1]])
+        path = np.array([marker_positions(s, q, distal)[0] for q in ik.q])
+        s.close_solver()
+        tau = time_to_closure(ik.t, path, where=f"{ik.model_markers[-1]} path")
+        ch.info["tau"] = tau
+        click.echo(f"  tau(t) of the {ik.model_markers[-1]} path: {len(tau.movements)} movement(s)")
+        if cs.spec.recording.emg:
+            runs = compare_with_emg(cs, model, ch, ik.info["recording"], where=ik.info["source"])
+            click.echo(f"  EMG envelopes normalised to {'the MVC trial' if runs[0].normalisation == 'mvc' else 'their peak'}")
+            click.echo(f"  {'channel':<16}{'variant':<30}{'r':>7}{'RMS':>7}{'lag s':>8}{'onset model/EMG s':>20}"
+                       f"{'offset model/EMG s':>20}")
+            for tr in runs:
+                for chn, a in tr.agreement.items():
+                    click.echo(f"  {chn:<16}{tr.objective:<30}{a.r:>7.3f}{a.rms:>7.3f}{a.lag_s:>8.3f}"
+                               f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}{a.offset_s[0]:>10.2f} / {a.offset_s[1]:<7.2f}")
     if plot is not None:
         from pilotsim.viz.plots import save_figure
         from pilotsim.viz.recordings import marker_ik_figure
 
         save_figure(marker_ik_figure(ik, f"{c.name}: marker IK on {Path(ik.info['source']).name}"), plot)
         click.echo(f"figure: {plot}")
+    if emg_plot is not None and runs:
+        from pilotsim.viz.plots import save_figure
+        from pilotsim.viz.recordings import emg_compare_figure
+
+        save_figure(emg_compare_figure(runs, f"{c.name}: model activation along the tracked motion vs EMG"), emg_plot)
+        click.echo(f"figure: {emg_plot}")
     if out is not None:
-        from pilotsim.io.hdf5 import Dataset, write_stage
+        from pilotsim.io.hdf5 import Dataset, write_stages
 
         data = {"time": Dataset(ik.t, "s", ("time",), "marker frame times"),
                 "angle": list(ik.angle_names),
@@ -65,7 +138,41 @@ def command(case, ergonomy_weight, every, plot, out, overrides):
                 "residual": Dataset(ik.residual, "m", ("time", "marker"), "|model marker - recorded marker|"),
                 "rms_residual": Dataset(1e-3 * ik.rms_mm, "m", ("marker",), "RMS of the residual over the frames"),
                 "constraint_residual": Dataset(ik.constraint_residual, "1", ("time",), "max |phi(q)|")}
-        write_stage(out, "marker_ik", data, {"source": ik.info["source"], "ergonomy_weight_m2": float(w),
-                                              "every": int(every)},
-                    case_text=c.resolved_text, command_line=command_line())
+        attrs = {"source": ik.info["source"], "ergonomy_weight_m2": float(w), "every": int(every)}
+        if reg is not None:
+            data["registration"] = {
+                "R": Dataset(reg.R, "1", (), "x_seat = s R x_lab + t"), "t": Dataset(reg.t, "m", ()),
+                "point": list(reg.points),
+                "residual": Dataset(reg.residual, "m", (), "|s R x + t - seat point| per registration point"),
+                "_attrs": {"method": reg.method, "scale": float(reg.s), "per_frame": int(reg.per_frame)}}
+        if sc is not None:
+            attrs.update({"length_factor": float(sc.k), "scaled_stature_m": float(sc.stature_m)})
+        stages = {"marker_ik": (data, attrs)}
+        if ch is not None:
+            tau = ch.info["tau"]
+            cd = {"time": Dataset(ch.t, "s", ("time",)), "angle": list(ch.angle_names),
+                  "muscle": list(ch.muscle_names),
+                  "torque": Dataset(ch.torque, "N*m", ("time", "angle"), "motor-joint torques (free arm, no hand load)"),
+                  "tau": Dataset(tau.tau_s, "s", ("time",), f"time to closure of the {ik.model_markers[-1]} path"),
+                  "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
+                  "gap": Dataset(tau.gap, "m", ("time",))}
+            for lb, A in ch.activation.items():
+                g = {"activation": Dataset(A, "1", ("time", "muscle")), "_attrs": {"failed_frames": int(ch.failed[lb])}}
+                tr = next((r for r in (runs or []) if r.objective == lb), None)
+                if tr is not None:
+                    names = list(tr.agreement)
+                    g.update({"channel": names,
+                              "channel_activation": Dataset(np.array([tr.activation[k] for k in names]), "1", ()),
+                              "envelope": Dataset(np.array([tr.envelope[k] for k in names]), "1", (),
+                                                  f"EMG envelope normalised to {tr.normalisation}"),
+                              "r": Dataset(np.array([a.r for a in tr.agreement.values()]), "1"),
+                              "rms": Dataset(np.array([a.rms for a in tr.agreement.values()]), "1"),
+                              "lag_s": Dataset(np.array([a.lag_s for a in tr.agreement.values()]), "s"),
+                              "onset_s": Dataset(np.array([a.onset_s for a in tr.agreement.values()]), "s", (),
+                                                 "(model, EMG)"),
+                              "offset_s": Dataset(np.array([a.offset_s for a in tr.agreement.values()]), "s", (),
+                                                  "(model, EMG)")})
+                cd[lb.replace("+", "__")] = g
+            stages["marker_chain"] = (cd, {"variants": list(ch.activation)})
+        write_stages(out, stages, case_text=c.resolved_text, command_line=command_line())
         click.echo(f"results: {out}")

@@ -13,7 +13,9 @@ Processing (:func:`envelope`), each step a documented parameter (:class:`EmgProc
 4. linear envelope: low-pass ``envelope_hz`` (default 6 Hz, zero phase), a value inside the
    3-10 Hz range used for linear envelopes of movement EMG (Winter DA, Biomechanics and Motor
    Control of Human Movement, Wiley); UNVERIFIED as a recommendation for this task: a parameter;
-5. normalisation: by an MVC value (``mvc``) or by the trial's peak envelope (``peak``);
+5. normalisation: by an MVC value (``mvc``) or by the trial's peak envelope (``peak``); a case's
+   ``recording.mvc`` trial gives each channel's MVC value as the peak of its envelope in that
+   trial (:func:`mapped_envelopes`);
 6. resampling to the model's time base by linear interpolation.
 
 The sampling rate must exceed twice the upper band edge (else :class:`DataError`).
@@ -106,14 +108,26 @@ class Agreement:
     offset_s: tuple          # (model, emg)
 
 
-def compare(t, model, emg, *, max_lag_s: float = 0.2, threshold: float = 0.2) -> Agreement:
-    """Agreement of a model activation and an EMG envelope on one time base ``t``."""
+def compare(t, model, emg, *, max_lag_s: float = 0.2, threshold: float = 0.2,
+            absolute: bool = False) -> Agreement:
+    """Agreement of a model activation and an EMG envelope on one time base ``t``. The RMS
+    difference is of the curves normalised to their own peaks, or, with ``absolute`` (an
+    MVC-normalised envelope against the activation, both in units of maximal activation), of the
+    curves as given. Frames where either curve is NaN (e.g. a failed activation solve) are left out."""
     t = np.asarray(t, float)
     a, e = np.asarray(model, float), np.asarray(emg, float)
     if a.shape != t.shape or e.shape != t.shape:
         raise DataError(f"compare: model ({a.shape}) and EMG ({e.shape}) must be sampled at the {t.shape} times")
-    an = a / a.max() if a.max() > 0 else a
-    en = e / e.max() if e.max() > 0 else e
+    ok = np.isfinite(a) & np.isfinite(e)
+    if ok.sum() < 3:
+        nan = float("nan")
+        return Agreement(nan, nan, nan, (nan, nan), (nan, nan))
+    t, a, e = t[ok], a[ok], e[ok]
+    if absolute:
+        an, en = a, e
+    else:
+        an = a / a.max() if a.max() > 0 else a
+        en = e / e.max() if e.max() > 0 else e
     r = float(np.corrcoef(an, en)[0, 1]) if an.std() > 0 and en.std() > 0 else float("nan")
     dt = float(np.mean(np.diff(t)))
     k = max(1, int(round(max_lag_s / dt)))
@@ -124,6 +138,69 @@ def compare(t, model, emg, *, max_lag_s: float = 0.2, threshold: float = 0.2) ->
     on_m, off_m = _on_off(t, an, threshold)
     on_e, off_e = _on_off(t, en, threshold)
     return Agreement(r, float(np.sqrt(np.mean((an - en) ** 2))), lag, (on_m, on_e), (off_m, off_e))
+
+
+def mapped_envelopes(case, rec, t, *, where: str) -> tuple[dict, str]:
+    """Envelopes of the case's mapped EMG channels (``recording.emg``) of recording ``rec`` on the
+    times ``t`` and the normalisation used: 'mvc' (each divided by the peak of its envelope in the
+    ``recording.mvc`` trial, same processing) or 'peak' (each by its own peak on ``t``).
+    Every channel (and its MVC channel) is checked before any is filtered."""
+    from pathlib import Path
+
+    from pilotsim.errors import CaseError
+    from pilotsim.io.recording import read_recording
+
+    spec = case.spec.recording
+    for ch in spec.emg:
+        rec.channel(ch)                                   # DataError naming the file and the channel
+    proc = EmgProcessing(band_hz=tuple(spec.processing.band_hz), order=spec.processing.order,
+                         envelope_hz=spec.processing.envelope_hz, normalise="mvc", mvc=1.0)
+    mvc = {}
+    if spec.mvc is not None:
+        unknown = sorted(set(spec.mvc.channels) - set(spec.emg))
+        if unknown:
+            raise CaseError(f"{case.path}: recording.mvc.channels: '{unknown[0]}' is not a mapped EMG channel "
+                            f"(recording.emg: {', '.join(spec.emg)})")
+        fm = spec.mvc.file if Path(spec.mvc.file).is_absolute() else str(case.path.parent / spec.mvc.file)
+        rm = read_recording(fm)
+        labels = {ch: spec.mvc.channels.get(ch, ch) for ch in spec.emg}
+        for lab in labels.values():
+            rm.channel(lab)
+        tm = rm.analog_times
+        keep = np.ones(len(tm), bool)
+        if spec.mvc.window_s is not None:
+            t0, t1 = spec.mvc.window_s
+            if not (tm[0] - 1e-9 <= t0 < t1 <= tm[-1] + 1e-9):
+                raise CaseError(f"{case.path}: recording.mvc.window_s: {[t0, t1]} is outside the MVC trial "
+                                f"{tm[0]:g}-{tm[-1]:g} s of {fm}")
+            keep = (tm >= t0 - 1e-9) & (tm <= t1 + 1e-9)
+        for ch, lab in labels.items():
+            e = envelope(rm.channel(lab), rm.analog_rate_hz, proc, where=f"{fm}: channel {lab}")
+            peak = float(e[keep].max())
+            if not peak > 0:
+                raise DataError(f"{fm}: channel {lab}: the MVC envelope is zero (a flat channel?)")
+            mvc[ch] = peak
+    out = {}
+    for ch in spec.emg:
+        e = resample(rec.analog_times, envelope(rec.channel(ch), rec.analog_rate_hz, proc,
+                                                where=f"{where}: channel {ch}"), t)
+        if spec.mvc is not None:
+            out[ch] = e / mvc[ch]
+        else:
+            if not e.max() > 0:
+                raise DataError(f"{where}: channel {ch}: the envelope is zero everywhere (a flat channel?)")
+            out[ch] = e / e.max()
+    return out, ("mvc" if spec.mvc is not None else "peak")
+
+
+def activation_variants(case) -> dict:
+    """{label: ActivationSpec}: the case's activation, and one per ``recording.tlam_variants``
+    entry (its tlam_level and tlam_weights); labels '' and '+<variant>'."""
+    act = case.spec.activation
+    out = {"": act}
+    for name, v in (case.spec.recording.tlam_variants if case.spec.recording else {}).items():
+        out[f"+{name}"] = act.model_copy(update={"tlam_level": v.tlam_level, "tlam_weights": dict(v.tlam_weights)})
+    return out
 
 
 def time_normalise(t, y, n: int = 101, window=None) -> np.ndarray:
@@ -206,6 +283,8 @@ class Tracking:
     agreement: dict                    # channel -> Agreement
     objective: str = ""
     info: dict = field(default_factory=dict)
+    normalisation: str = "peak"        # of the envelopes: 'peak' (own peak) or 'mvc'
+    tau: object = None                 # pilotsim.stages.tau.Tau of the lever motion
 
 
 def _lever_signal(case, rec, model):
@@ -228,11 +307,14 @@ def _lever_signal(case, rec, model):
     return np.radians(v) if spec.unit == "deg" else v
 
 
-def track_collective(case, *, objective: str | None = None, progress=None) -> Tracking:
+def track_collective(case, *, objective: str | None = None, tlam_variant: str | None = None,
+                     progress=None) -> Tracking:
     """Run the case's inverse chain along the recorded lever motion of ``case.spec.recording``
     (resampled to ``rate_hz`` inside ``window_s``) and compare each mapped EMG channel with the
     F0-weighted activation of its muscles (:func:`compare`). ``objective`` overrides the case's
-    activation objective (min_norm, min_total_activation, metabolic, min_force)."""
+    activation objective (min_norm, min_total_activation, metabolic, min_force); ``tlam_variant``
+    names a ``recording.tlam_variants`` entry whose TLAM level and weights replace the case's.
+    The result carries tau(t) of the lever motion (:mod:`pilotsim.stages.tau`)."""
     from pilotsim.errors import CaseError
     from pilotsim.io.recording import read_recording
     from pilotsim.stages.equilibrium import model_at
@@ -241,11 +323,22 @@ def track_collective(case, *, objective: str | None = None, progress=None) -> Tr
     spec = case.spec.recording
     if spec is None:
         raise CaseError(f"{case.path}: recording: the case has no recording section")
+    label = ""
+    if tlam_variant is not None:
+        variants = activation_variants(case)
+        if f"+{tlam_variant}" not in variants:
+            raise CaseError(f"{case.path}: recording.tlam_variants: no variant '{tlam_variant}' "
+                            f"(variants: {', '.join(v[1:] for v in variants if v) or 'none'})")
+        label = f"+{tlam_variant}"
+        case = type(case)(spec=case.spec.model_copy(update={"activation": variants[label]}), path=case.path,
+                          resolved_text=case.resolved_text)
     if objective is not None:
         act = case.spec.activation.model_copy(update={"objective": objective})
         case = type(case)(spec=case.spec.model_copy(update={"activation": act}), path=case.path,
                           resolved_text=case.resolved_text)
     from pathlib import Path
+
+    from pilotsim.stages.tau import time_to_closure
 
     f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
     rec = read_recording(f)
@@ -262,18 +355,15 @@ def track_collective(case, *, objective: str | None = None, progress=None) -> Tr
     t = np.arange(t0, t1 + 0.5 / spec.rate_hz, 1.0 / spec.rate_hz)
     t = t[t <= t1 + 1e-12]
     lever = resample(ta, _lever_signal(case, rec, model), t)
-    proc = EmgProcessing(band_hz=tuple(spec.processing.band_hz), order=spec.processing.order,
-                         envelope_hz=spec.processing.envelope_hz)
-    env = {ch: resample(ta, envelope(rec.channel(ch), rec.analog_rate_hz, proc, where=f"{f}: channel {ch}"), t)
-           for ch in spec.emg}
+    env, norm = mapped_envelopes(case, rec, t, where=f)
     res = run_inverse(case, model, lever[:, None], t, progress=progress)
     F0 = np.array([m.F0 for m in model.muscles])
     act, agr = {}, {}
     for ch, muscles in spec.emg.items():
         idx = [model.muscle_names.index(m) for m in muscles]
         act[ch] = res.activation[:, idx] @ F0[idx] / F0[idx].sum()
-        agr[ch] = compare(t, act[ch], env[ch])
-    return Tracking(t, lever, act, {k: v / v.max() for k, v in env.items()}, agr,
-                    case.spec.activation.objective,
+        agr[ch] = compare(t, act[ch], env[ch], absolute=norm == "mvc")
+    return Tracking(t, lever, act, env, agr, case.spec.activation.objective + label,
                     {"source": f, "max_constraint_residual_m": float(res.constraint_residual.max()),
-                     "max_torque_residual_n_m": float(res.torque_residual.max())})
+                     "max_torque_residual_n_m": float(res.torque_residual.max())},
+                    norm, time_to_closure(t, lever, where=f"{f}: lever"))

@@ -223,12 +223,72 @@ def marker_ik(model, t, x, marker_map: dict, *, weights=None, extra_markers=None
                      "ergonomy_end": float(ergonomy(model, TH[-1]))})
 
 
+def prepare_case(case, rec, *, where=None):
+    """The case scaled to the subject (``recording.scaling``), its model, and the registration
+    (``recording.registration``, or None) of recording ``rec``."""
+    from pilotsim.model.assembly import load_model_file
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.registration import register, subject_scale
+
+    spec = case.spec.recording
+    model = model_at(case, None)
+    scaling = None
+    if spec.scaling is not None:
+        mf, _ = load_model_file(case.spec.model, case.path.parent)
+        ref = mf.reference_subject
+        stature = case.spec.pilot.stature_m or (ref.stature_m if ref else None)
+        scaling = subject_scale(spec.scaling, model, rec, stature, where=f"{case.path}: recording.scaling")
+        if not 1.3 <= scaling.stature_m <= 2.2:
+            raise CaseError(f"{case.path}: recording.scaling: the marker distances give a length factor "
+                            f"{scaling.k:.3f}, i.e. stature {scaling.stature_m:.3f} m, outside 1.3-2.2 m "
+                            f"(wrong marker pairs, or markers in another unit?)")
+        pilot = case.spec.pilot.model_copy(update={"stature_m": float(scaling.stature_m)})
+        case = type(case)(spec=case.spec.model_copy(update={"pilot": pilot}), path=case.path,
+                          resolved_text=case.resolved_text)
+        model = model_at(case, None)
+    reg = None
+    if spec.registration is not None:
+        reg = register(spec.registration, model, rec, where=f"{case.path}: recording.registration")
+    return case, model, reg, scaling
+
+
+def lowpass_markers(x, rate_hz, cutoff_hz, *, where="markers", order=4):
+    """Zero-phase Butterworth low-pass of (T, M, 3) marker trajectories (gaps bridged linearly
+    for the filter and put back as NaN)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from pilotsim.errors import DataError
+
+    if not 0 < cutoff_hz < rate_hz / 2:
+        raise DataError(f"{where}: marker_filter_hz {cutoff_hz:g} Hz must be below half the marker rate "
+                        f"{rate_hz:g} Hz")
+    x = np.array(x, float)
+    T = x.shape[0]
+    if T < 3 * (order + 1) * 2:
+        raise DataError(f"{where}: too few marker frames ({T}) to low-pass")
+    sos = butter(order, cutoff_hz, fs=rate_hz, output="sos")
+    idx = np.arange(T)
+    out = np.full_like(x, np.nan)
+    for m in range(x.shape[1]):
+        ok = np.isfinite(x[:, m]).all(axis=1)
+        if ok.sum() < 2:
+            continue
+        y = np.column_stack([np.interp(idx, idx[ok], x[ok, m, k]) for k in range(3)])
+        out[:, m] = sosfiltfilt(sos, y, axis=0)
+        out[~ok, m] = np.nan
+    return out
+
+
 def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every: int = 1,
-                  progress=None) -> MarkerIK:
+                  filter_markers: bool = False, progress=None) -> MarkerIK:
     """Marker IK on the recording of ``case.spec.recording`` (its ``markers`` map, ``window_s``):
-    the case's model (side, subject scaling, ``shoulder_position_m``) as a free arm, recorded
-    positions taken as seat-frame positions. Every mapped marker is checked before any frame is
-    solved (CaseError: model marker unknown; DataError: recorded marker not in the file)."""
+    the case's model (side, subject scaling, ``shoulder_position_m``) as a free arm. The recorded
+    positions are registered to the seat frame by ``recording.registration`` (else taken as
+    seat-frame positions) after the model is scaled by ``recording.scaling``; with
+    ``filter_markers`` they are low-passed at ``recording.marker_filter_hz`` first. Every mapped
+    marker is checked before any frame is solved (CaseError: model marker unknown; DataError:
+    recorded marker not in the file). ``info`` holds the registration, the scaling and the case
+    (scaled) the IK used."""
     from pathlib import Path
 
     from pilotsim.errors import DataError
@@ -240,14 +300,19 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         raise CaseError(f"{case.path}: recording: the case has no recording section")
     if not spec.markers:
         raise CaseError(f"{case.path}: recording.markers: no marker map (recorded marker -> model marker)")
-    model = model_at(case, None)
-    resolve_markers(model, list(spec.markers.values()), where=f"{case.path}: recording.markers")
+    resolve_markers(model_at(case, None), list(spec.markers.values()), where=f"{case.path}: recording.markers")
     f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
     rec = read_recording(f)
     x = np.stack([rec.marker(k) for k in spec.markers], axis=1)        # (T, M, 3)
     t = rec.marker_times
     if x.shape[0] == 0:
         raise DataError(f"{f}: no marker frames")
+    case, model, reg, scaling = prepare_case(case, rec)
+    if reg is not None:
+        x = reg.apply(x)
+    if filter_markers and spec.marker_filter_hz is not None:
+        x = lowpass_markers(x, rec.marker_rate_hz, spec.marker_filter_hz,
+                            where=f"{case.path}: recording.marker_filter_hz ({f})")
     if spec.window_s is not None:
         t0, t1 = spec.window_s
         if not (t[0] - 1e-9 <= t0 < t1 <= t[-1] + 1e-9):
@@ -261,5 +326,124 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         raise DataError(f"{f}: marker '{empty[0]}' has no sample in the tracked frames")
     out = marker_ik(model, t, x, dict(spec.markers), ergonomy_weight_m2=ergonomy_weight_m2, progress=progress,
                     where=f"{case.path}: recording.markers")
-    out.info["source"] = f
+    out.info.update({"source": f, "registration": reg, "scaling": scaling, "case": case, "recording": rec})
     return out
+
+
+# ---------------------------------------------------------------------------- chain along the motion
+@dataclass
+class MarkerChain:
+    """Inverse dynamics and activations along a marker-driven motion (rows = IK frames), per
+    activation variant (label: objective, '+<TLAM variant>')."""
+
+    t: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    torque: np.ndarray                 # (T, n_angles) N m, motor-joint torques
+    activation: dict                   # label -> (T, nm) (NaN rows: frames the muscles cannot hold)
+    failed: dict                       # label -> number of such frames
+    muscle_names: list
+    angle_names: list
+    velocity_constraint_residual: np.ndarray   # (T,) max |C qd|
+    info: dict = field(default_factory=dict)
+
+
+def _tangent_kinematics(s, t, Q):
+    """Velocities and accelerations of the sampled motion Q(t) consistent with the constraints:
+    the M-weighted projections of central differences (docs/methods.md 2, velocity and
+    acceleration levels) with C qd = 0 and C qdd = -(C qd)_q qd."""
+    from pilotsim.stages.inverse import _kkt
+
+    Qd_r = np.gradient(Q, t, axis=0)
+    qd_all, qdd_all = [], []
+    for k, q in enumerate(Q):
+        M = s.mass_matrix(q)
+        qd_all.append(_kkt(M, s.C(q), M @ Qd_r[k], np.zeros(s.C(q).shape[0])))
+    Qd = np.array(qd_all)
+    Qdd_r = np.gradient(Qd, t, axis=0)
+    for k, q in enumerate(Q):
+        M = s.mass_matrix(q)
+        qd = Qd[k]
+        eps = 1e-4 / max(float(np.abs(qd).max()), 1.0)
+        gam = (s.phi(q + eps * qd) - 2 * s.phi(q) + s.phi(q - eps * qd)) / eps ** 2
+        qdd_all.append(_kkt(M, s.C(q), M @ Qdd_r[k], -gam))
+    return Qd, np.array(qdd_all)
+
+
+def chain_along(case, model, t, Q, *, objectives=None, progress=None) -> MarkerChain:
+    """Inverse dynamics of the free arm (gravity, passive muscle forces; no external load on the
+    hand) along the IK motion Q(t), then the activations of every objective in ``objectives``
+    (default: the case's) and every TLAM variant (:func:`pilotsim.stages.emg.activation_variants`).
+    A frame whose torques the muscles cannot produce is NaN in that variant (counted in ``failed``)."""
+    from pilotsim.stages.emg import activation_variants
+    from pilotsim.stages.inverse import (_free_arm, activation_matrix, reserve_bodies, reserve_matrix,
+                                         solve_activations, tlam, torque_map)
+
+    spec = case.spec.activation
+    objectives = list(objectives or [spec.objective])
+    variants = activation_variants(case)
+    s = _free_arm(model, reserve_bodies(model, spec))
+    s.set_reflex(0.0, 0.0)
+    t = np.asarray(t, float)
+    Q = np.asarray(Q, float)
+    Qd, Qdd = _tangent_kinematics(s, t, Q)
+    nm = len(model.muscles)
+    labels = [o + v for o in objectives for v in variants]
+    act = {lb: np.full((len(t), nm), np.nan) for lb in labels}
+    failed = {lb: 0 for lb in labels}
+    a_prev = {o: None for o in objectives}
+    tau, cres = [], []
+    for k, q in enumerate(Q):
+        qd, qdd = Qd[k], Qdd[k]
+        M = s.mass_matrix(q)
+        tm = torque_map(s, q)
+        A, f0, _ = activation_matrix(s, q, qd, tm)
+        c_req = tm.T @ (M @ qdd - f0)
+        A_res = reserve_matrix(s, q, tm)
+        tau.append(c_req)
+        cres.append(float(np.abs(s.C(q) @ qd).max()))
+        for o in objectives:
+            so = spec.model_copy(update={"objective": o})
+            try:
+                x, _ = solve_activations(A, c_req, model, so, a_prev[o], A_res=A_res,
+                                         stage=f"activation at t = {t[k]:.3f} s")
+            except SolveError:
+                for v in variants:
+                    failed[o + v] += 1
+                a_prev[o] = None
+                continue
+            a0 = x[:nm]
+            a_prev[o] = a0
+            for v, sv in variants.items():
+                a, *_ = tlam(A, a0, model, sv.model_copy(update={"objective": o}))
+                act[o + v][k] = a
+        if progress:
+            progress(k)
+    s.close_solver()
+    return MarkerChain(t, Qd, Qdd, np.array(tau), act, failed, list(model.muscle_names), list(model.angle_names),
+                       np.array(cres), {"objectives": objectives, "variants": list(variants)})
+
+
+def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):
+    """Per mapped EMG channel (``recording.emg``), the F0-weighted activation of its muscles of
+    every chain variant against the envelope on the chain's times: a list of
+    :class:`pilotsim.stages.emg.Tracking` (one per variant, lever_angle empty)."""
+    from pilotsim.stages.emg import Tracking, compare, mapped_envelopes
+
+    spec = case.spec.recording
+    unknown = sorted({m for ms in spec.emg.values() for m in ms} - set(model.muscle_names))
+    if unknown:
+        raise CaseError(f"{case.path}: recording.emg: unknown muscle '{unknown[0]}' (model muscles: "
+                        f"{', '.join(model.muscle_names[:8])}, ...)")
+    env, norm = mapped_envelopes(case, rec, chain.t, where=where)
+    F0 = np.array([m.F0 for m in model.muscles])
+    runs = []
+    for lb, A in chain.activation.items():
+        act, agr = {}, {}
+        for ch, muscles in spec.emg.items():
+            idx = [model.muscle_names.index(m) for m in muscles]
+            act[ch] = A[:, idx] @ F0[idx] / F0[idx].sum()
+            agr[ch] = compare(chain.t, act[ch], env[ch], absolute=norm == "mvc")
+        runs.append(Tracking(chain.t, np.zeros(0), act, env, agr, lb, {"source": where,
+                                                                      "failed_frames": chain.failed[lb]}, norm))
+    return runs
