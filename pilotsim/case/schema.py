@@ -429,6 +429,13 @@ class TlamVariantSpec(Strict):
     tlam_weights: dict[str, NonNeg] = Field(default_factory=dict, description="as activation.tlam_weights")
 
 
+class ExtraMarkerSpec(Strict):
+    body: str = Field(description="model body the marker is fixed to")
+    point: str = Field(description="a named point of that body in the model file (e.g. grip, mc3, wrist)")
+    offset_m: Vec3 = Field([0.0, 0.0, 0.0], description="offset from that point in the seat frame of the "
+                           "model's reference posture [m]")
+
+
 class RecordingSpec(Strict):
     """A recording: a collective task whose lever position drives the model's inverse chain and
     whose EMG channels are compared with the model's activations (pilotsim emg-compare), and/or
@@ -439,6 +446,9 @@ class RecordingSpec(Strict):
                                           "emg-compare)")
     markers: dict[str, str] = Field(default_factory=dict, description="recorded marker -> model marker it "
                                     "records (pilotsim track; positions in the seat frame)")
+    extra_markers: dict[str, ExtraMarkerSpec] = Field(
+        default_factory=dict, description="model markers added for the map (e.g. on the hand, which the "
+        "model's own markers do not see): name -> body, named point, offset")
     emg: dict[str, list[str]] = Field(default_factory=dict, description="EMG channel -> model muscle(s) it "
                                       "records (their activations are combined weighted by F0)")
     window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None

@@ -79,8 +79,6 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
         click.echo(f"  {n:<22}{th[:, k].min():>9.2f}{th[:, k].max():>9.2f}")
     ch = runs = None
     if chain:
-        from pilotsim.stages.tau import time_to_closure
-
         cs = ik.info["case"]
         from pilotsim.stages.equilibrium import model_at
 
@@ -90,21 +88,15 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
             task = prog.add_task("inverse dynamics + activations", total=len(ik.t))
             ch = chain_along(cs, model, ik.t, ik.q, objectives=objs,
                              progress=lambda k: prog.update(task, completed=k + 1))
-        click.echo(f"  inverse dynamics: peak |torque| [N m] " +
+        click.echo("  inverse dynamics: peak |torque| [N m] " +
                    ", ".join(f"{n} {v:.2f}" for n, v in zip(ch.angle_names, np.abs(ch.torque).max(axis=0))))
         for lb, nf in ch.failed.items():
             if nf:
                 click.echo(f"  {lb}: the muscles cannot produce the torques in {nf} of {len(ch.t)} frames "
                            f"(NaN there; activation.shoulder_reserve: true adds reserve torques)")
-        from pilotsim.stages.markers import marker_positions, marker_system, resolve_markers
-
-        s = marker_system(model)
-        distal = resolve_markers(model, [ik.model_markers[-1]])
-        path = np.array([marker_positions(s, q, distal)[0] for q in ik.q])
-        s.close_solver()
-        tau = time_to_closure(ik.t, path, where=f"{ik.model_markers[-1]} path")
-        ch.info["tau"] = tau
-        click.echo(f"  tau(t) of the {ik.model_markers[-1]} path: {len(tau.movements)} movement(s)")
+        tau = ch.info["tau"]
+        click.echo(f"  tau(t) of the hand's grip-point path: {len(tau.movements)} movement(s)" +
+                   (f", tau_dot median {np.nanmedian(tau.tau_dot):.2f}" if np.isfinite(tau.tau_dot).any() else ""))
         if cs.spec.recording.emg:
             runs = compare_with_emg(cs, model, ch, ik.info["recording"], where=ik.info["source"])
             click.echo(f"  EMG envelopes normalised to {'the MVC trial' if runs[0].normalisation == 'mvc' else 'their peak'}")
@@ -153,11 +145,11 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
             cd = {"time": Dataset(ch.t, "s", ("time",)), "angle": list(ch.angle_names),
                   "muscle": list(ch.muscle_names),
                   "torque": Dataset(ch.torque, "N*m", ("time", "angle"), "motor-joint torques (free arm, no hand load)"),
-                  "tau": Dataset(tau.tau_s, "s", ("time",), f"time to closure of the {ik.model_markers[-1]} path"),
+                  "tau": Dataset(tau.tau_s, "s", ("time",), "time to closure of the grip-point path"),
                   "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
                   "gap": Dataset(tau.gap, "m", ("time",))}
             for lb, A in ch.activation.items():
-                g = {"activation": Dataset(A, "1", ("time", "muscle")), "_attrs": {"failed_frames": int(ch.failed[lb])}}
+                g = {"activation": Dataset(A, "1", (), "(time, muscle)"), "_attrs": {"failed_frames": int(ch.failed[lb])}}
                 tr = next((r for r in (runs or []) if r.objective == lb), None)
                 if tr is not None:
                     names = list(tr.agreement)

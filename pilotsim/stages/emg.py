@@ -140,32 +140,56 @@ def compare(t, model, emg, *, max_lag_s: float = 0.2, threshold: float = 0.2,
     return Agreement(r, float(np.sqrt(np.mean((an - en) ** 2))), lag, (on_m, on_e), (off_m, off_e))
 
 
-def mapped_envelopes(case, rec, t, *, where: str) -> tuple[dict, str]:
-    """Envelopes of the case's mapped EMG channels (``recording.emg``) of recording ``rec`` on the
-    times ``t`` and the normalisation used: 'mvc' (each divided by the peak of its envelope in the
-    ``recording.mvc`` trial, same processing) or 'peak' (each by its own peak on ``t``).
-    Every channel (and its MVC channel) is checked before any is filtered."""
+def check_mapped_channels(case, rec, *, where: str) -> None:
+    """Before any computation: every mapped EMG channel is in ``rec`` and its sampling rate is above
+    twice the band-pass upper edge (DataError naming the file and the channel)."""
+    spec = case.spec.recording
+    hi = float(spec.processing.band_hz[1])
+
+    def check(r, labels, w):
+        for lab in labels:
+            r.channel(lab)                                # DataError naming the file and the channel
+            if r.analog_rate_hz <= 2.0 * hi:
+                raise DataError(f"{w}: channel {lab}: sampling rate {r.analog_rate_hz:g} Hz is not above twice "
+                                f"the band-pass upper edge {hi:g} Hz; lower recording.processing.band_hz[1] "
+                                f"below {r.analog_rate_hz / 2:g} Hz")
+
+    check(rec, list(spec.emg), where)
+    if spec.mvc is not None:
+        rm, fm = _mvc_recording(case)
+        check(rm, [spec.mvc.channels.get(ch, ch) for ch in spec.emg], fm)
+
+
+def _mvc_recording(case):
     from pathlib import Path
 
     from pilotsim.errors import CaseError
     from pilotsim.io.recording import read_recording
 
     spec = case.spec.recording
-    for ch in spec.emg:
-        rec.channel(ch)                                   # DataError naming the file and the channel
+    unknown = sorted(set(spec.mvc.channels) - set(spec.emg))
+    if unknown:
+        raise CaseError(f"{case.path}: recording.mvc.channels: '{unknown[0]}' is not a mapped EMG channel "
+                        f"(recording.emg: {', '.join(spec.emg)})")
+    fm = spec.mvc.file if Path(spec.mvc.file).is_absolute() else str(case.path.parent / spec.mvc.file)
+    return read_recording(fm), fm
+
+
+def mapped_envelopes(case, rec, t, *, where: str) -> tuple[dict, str]:
+    """Envelopes of the case's mapped EMG channels (``recording.emg``) of recording ``rec`` on the
+    times ``t`` and the normalisation used: 'mvc' (each divided by the peak of its envelope in the
+    ``recording.mvc`` trial, same processing) or 'peak' (each by its own peak on ``t``).
+    Every channel (and its MVC channel) is checked before any is filtered."""
+    from pilotsim.errors import CaseError
+
+    spec = case.spec.recording
+    check_mapped_channels(case, rec, where=where)
     proc = EmgProcessing(band_hz=tuple(spec.processing.band_hz), order=spec.processing.order,
                          envelope_hz=spec.processing.envelope_hz, normalise="mvc", mvc=1.0)
     mvc = {}
     if spec.mvc is not None:
-        unknown = sorted(set(spec.mvc.channels) - set(spec.emg))
-        if unknown:
-            raise CaseError(f"{case.path}: recording.mvc.channels: '{unknown[0]}' is not a mapped EMG channel "
-                            f"(recording.emg: {', '.join(spec.emg)})")
-        fm = spec.mvc.file if Path(spec.mvc.file).is_absolute() else str(case.path.parent / spec.mvc.file)
-        rm = read_recording(fm)
+        rm, fm = _mvc_recording(case)
         labels = {ch: spec.mvc.channels.get(ch, ch) for ch in spec.emg}
-        for lab in labels.values():
-            rm.channel(lab)
         tm = rm.analog_times
         keep = np.ones(len(tm), bool)
         if spec.mvc.window_s is not None:

@@ -223,6 +223,22 @@ def marker_ik(model, t, x, marker_map: dict, *, weights=None, extra_markers=None
                      "ergonomy_end": float(ergonomy(model, TH[-1]))})
 
 
+def case_extra_markers(case, model) -> dict:
+    """{name: (body, point)} of the case's ``recording.extra_markers`` on ``model`` (named body
+    points of the placed, scaled model plus the offset)."""
+    out = {}
+    bodies = {b.name: b for b in model.bodies}
+    for name, m in case.spec.recording.extra_markers.items():
+        where = f"{case.path}: recording.extra_markers.{name}"
+        if m.body not in bodies:
+            raise CaseError(f"{where}.body: unknown body '{m.body}' (bodies: {', '.join(bodies)})")
+        pts = bodies[m.body].points
+        if m.point not in pts:
+            raise CaseError(f"{where}.point: body '{m.body}' has no point '{m.point}' (points: {', '.join(pts)})")
+        out[name] = (m.body, np.asarray(pts[m.point], float) + np.asarray(m.offset_m, float))
+    return out
+
+
 def prepare_case(case, rec, *, where=None):
     """The case scaled to the subject (``recording.scaling``), its model, and the registration
     (``recording.registration``, or None) of recording ``rec``."""
@@ -300,13 +316,18 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         raise CaseError(f"{case.path}: recording: the case has no recording section")
     if not spec.markers:
         raise CaseError(f"{case.path}: recording.markers: no marker map (recorded marker -> model marker)")
-    resolve_markers(model_at(case, None), list(spec.markers.values()), where=f"{case.path}: recording.markers")
+    resolve_markers(model_at(case, None), list(spec.markers.values()), case_extra_markers(case, model_at(case, None)),
+                    where=f"{case.path}: recording.markers")
     f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
     rec = read_recording(f)
     x = np.stack([rec.marker(k) for k in spec.markers], axis=1)        # (T, M, 3)
     t = rec.marker_times
     if x.shape[0] == 0:
         raise DataError(f"{f}: no marker frames")
+    if filter_markers and spec.emg:
+        from pilotsim.stages.emg import check_mapped_channels
+
+        check_mapped_channels(case, rec, where=f)
     case, model, reg, scaling = prepare_case(case, rec)
     if reg is not None:
         x = reg.apply(x)
@@ -324,8 +345,8 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
     empty = [k for k, m in zip(spec.markers, np.isfinite(x).all(axis=2).T) if not m.any()]
     if empty:
         raise DataError(f"{f}: marker '{empty[0]}' has no sample in the tracked frames")
-    out = marker_ik(model, t, x, dict(spec.markers), ergonomy_weight_m2=ergonomy_weight_m2, progress=progress,
-                    where=f"{case.path}: recording.markers")
+    out = marker_ik(model, t, x, dict(spec.markers), extra_markers=case_extra_markers(case, model),
+                    ergonomy_weight_m2=ergonomy_weight_m2, progress=progress, where=f"{case.path}: recording.markers")
     out.info.update({"source": f, "registration": reg, "scaling": scaling, "case": case, "recording": rec})
     return out
 
@@ -392,7 +413,7 @@ def chain_along(case, model, t, Q, *, objectives=None, progress=None) -> MarkerC
     act = {lb: np.full((len(t), nm), np.nan) for lb in labels}
     failed = {lb: 0 for lb in labels}
     a_prev = {o: None for o in objectives}
-    tau, cres = [], []
+    torq, cres = [], []
     for k, q in enumerate(Q):
         qd, qdd = Qd[k], Qdd[k]
         M = s.mass_matrix(q)
@@ -400,7 +421,7 @@ def chain_along(case, model, t, Q, *, objectives=None, progress=None) -> MarkerC
         A, f0, _ = activation_matrix(s, q, qd, tm)
         c_req = tm.T @ (M @ qdd - f0)
         A_res = reserve_matrix(s, q, tm)
-        tau.append(c_req)
+        torq.append(c_req)
         cres.append(float(np.abs(s.C(q) @ qd).max()))
         for o in objectives:
             so = spec.model_copy(update={"objective": o})
@@ -419,9 +440,14 @@ def chain_along(case, model, t, Q, *, objectives=None, progress=None) -> MarkerC
                 act[o + v][k] = a
         if progress:
             progress(k)
+    from pilotsim.stages.tau import time_to_closure
+
+    grip = np.array([s.point(q, model.grip_body, model.grip_point) for q in Q]) if model.grip_body else None
     s.close_solver()
-    return MarkerChain(t, Qd, Qdd, np.array(tau), act, failed, list(model.muscle_names), list(model.angle_names),
-                       np.array(cres), {"objectives": objectives, "variants": list(variants)})
+    tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
+    return MarkerChain(t, Qd, Qdd, np.array(torq), act, failed, list(model.muscle_names), list(model.angle_names),
+                       np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
+                                        "grip_path": grip})
 
 
 def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):

@@ -10,7 +10,7 @@ stop, Padfield 2011).
 Here a motion x(t) (a lever angle, or a point's path (T, d)) is split into movements: maximal runs
 of frames whose speed exceeds ``rest_fraction`` x the peak speed (a numerical segmentation
 threshold, not a physiological value) and, for a scalar motion, whose direction does not change.
-A movement's goal is its end state; g = |x_goal - x(t)|; dg/dt and dtau/dt are central
+A movement's goal is the state at the speed minimum that ends it; g = |x_goal - x(t)|; dg/dt and dtau/dt are central
 differences. Frames outside movements get NaN.
 
 What is NOT here: the gain schedule K(tau) of the TLAM and reflex contributions
@@ -72,8 +72,10 @@ def time_to_closure(t, x, *, rest_fraction: float = REST_FRACTION, where: str = 
             runs.append((i, j))
         i = j + 1
     for i, j in runs:
-        # the goal: where the movement stops (its last frame, or the frame after, at rest)
+        # the goal: where the movement stops: the speed minimum after the run's last frame
         end = min(j + 1, n - 1)
+        while end + 1 < n and speed[end + 1] <= speed[end]:
+            end += 1
         g = np.linalg.norm(X[end] - X[i:j + 1], axis=1)
         gd = np.gradient(g, t[i:j + 1])
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -1,0 +1,402 @@
+"""Issue 17, second part: lab-to-seat registration, subject scaling from marker distances, the
+inverse chain along a marker-driven motion against EMG, MVC normalisation, tau(t), bad input.
+
+Known answers: a recording made from the model itself. A posture of the default case's arm (the
+inverse chain's at 50 % collective) is rotated rigidly about the glenohumeral centre by a smooth
+angle (an exact motion of the free arm: every joint constraint stays satisfied); its markers (the
+model's four plus two on the hand) are put into a 'lab' frame by a known rigid transform and
+written to a C3D with ezc3d, with three trunk points fixed in the seat frame for the registration,
+and 'EMG' = the activations of the chain on the true motion x a noise carrier. The registration
+must give the transform back, the tracked chain the true chain's activations, the envelopes the
+activations. The real shared trial is run when present (skip otherwise)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from scipy.spatial.transform import Rotation
+
+from pilotsim.stages import registration as rg
+from pilotsim.stages.tau import time_to_closure
+
+ezc3d = pytest.importorskip("ezc3d")
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
+ROOT = Path(__file__).resolve().parents[1]
+
+# the lab frame of the synthetic recording: x_lab = R_LAB x_seat + T_LAB
+R_LAB = Rotation.from_rotvec([0.2, -0.4, 1.9]).as_matrix()
+T_LAB = np.array([1.2, -0.4, 0.3])
+TRUNK = {"STER": [0.12, 0.0, 0.45], "T1": [-0.10, 0.0, 0.52], "XIPH": [0.14, 0.0, 0.28]}   # seat frame [m]
+HAND = {"hand_grip": {"body": "hand", "point": "grip"},
+        "hand_top": {"body": "hand", "point": "grip", "offset_m": [0.0, 0.0, 0.03]}}
+MARKERS = {"ACRO": "acromion", "EPIC": "lateral_elbow", "STYLu": "medial_wrist", "STYLr": "lateral_wrist",
+           "HAND1": "hand_grip", "HAND2": "hand_top"}
+T_S, RATE = 1.2, 20.0
+
+
+def _rotated(s, o, q, R):
+    from pilotsim.backend.exudyn_backend import quat_to_matrix
+
+    q = q.copy()
+    for b, idx in s.ltg.items():
+        if b == "base":
+            continue
+        c, Rb = s.pose(q, b)
+        e = Rotation.from_matrix(R @ Rb).as_quat()
+        e = np.array([e[3], e[0], e[1], e[2]])
+        if e @ (s.ref[b][3:7] + q[idx[3:7]]) < 0:
+            e = -e
+        q[idx[:3]] = o + R @ (c - o) - s.ref[b][:3]
+        q[idx[3:7]] = e - s.ref[b][3:7]
+        assert np.allclose(quat_to_matrix(e), R @ Rb, atol=1e-12)
+    return q
+
+
+def _case_raw(**recording):
+    import yaml
+
+    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
+    raw["recording"] = recording
+    return raw
+
+
+def _write_c3d(path, X, names, rate, channels=None, analog_rate=2000.0):
+    c = ezc3d.c3d()
+    pts = np.ones((4, len(names), X.shape[0]))
+    pts[:3] = np.transpose(X * 1000.0, (2, 1, 0))
+    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
+    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
+    c.add_parameter("POINT", "UNITS", ["mm"])
+    c["data"]["points"] = pts
+    if channels:
+        c["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate]
+        c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(channels)
+        c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple("V" for _ in channels)
+        c["data"]["analogs"] = np.array(list(channels.values()))[None, :, :]
+    c.write(str(path))
+
+
+@pytest.fixture(scope="module")
+def truth(tmp_path_factory):
+    """The true motion, its chain (min_norm), and a C3D of its markers (lab frame) and EMG."""
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.inverse import _free_arm, lever_path_angles, run_inverse
+    from pilotsim.stages.markers import case_extra_markers, chain_along, marker_positions, resolve_markers
+
+    d = tmp_path_factory.mktemp("track")
+    case = load_case("collective_left_p50")
+    model = model_at(case, None)
+    q0 = run_inverse(case, model, np.array([lever_path_angles(model, 50.0)])).q[0]
+    s = _free_arm(model)
+    o = next(j.position for j in model.joints if j.parent == "base")
+    t = np.arange(int(round(T_S * RATE)) + 1) / RATE
+    ang = 0.6 * 0.5 * (1 - np.cos(2 * np.pi * t / T_S))          # 0 -> 34 deg -> 0, at rest at both ends
+    axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
+    Q = np.array([_rotated(s, o, q0, Rotation.from_rotvec(a * axis).as_matrix()) for a in ang])
+    raw = _case_raw(file="x.c3d", markers=MARKERS, extra_markers=HAND)
+    (d / "probe.yaml").write_text(__import__("yaml").safe_dump(raw))
+    probe = load_case(str(d / "probe.yaml"))
+    table = resolve_markers(model, list(MARKERS.values()), case_extra_markers(probe, model))
+    Xs = np.array([marker_positions(s, q, table) for q in Q])                           # seat frame
+    Xs = np.concatenate([Xs, np.broadcast_to(np.array(list(TRUNK.values())), (len(t), 3, 3))], axis=1)
+    X = Xs @ R_LAB.T + T_LAB
+    s.close_solver()
+    chain = chain_along(case, model, t, Q)
+    a_true = chain.activation["min_norm"]
+    cv = a_true.std(axis=0) / np.maximum(a_true.mean(axis=0), 1e-12)
+    cv[a_true.mean(axis=0) < 0.005] = 0
+    top = [int(i) for i in np.argsort(-cv)[:3]]
+    fa = 2000.0
+    ta = np.arange(len(t) * int(fa / RATE)) / fa                 # C3D: analog frames = ratio x point frames
+    rng = np.random.default_rng(2)
+    carrier = {f"M{k}": rng.standard_normal(len(ta)) for k in range(3)}
+    channels = {f"M{k}.EMG{k}": 1e-4 * np.interp(ta, t, a_true[:, i]) * carrier[f"M{k}"] for k, i in enumerate(top)}
+    _write_c3d(d / "task.c3d", X, list(MARKERS) + list(TRUNK), RATE, channels, fa)
+    # MVC trial: every channel at full activation (a = 1), the same carrier statistics
+    mvc = {f"M{k}.EMG{k}": 1e-4 * np.random.default_rng(10 + k).standard_normal(len(ta)) for k in range(3)}
+    _write_c3d(d / "mvc.c3d", X, list(MARKERS) + list(TRUNK), RATE, mvc, fa)
+    return {"dir": d, "case": case, "model": model, "t": t, "Q": Q, "ang": ang, "axis": axis, "o": o,
+            "chain": chain, "top": top, "X": X, "Xs": Xs}
+
+
+def _case_file(truth, name="c.yaml", **extra):
+    import yaml
+
+    rec = {"file": "task.c3d", "markers": MARKERS, "extra_markers": HAND,
+           "registration": {"method": "points", "points": {"ACRO": "acromion", **TRUNK}},
+           "emg": {f"M{k}": [truth["model"].muscle_names[i]] for k, i in enumerate(truth["top"])},
+           "marker_filter_hz": None}
+    rec.update(extra)
+    p = truth["dir"] / name
+    p.write_text(yaml.safe_dump(_case_raw(**rec), sort_keys=False))
+    return p
+
+
+def test_rigid_fit_recovers_a_known_transform():
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((6, 3))
+    R = Rotation.from_rotvec([0.3, -1.2, 2.0]).as_matrix()
+    y = 1.3 * x @ R.T + [0.1, 2.0, -0.5]
+    R1, t1, s1 = rg.rigid_fit(x, y, scale=True)
+    np.testing.assert_allclose(R1, R, atol=1e-12)
+    assert s1 == pytest.approx(1.3, abs=1e-12) and np.allclose(t1, [0.1, 2.0, -0.5], atol=1e-12)
+    R2, _, s2 = rg.rigid_fit(x, x @ R.T)
+    assert s2 == 1.0 and np.allclose(R2, R, atol=1e-12)
+    # a reflection is not a rotation: the fit stays proper
+    R3, *_ = rg.rigid_fit(x, x * [1, 1, -1])
+    assert np.linalg.det(R3) == pytest.approx(1.0)
+    # ISB thorax frame of landmarks placed on the seat axes: the identity
+    Rt = rg.isb_thorax_rotation([0.1, 0, 0.5], [-0.1, 0, 0.55], [0.12, 0, 0.3], [-0.12, 0, 0.32])
+    assert np.allclose(Rt @ [1, 0, 0], [0.999, 0, -0.04], atol=0.05) and np.linalg.det(Rt) == pytest.approx(1.0)
+    Rb = rg.isb_thorax_rotation(*(np.array(p) @ R.T for p in ([0.1, 0, 0.5], [-0.1, 0, 0.55], [0.12, 0, 0.3],
+                                                              [-0.12, 0, 0.32])))
+    np.testing.assert_allclose(Rb, Rt @ R.T, atol=1e-12)       # follows the lab rotation
+
+
+def test_tau_of_a_known_motion():
+    """x = 50 - 40 cos(w t): the rise to 90 has gap 40 (1 + cos w t) and tau = -cot(w t / 2) / w."""
+    T = 4.0
+    w = 2 * np.pi / T
+    t = np.linspace(0, T, 801)
+    x = 50 - 40 * np.cos(w * t)
+    r = time_to_closure(t, x)
+    assert len(r.movements) == 2
+    mid = (t > 0.6) & (t < 1.6)
+    np.testing.assert_allclose(r.tau_s[mid], -1 / np.tan(w * t[mid] / 2) / w, rtol=0.02, atol=2e-3)
+    # constant deceleration to rest: tau_dot = 0.5 (Lee 1998; Padfield 2011)
+    t2 = np.linspace(0, 1, 201)
+    y = 1 - (1 - t2) ** 2
+    r2 = time_to_closure(t2, np.column_stack([y, 0 * y]))
+    sel = (t2 > 0.1) & (t2 < 0.85)
+    np.testing.assert_allclose(r2.tau_dot[sel], 0.5, atol=0.02)
+    assert np.isnan(time_to_closure(t2, 0 * t2).tau_s).all()
+
+
+def test_registration_and_chain_on_a_model_recording(truth):
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.markers import chain_along, compare_with_emg, track_markers
+
+    case = load_case(str(_case_file(truth)))
+    ik = track_markers(case)
+    reg = ik.info["registration"]
+    np.testing.assert_allclose(reg.R, R_LAB.T, atol=1e-6)          # seat = R^T (lab - T); C3D: float32
+    np.testing.assert_allclose(reg.t, -R_LAB.T @ T_LAB, atol=1e-6)
+    assert reg.rms_mm.max() < 1e-3
+    # IK on the registered markers: the true motion (all seven angles: hand markers see the wrist)
+    from pilotsim.stages.inverse import _free_arm, joint_angles
+
+    s = _free_arm(truth["model"])
+    TH = np.array([joint_angles(s, q) for q in truth["Q"]])
+    s.close_solver()
+    assert np.degrees(np.abs(ik.theta - TH)).max() < 0.5      # the prior's bias (docs/recordings.md)
+    assert ik.rms_mm.max() < 0.3                               # ditto: 0.14 mm measured
+    # velocities of the tracked motion: the rigid rotation's angular velocity at the grip point
+    ch = chain_along(case, truth["model"], ik.t, ik.q, objectives=["min_norm", "min_force"])
+    assert ch.velocity_constraint_residual.max() < 1e-10
+    g = ch.info["grip_path"]
+    wdot = np.gradient(truth["ang"], truth["t"])
+    v_true = wdot[:, None] * np.cross(truth["axis"], g - truth["o"])
+    v_est = np.gradient(g, ik.t, axis=0)
+    inner = slice(2, -2)
+    assert np.abs(v_est - v_true)[inner].max() < 0.02 * np.abs(v_true).max()
+    # the chain on the tracked motion reproduces the chain on the true motion
+    a_true = truth["chain"].activation["min_norm"]
+    assert ch.failed == {"min_norm": 0, "min_force": 0}
+    assert np.abs(ch.torque - truth["chain"].torque).max() < 0.05 * np.abs(truth["chain"].torque).max()
+    assert np.abs(ch.activation["min_norm"] - a_true).max() < 0.01
+    assert not np.allclose(ch.activation["min_force"], ch.activation["min_norm"], atol=1e-3)  # objectives differ
+    # against the EMG made from the true activations: the modulated muscles correlate
+    runs = compare_with_emg(case, truth["model"], ch, ik.info["recording"], where="task.c3d")
+    assert [r.objective for r in runs] == ["min_norm", "min_force"] and runs[0].normalisation == "peak"
+    # the ceiling: the true activations against the same envelopes (the envelope of a noise
+    # carrier scatters by ~20 % at 6 Hz, so weakly modulated muscles cannot reach r = 1)
+    from pilotsim.stages.emg import compare
+
+    env = runs[0].envelope
+    for k, (chn, a) in enumerate(runs[0].agreement.items()):
+        ceiling = compare(ik.t, a_true[:, truth["top"][k]], env[chn])
+        assert abs(a.r - ceiling.r) < 0.02 and abs(a.rms - ceiling.rms) < 0.02, (chn, a, ceiling)
+        assert abs(a.lag_s) <= 0.1
+    assert runs[0].agreement["M0"].r > 0.85, runs[0].agreement      # the most modulated muscle
+    # tau(t) of the grip path: two movements (out and back), closing (tau < 0)
+    tau = ch.info["tau"]
+    assert len(tau.movements) == 2 and np.nanmax(tau.tau_s) <= 0
+    # the rotation angle rises as 0.3 (1 - cos w t): the gap (a chord, ~ the angle still to go)
+    # closes with tau = -cot(w t / 2) / w (test_tau_of_a_known_motion)
+    w = 2 * np.pi / T_S
+    sel = (ik.t > 0.2 * T_S) & (ik.t < 0.42 * T_S)
+    np.testing.assert_allclose(tau.tau_s[sel], -1 / np.tan(w * ik.t[sel] / 2) / w, rtol=0.06)
+
+
+def test_subject_scaling_from_marker_distances(truth, tmp_path):
+    """Markers of the model scaled to a 1.85 m subject, tracked with the default (1.741 m) case and
+    recording.scaling: the stature comes back, and the IK residuals stay small."""
+    import yaml
+
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.inverse import _free_arm
+    from pilotsim.stages.markers import case_extra_markers, marker_positions, resolve_markers, track_markers
+
+    raw = _case_raw(file="big.c3d", markers=MARKERS, extra_markers=HAND)
+    raw["pilot"] = {"sex": "male", "stature_m": 1.85}
+    (tmp_path / "big.yaml").write_text(yaml.safe_dump(raw))
+    big = load_case(str(tmp_path / "big.yaml"))
+    model = model_at(big, None)
+    s = _free_arm(model)
+    table = resolve_markers(model, list(MARKERS.values()), case_extra_markers(big, model))
+    # the truth's posture sequence, expressed on the bigger arm: scale the coordinates' positions
+    # is not a posture; instead take the reference posture rotated, as the truth does
+    o = next(j.position for j in model.joints if j.parent == "base")
+    Q = np.array([_rotated(s, o, np.zeros(s.n), Rotation.from_rotvec(a * truth["axis"]).as_matrix())
+                  for a in truth["ang"][::4]])
+    X = np.array([marker_positions(s, q, table) for q in Q])
+    s.close_solver()
+    _write_c3d(tmp_path / "big.c3d", X, list(MARKERS), RATE / 4)
+    raw["pilot"] = {"sex": "male"}
+    raw["recording"]["scaling"] = {"segments": [
+        {"recorded": ["EPIC", "STYLr"], "model": ["lateral_elbow", "lateral_wrist"]},
+        {"recorded": ["EPIC", "STYLu"], "model": ["lateral_elbow", "medial_wrist"]}]}
+    (tmp_path / "scaled.yaml").write_text(yaml.safe_dump(raw))
+    ik = track_markers(load_case(str(tmp_path / "scaled.yaml")))
+    sc = ik.info["scaling"]
+    assert sc.stature_m == pytest.approx(1.85, rel=1e-6)       # reference posture: exact distances
+    assert ik.rms_mm.max() < 1.0                   # the prior's bias (0.35 mm measured)
+    # without the scaling the same markers leave residuals of centimetres
+    del raw["recording"]["scaling"]
+    (tmp_path / "unscaled.yaml").write_text(yaml.safe_dump(raw))
+    ik0 = track_markers(load_case(str(tmp_path / "unscaled.yaml")))
+    assert ik0.rms_mm.max() > 5.0
+
+
+def test_mvc_normalisation(truth):
+    from pilotsim.case.load import load_case
+    from pilotsim.io.recording import read_recording
+    from pilotsim.stages import emg
+
+    t = truth["t"][2:-2]
+    rec = read_recording(truth["dir"] / "task.c3d")
+    c_peak = load_case(str(_case_file(truth, "peak.yaml")))
+    env_p, norm_p = emg.mapped_envelopes(c_peak, rec, t, where="task.c3d")
+    c_mvc = load_case(str(_case_file(truth, "mvc.yaml", mvc={"file": "mvc.c3d"})))
+    env_m, norm_m = emg.mapped_envelopes(c_mvc, rec, t, where="task.c3d")
+    assert (norm_p, norm_m) == ("peak", "mvc")
+    proc = emg.EmgProcessing(normalise="mvc", mvc=1.0)
+    mv = read_recording(truth["dir"] / "mvc.c3d")
+    a_true = truth["chain"].activation["min_norm"][2:-2]
+    for k, i in enumerate(truth["top"]):
+        ch = f"M{k}"
+        raw = emg.resample(rec.analog_times, emg.envelope(rec.channel(ch), rec.analog_rate_hz, proc), t)
+        peak = emg.envelope(mv.channel(ch), mv.analog_rate_hz, proc).max()
+        np.testing.assert_allclose(env_m[ch], raw / peak, rtol=1e-12)          # divided by the MVC peak
+        assert env_p[ch].max() == pytest.approx(1.0)
+        # the MVC trial is the same carrier at a = 1: the normalised envelope is the activation times
+        # (mean / peak of an envelope of noise), 0.6-1.0
+        a = a_true[:, i]
+        ratio = float(env_m[ch] @ a / (a @ a))                  # least-squares gain of envelope on activation
+        assert 0.6 < ratio < 1.0, ratio
+    # a twice as strong MVC trial halves the normalised envelopes
+    mvc2 = {lab: 2 * mv.channel(lab) for lab in mv.analog_names}
+    _write_c3d(truth["dir"] / "mvc2.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, mvc2)
+    c2 = load_case(str(_case_file(truth, "mvc2.yaml", mvc={"file": "mvc2.c3d"})))
+    env2, _ = emg.mapped_envelopes(c2, rec, t, where="task.c3d")
+    for ch in env2:
+        np.testing.assert_allclose(env2[ch], 0.5 * env_m[ch], rtol=1e-9)
+
+
+def _cli(*args):
+    from pilotsim.cli import main
+    return CliRunner().invoke(main, list(args))
+
+
+def _one_line_error(r, out, *words):
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]
+    assert len(lines) == 1 and "Traceback" not in r.output, r.output
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    assert not out.exists()
+
+
+def test_track_chain_command_and_bad_input(truth):
+    from pilotsim.io.hdf5 import read_stage
+
+    d = truth["dir"]
+    cf = _case_file(truth, "cli.yaml", tlam_variants={"forearm": {"tlam_level": 0.2,
+                                                                  "tlam_weights": {"forearm": 3.0}}})
+    out = d / "track.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "2", "--out", str(out), "--emg-plot", str(d / "emg.png"))
+    assert r.exit_code == 0, r.output
+    assert "registration (points)" in r.output and "min_norm+forearm" in r.output and (d / "emg.png").exists()
+    ik = read_stage(out, "marker_ik")
+    assert "registration" in ik
+    ch = read_stage(out, "marker_chain")
+    a0, a1 = np.asarray(ch["min_norm"]["activation"]), np.asarray(ch["min_norm__forearm"]["activation"])
+    # the TLAM variant adds the requested weighted co-contraction sum_i g_i (a_i - a0_i) = K_TLAM
+    g = np.array([3.0 if m.group == "forearm" else 1.0 for m in truth["model"].muscles])
+    np.testing.assert_allclose((a1 - a0) @ g, 0.2, atol=1e-6)
+    assert np.asarray(ch["min_norm"]["r"])[0] > 0.85                    # the most modulated muscle
+    # bad input: one line naming the file and the item, exit 2, nothing written
+    bad = d / "bad.h5"
+    r = _cli("track", str(cf), "--chain", "--set", "recording.emg={Nope: [Deltoid]}", "--out", str(bad))
+    _one_line_error(r, bad, "task.c3d", "Nope")
+    r = _cli("track", str(cf), "--set", "recording.registration.points={ACRO: acromion, ZZZ: [0, 0, 1], "
+             "STER: [0.1, 0, 0.4]}", "--out", str(bad))
+    _one_line_error(r, bad, "task.c3d", "ZZZ")
+    r = _cli("track", str(cf), "--set", "recording.registration.points={ACRO: lateral_elbow, STER: [0, 0, 1], "
+             "T1: [0.1, 0, 0.4]}", "--out", str(bad))
+    _one_line_error(r, bad, "cli.yaml", "lateral_elbow")
+    # an EMG band edge above half the sampling rate
+    r = _cli("track", str(cf), "--chain", "--set", "recording.processing.band_hz=[20, 1200]", "--out", str(bad))
+    _one_line_error(r, bad, "task.c3d", "twice the band-pass upper edge")
+    # an MVC trial without the channel
+    _write_c3d(d / "mvc_other.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE,
+               {"Other.EMG1": np.random.default_rng(0).standard_normal(len(truth["t"]) * 100)})
+    r = _cli("track", str(cf), "--chain", "--set", "recording.mvc={file: mvc_other.c3d}", "--out", str(bad))
+    _one_line_error(r, bad, "mvc_other.c3d", "M0")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.marker_filter_hz=20", "--out", str(bad))
+    _one_line_error(r, bad, "marker_filter_hz", "20 Hz")
+
+
+def test_emg_compare_bad_channels_and_rate(tmp_path):
+    """emg-compare: a mapped channel missing in the C3D, and a band edge above the Nyquist limit."""
+    import yaml
+
+    fa = 2000.0
+    n = 201 * 20
+    rng = np.random.default_rng(1)
+    _write_c3d(tmp_path / "lever.c3d", np.zeros((201, 1, 3)), ["X"], 100.0,
+               {"Lever": np.full(n, 50.0), "Biceps.EMG1": 1e-4 * rng.standard_normal(n)}, fa)
+    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
+    raw["recording"] = {"file": "lever.c3d", "lever": {"channel": "Lever"}, "emg": {"Triceps": ["TricepsBrachii1"]}}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(raw))
+    out = tmp_path / "o.h5"
+    _one_line_error(_cli("emg-compare", str(tmp_path / "c.yaml"), "--out", str(out)), out, "lever.c3d", "Triceps")
+    r = _cli("emg-compare", str(tmp_path / "c.yaml"), "--set", "recording.emg={Biceps: [BicepsBrachii1]}",
+             "--set", "recording.processing.band_hz=[20, 1000]", "--out", str(out))
+    _one_line_error(r, out, "lever.c3d", "Biceps", "twice the band-pass upper edge")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SHARED.is_file(), reason="../shared/reference/emg/ not available")
+def test_the_real_trial(tmp_path):
+    """The shared box-handling trial: ISB-thorax registration, scaling, IK, chain (every 10th
+    frame). Residuals are what they are (docs/recordings.md); checked: it runs, the registration
+    and scaling are plausible, the residuals are finite and below 10 cm."""
+    import yaml
+
+    raw = yaml.safe_load((ROOT / "tools" / "pyomeca_trial_case.yaml").read_text())
+    raw["recording"]["file"] = str(SHARED)
+    (tmp_path / "real.yaml").write_text(yaml.safe_dump(raw))
+    out = tmp_path / "real.h5"
+    r = _cli("track", str(tmp_path / "real.yaml"), "--every", "10", "--chain", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    from pilotsim.io.hdf5 import read_stage
+
+    ik = read_stage(out, "marker_ik")
+    rms = 1e3 * np.asarray(ik["rms_residual"])
+    assert np.isfinite(rms).all() and rms.max() < 100
+    assert 1.5 < float(ik["_attrs"]["scaled_stature_m"]) < 2.2
