@@ -244,6 +244,11 @@ def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
     for ch, a in tr.agreement.items():
         assert a.r > 0.85, (ch, a)
         assert abs(a.lag_s) <= 0.08
+    # tau(t) of the recorded lever motion 50 - 40 cos(w t): on the rise, -cot(w t / 2) / w
+    w = 2 * np.pi / 2.0
+    rise = (tr.t > 0.3) & (tr.t < 0.8)
+    np.testing.assert_allclose(tr.tau.tau_s[rise], -1 / np.tan(w * tr.t[rise] / 2) / w, rtol=0.05)
+    assert len(tr.tau.movements) == 2 and tr.normalisation == "peak"
     # the command: table, figure, HDF5; bad mapping -> one line, exit 2, nothing written
     out = tmp_path / "cmp.h5"
     r = _cli("emg-compare", str(case_file), "--out", str(out), "--plot", str(tmp_path / "cmp.png"))

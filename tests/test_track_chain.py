@@ -400,3 +400,24 @@ def test_the_real_trial(tmp_path):
     rms = 1e3 * np.asarray(ik["rms_residual"])
     assert np.isfinite(rms).all() and rms.max() < 100
     assert 1.5 < float(ik["_attrs"]["scaled_stature_m"]) < 2.2
+
+
+def test_emg_spm_trials_of_different_lengths(tmp_path):
+    """Without time normalisation, trials of different lengths are refused (one line naming the
+    trial file, exit 2, nothing written); with it (the default) they run."""
+    rng = np.random.default_rng(4)
+    lines = ["channel: Biceps", "normalise_time: false", "trials:"]
+    for k in range(5):
+        dur = 2.0 if k != 3 else 1.5
+        n = int(100 * dur)
+        _write_c3d(tmp_path / f"t{k}.c3d", np.zeros((n, 1, 3)), ["X"], 100.0,
+                   {"Biceps.EMG1": 1e-4 * rng.standard_normal(20 * n)}, 2000.0)
+        lines.append(f"  - {{file: t{k}.c3d, score: {k + 1}}}")
+    f = tmp_path / "trials.yaml"
+    f.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "spm.h5"
+    _one_line_error(_cli("emg-spm", str(f), "--out", str(out)), out, "trials[3]", "t3.c3d", "different lengths")
+    f.write_text("\n".join(lines).replace("normalise_time: false", "normalise_time: true") + "\n")
+    r = _cli("emg-spm", str(f), "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert out.exists()

@@ -32,20 +32,30 @@ def command(case, objectives, plot, out, overrides):
             check_output(p_, where)   # before any computation: nothing half-done
     c = load_case(case, overrides)
     objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or [None])
+    variants = [None] + list(c.spec.recording.tlam_variants if c.spec.recording else {})
     runs = []
     with Progress(transient=True) as prog:
         for o in objs:
-            task = prog.add_task(f"inverse chain on the recording ({o or c.spec.activation.objective})", total=None)
-            runs.append(track_collective(c, objective=o, progress=lambda k, task=task: prog.update(task, completed=k + 1)))
+            for v in variants:
+                task = prog.add_task(f"inverse chain on the recording ({o or c.spec.activation.objective}"
+                                     f"{'' if v is None else '+' + v})", total=None)
+                runs.append(track_collective(c, objective=o, tlam_variant=v,
+                                             progress=lambda k, task=task: prog.update(task, completed=k + 1)))
     tr0 = runs[0]
     click.echo(f"{c.path}: recording {tr0.info['source']}, {tr0.t[0]:.2f}-{tr0.t[-1]:.2f} s at "
                f"{1 / np.mean(np.diff(tr0.t)):g} Hz; lever {np.degrees(tr0.lever_angle.min()):.2f} to "
                f"{np.degrees(tr0.lever_angle.max()):.2f} deg")
-    click.echo(f"  {'channel':<16}{'objective':<22}{'r':>7}{'RMS':>7}{'lag s':>8}{'onset model/EMG s':>20}")
+    tau = tr0.tau
+    if tau is not None:
+        click.echo(f"  tau(t) of the lever motion: {len(tau.movements)} movement(s)" +
+                   (f", tau_dot median {np.nanmedian(tau.tau_dot):.2f}" if np.isfinite(tau.tau_dot).any() else ""))
+    click.echo(f"  EMG envelopes normalised to {'the MVC trial' if tr0.normalisation == 'mvc' else 'their peak'}")
+    click.echo(f"  {'channel':<16}{'variant':<30}{'r':>7}{'RMS':>7}{'lag s':>8}{'onset model/EMG s':>20}"
+               f"{'offset model/EMG s':>20}")
     for tr in runs:
         for ch, a in tr.agreement.items():
-            click.echo(f"  {ch:<16}{tr.objective:<22}{a.r:>7.3f}{a.rms:>7.3f}{a.lag_s:>8.3f}"
-                       f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}")
+            click.echo(f"  {ch:<16}{tr.objective:<30}{a.r:>7.3f}{a.rms:>7.3f}{a.lag_s:>8.3f}"
+                       f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}{a.offset_s[0]:>10.2f} / {a.offset_s[1]:<7.2f}")
     if plot is not None:
         from pilotsim.viz.plots import save_figure
         from pilotsim.viz.recordings import emg_compare_figure
@@ -57,13 +67,20 @@ def command(case, objectives, plot, out, overrides):
 
         data = {"time": Dataset(tr0.t, "s", ("time",)), "lever_angle": Dataset(tr0.lever_angle, "rad", ("time",)),
                 "channel": list(tr0.agreement)}
+        if tau is not None:
+            data.update({"tau": Dataset(tau.tau_s, "s", ("time",), "time to closure of the lever motion"),
+                         "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
+                         "gap": Dataset(tau.gap, "rad", ("time",), "lever angle still to go")})
         for tr in runs:
-            data[tr.objective] = {
+            data[tr.objective.replace("+", "__")] = {
+                "onset_s": Dataset(np.array([a.onset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
+                "offset_s": Dataset(np.array([a.offset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
                 "activation": Dataset(np.array([tr.activation[ch] for ch in tr.agreement]), "1", ()),
                 "envelope": Dataset(np.array([tr.envelope[ch] for ch in tr.agreement]), "1", ()),
                 "r": Dataset(np.array([a.r for a in tr.agreement.values()]), "1"),
                 "rms": Dataset(np.array([a.rms for a in tr.agreement.values()]), "1"),
                 "lag_s": Dataset(np.array([a.lag_s for a in tr.agreement.values()]), "s")}
-        write_stage(out, "emg_compare", data, {"source": tr0.info["source"]}, case_text=c.resolved_text,
+        write_stage(out, "emg_compare", data, {"source": tr0.info["source"], "normalisation": tr0.normalisation},
+                    case_text=c.resolved_text,
                     command_line=command_line())
         click.echo(f"results: {out}")

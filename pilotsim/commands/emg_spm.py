@@ -4,6 +4,7 @@ TRIALS.yaml (paths relative to it)::
 
     channel: Biceps            # EMG channel of every trial (a trial may name its own)
     window_s: [0.5, 4.5]       # time window normalised to 0-100 % (default: the whole trial)
+    normalise_time: true       # false: curves on the trials' own time axis (equal lengths required)
     alpha: 0.05
     processing: {band_hz: [20, 450], envelope_hz: 6}
     trials:
@@ -41,6 +42,9 @@ class TrialSet(Strict):
     channel: str | None = None
     window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = None
     nodes: int = Field(101, ge=11, le=10001)
+    normalise_time: bool = Field(True, description="time-normalise each trial's window to 0-100 %; false: "
+                                 "the curves are taken on the trials' own time axis, which must then have "
+                                 "the same length")
     alpha: float = Field(0.05, gt=0, lt=0.5)
     two_tailed: bool = True
     processing: _Processing = _Processing()
@@ -49,7 +53,7 @@ class TrialSet(Strict):
 
 def load_trials(path: Path):
     """(TrialSet, curves (J, nodes), scores (J,)) with every trial's envelope time-normalised."""
-    from pilotsim.errors import CaseError
+    from pilotsim.errors import CaseError, DataError
     from pilotsim.io.recording import read_recording
     from pilotsim.schema import read_raw, validate
     from pilotsim.stages.emg import EmgProcessing, envelope, time_normalise
@@ -58,6 +62,7 @@ def load_trials(path: Path):
     proc = EmgProcessing(band_hz=tuple(ts.processing.band_hz), order=ts.processing.order,
                          envelope_hz=ts.processing.envelope_hz)
     curves = []
+    first = None
     for i, tr in enumerate(ts.trials):
         ch = tr.channel or ts.channel
         if not ch:
@@ -66,6 +71,14 @@ def load_trials(path: Path):
         rec = read_recording(f)
         e = envelope(rec.channel(ch), rec.analog_rate_hz, proc, where=f"{f}: channel {ch}")
         win = tr.window_s or ts.window_s
+        if not ts.normalise_time:
+            ta = rec.analog_times
+            dur = (win[1] - win[0]) if win else float(ta[-1] - ta[0])
+            if first is None:
+                first = (dur, f, rec.analog_rate_hz)
+            elif abs(dur - first[0]) > 0.5 / min(rec.analog_rate_hz, first[2]):
+                raise DataError(f"{path}: trials[{i}] ({f}): {dur:g} s long, trials[0] ({first[1]}) {first[0]:g} s: "
+                                f"trials of different lengths need normalise_time: true (or a common window_s)")
         try:
             curves.append(time_normalise(rec.analog_times, e, ts.nodes, win))
         except Exception as exc:  # noqa: BLE001 - DataError with the window; name the trial

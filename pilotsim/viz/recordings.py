@@ -49,18 +49,21 @@ def spm_figure(curves, scores, result, *, two_tailed: bool = True) -> Figure:
 
 def emg_compare_figure(runs, title: str) -> Figure:
     """Per channel, the recorded EMG envelope (dashed) and each run's model activation, both
-    normalised to their peak (``runs``: :class:`pilotsim.stages.emg.Tracking` per objective)."""
+    normalised to their peak, or, for MVC-normalised envelopes, the activation as it is
+    (``runs``: :class:`pilotsim.stages.emg.Tracking` per objective / TLAM variant)."""
     tr0 = runs[0]
     chans = list(tr0.agreement)
+    mvc = getattr(tr0, "normalisation", "peak") == "mvc"
     fig = Figure(figsize=(8, 1.2 + 1.6 * len(chans)), layout="constrained")
     axes = fig.subplots(len(chans), 1, sharex=True, squeeze=False)
     for ax, ch in zip(axes[:, 0], chans):
         ax.plot(tr0.t, tr0.envelope[ch], "k--", lw=1.2, label="EMG envelope (recorded)")
         for k, tr in enumerate(runs):
             a = tr.activation[ch]
-            ax.plot(tr.t, a / a.max() if a.max() > 0 else a, color=f"C{k}", lw=1.2,
+            peak = np.nanmax(a) if np.isfinite(a).any() else 0.0
+            ax.plot(tr.t, a if mvc or not peak > 0 else a / peak, color=f"C{k}", lw=1.2,
                     label=f"model, {tr.objective}: r {tr.agreement[ch].r:.2f}")
-        ax.set_ylabel(f"{ch}\n[1, peak]")
+        ax.set_ylabel(f"{ch}\n[1, {'MVC' if mvc else 'peak'}]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel("time [s]")
