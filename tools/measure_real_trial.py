@@ -51,7 +51,7 @@ def main():
         (d / "c.yaml").write_text(yaml.safe_dump(raw))
         case = load_case(str(d / "c.yaml"))
         t0 = time.perf_counter()
-        ik = track_markers(case, every=a.every, filter_markers=a.chain and extra is variants[list(variants)[-1]])
+        ik = track_markers(case, every=a.every, for_chain=a.chain and extra is variants[list(variants)[-1]])
         dt = time.perf_counter() - t0
         r = ik.info["registration"]
         s = ik.info["scaling"]

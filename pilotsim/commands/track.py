@@ -50,7 +50,7 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
     w = ERGONOMY_WEIGHT_M2 if ergonomy_weight is None else ergonomy_weight
     with Progress(transient=True) as prog:
         task = prog.add_task("marker IK", total=None)
-        ik = track_markers(c, ergonomy_weight_m2=w, every=every, filter_markers=chain,
+        ik = track_markers(c, ergonomy_weight_m2=w, every=every, for_chain=chain,
                            progress=lambda k: prog.update(task, completed=k + 1))
     reg, sc = ik.info["registration"], ik.info["scaling"]
     if sc is not None:

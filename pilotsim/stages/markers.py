@@ -296,15 +296,15 @@ def lowpass_markers(x, rate_hz, cutoff_hz, *, where="markers", order=4):
 
 
 def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every: int = 1,
-                  filter_markers: bool = False, progress=None) -> MarkerIK:
+                  for_chain: bool = False, progress=None) -> MarkerIK:
     """Marker IK on the recording of ``case.spec.recording`` (its ``markers`` map, ``window_s``):
     the case's model (side, subject scaling, ``shoulder_position_m``) as a free arm. The recorded
     positions are registered to the seat frame by ``recording.registration`` (else taken as
-    seat-frame positions) after the model is scaled by ``recording.scaling``; with
-    ``filter_markers`` they are low-passed at ``recording.marker_filter_hz`` first. Every mapped
-    marker is checked before any frame is solved (CaseError: model marker unknown; DataError:
-    recorded marker not in the file). ``info`` holds the registration, the scaling and the case
-    (scaled) the IK used."""
+    seat-frame positions) after the model is scaled by ``recording.scaling``; with ``for_chain``
+    (the chain and the EMG comparison follow) they are low-passed at ``recording.marker_filter_hz``
+    first and the mapped EMG channels are checked too. Every mapped marker is checked before any
+    frame is solved (CaseError: model marker unknown; DataError: recorded marker not in the file).
+    ``info`` holds the registration, the scaling, the recording and the (scaled) case the IK used."""
     from pathlib import Path
 
     from pilotsim.errors import DataError
@@ -324,14 +324,14 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
     t = rec.marker_times
     if x.shape[0] == 0:
         raise DataError(f"{f}: no marker frames")
-    if filter_markers and spec.emg:
+    if for_chain and spec.emg:
         from pilotsim.stages.emg import check_mapped_channels
 
         check_mapped_channels(case, rec, where=f)
     case, model, reg, scaling = prepare_case(case, rec)
     if reg is not None:
         x = reg.apply(x)
-    if filter_markers and spec.marker_filter_hz is not None:
+    if for_chain and spec.marker_filter_hz is not None:
         x = lowpass_markers(x, rec.marker_rate_hz, spec.marker_filter_hz,
                             where=f"{case.path}: recording.marker_filter_hz ({f})")
     if spec.window_s is not None:
