@@ -260,3 +260,19 @@ def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
     assert not out2.exists() and "Traceback" not in r.output
     r = _cli("emg-compare", str(case_file), "--set", "recording.lever.scale=3", "--out", str(out2))
     assert r.exit_code == 2 and "outside 0-100 %" in r.output and not out2.exists()
+
+
+@pytest.mark.slow
+def test_emg_compare_tlam_variant_and_tau_in_hdf5(tmp_path):
+    """emg-compare with a recording.tlam_variants entry: one more run per objective, labelled
+    'objective+variant' (HDF5 'objective__variant'), and tau(t) of the lever in the HDF5 group."""
+    from pilotsim.io.hdf5 import read_stage
+
+    case_file, _, _ = _synthetic_collective_recording(tmp_path)
+    out = tmp_path / "cmp.h5"
+    r = _cli("emg-compare", str(case_file), "--out", str(out), "--set", "recording.tlam_variants={cc: {tlam_level: 0.1}}")
+    assert r.exit_code == 0, r.output
+    d = read_stage(out, "emg_compare")
+    assert "min_norm+cc" in r.output and "min_norm__cc" in d and np.isfinite(d["tau"]).any()
+    # the variant's torque-less co-contraction changes the channel activations
+    assert np.abs(np.asarray(d["min_norm__cc"]["activation"]) - np.asarray(d["min_norm"]["activation"])).max() > 1e-4

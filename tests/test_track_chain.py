@@ -328,9 +328,11 @@ def test_track_chain_command_and_bad_input(truth):
     cf = _case_file(truth, "cli.yaml", tlam_variants={"forearm": {"tlam_level": 0.2,
                                                                   "tlam_weights": {"forearm": 3.0}}})
     out = d / "track.h5"
-    r = _cli("track", str(cf), "--chain", "--every", "2", "--out", str(out), "--emg-plot", str(d / "emg.png"))
+    r = _cli("track", str(cf), "--chain", "--every", "2", "--out", str(out), "--emg-plot", str(d / "emg.png"),
+             "--set", "recording.mvc={file: mvc.c3d}")
     assert r.exit_code == 0, r.output
     assert "registration (points)" in r.output and "min_norm+forearm" in r.output and (d / "emg.png").exists()
+    assert "normalised to the MVC trial" in r.output
     ik = read_stage(out, "marker_ik")
     assert "registration" in ik
     ch = read_stage(out, "marker_chain")
