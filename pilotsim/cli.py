@@ -98,9 +98,10 @@ class PilotsimGroup(click.Group):
                 formatter.write_dl(rows)
 
     def invoke(self, ctx):
-        from pilotsim import paths
+        from pilotsim import paths, runinfo
 
         warnings.showwarning = _one_line_warning
+        runinfo.provider = _click_command_chain
         paths.reporter = lambda text: click.echo(f"using {text}", err=True)
         paths._reported.clear()
         try:
@@ -126,9 +127,33 @@ class PilotsimGroup(click.Group):
             ctx.exit(OS_ERROR_EXIT_CODE)
         finally:
             paths.reporter = None
+            runinfo.provider = None
             hdf5 = sys.modules.get("pilotsim.io.hdf5")
             if hdf5 is not None:
                 hdf5.ALLOW_REPLACE = False
+
+
+def _json_safe(v):
+    """A parameter value as JSON data (tuples -> lists, paths and other objects -> str)."""
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _json_safe(x) for k, x in v.items()}
+    return str(v)
+
+
+def _click_command_chain() -> list[dict]:
+    """The running sub-commands (outermost first) and their parameters, from click's contexts
+    (a command run by another one with ``ctx.invoke`` has its own context)."""
+    ctx = click.get_current_context(silent=True)
+    chain = []
+    while ctx is not None and ctx.parent is not None:   # the root group has no parameters of a stage
+        chain.append({"command": ctx.command.name or ctx.info_name,
+                      "params": {k: _json_safe(v) for k, v in ctx.params.items()}})
+        ctx = ctx.parent
+    return chain[::-1]
 
 
 #: exit code of an error of the operating system (permissions, disk full, not a directory ...)

@@ -9,9 +9,15 @@ Layout (``layout_version`` 1, documented for users in ``docs/results.md``)::
         <name>_imag             part='real'|'imag'
         <names>             variable-length UTF-8 strings (joint / muscle / axis names)
         <sub>/              nested dicts become sub-groups (same rules)
-    /provenance/            attrs: layout_version, versions, git commit, UTC times, command line,
-        case_text               case_sha256; the resolved case text (UTF-8 string)
-        stages/<stage>          attrs: written_utc, command_line, case_sha256, git_commit
+    /provenance/            attrs: layout_version, versions, git commit, host, UTC times, command
+        case_text               line, case_sha256; the resolved case text (UTF-8 string)
+        stages/<stage>/         attrs: written_utc, command_line, command, parameters_json (the
+                                CLI parameters of the command chain that wrote the stage, JSON),
+                                case_sha256, case_path, case_file_sha256, model_files,
+                                model_sha256 (every model file the case loads, composition parts
+                                included), input_sha256 (case text + defining arguments + model
+                                sha256), versions, git_commit, host
+            case_text           the resolved case text the stage was computed from
 
 Axes named in ``Dataset.dims`` are other datasets of the same group; they are made HDF5
 dimension scales (``H5DS``) and, for readers without dimension-scale support (MATLAB
@@ -470,40 +476,76 @@ def run_inputs(command_line) -> list[str]:
     return out
 
 
-def input_sha256(case_text: str | None, command_line) -> str:
-    """Identity of a stage's inputs: the resolved case text and the defining command arguments."""
+#: version of :func:`input_sha256` stored with each stage (``input_identity``); stages without it
+#: were written before the model files were part of the identity (text and arguments only)
+INPUT_IDENTITY = 2
+
+
+def input_sha256(case_text: str | None, command_line, model_sha256=None) -> str:
+    """Identity of a stage's inputs: the resolved case text, the defining command arguments and
+    the sha256 of every model file the case loads (``model_sha256``; None gives the identity of
+    version 1, text and arguments only, for stages written before version 2)."""
     import json
 
-    text = json.dumps([case_text or "", run_inputs(command_line)], separators=(",", ":"))
+    items = [case_text or "", run_inputs(command_line)]
+    if model_sha256 is not None:
+        items.append(sorted(model_sha256))
+    text = json.dumps(items, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _check_replace(path: Path, stages, case_text, command_line, overwrite: bool) -> None:
-    """Refuse to replace a stage that another run (other case text or arguments) wrote."""
+def stage_inputs(case_text: str | None, case=None) -> dict:
+    """The files a stage depends on (:meth:`pilotsim.case.load.Case.input_files`) for the case
+    object given, else for the case of this process whose resolved text is ``case_text``; ``{}``
+    when unknown (e.g. a stage written without a case, or from a case text read from a file)."""
+    if case is None and case_text:
+        from pilotsim.case.load import case_for_text
+
+        case = case_for_text(case_text)
+    if case is None:
+        return {}
+    return case.input_files()
+
+
+def _check_replace(path: Path, stages, case_text, command_line, overwrite: bool, model_sha) -> None:
+    """Refuse to replace a stage that another run (other case text, arguments or model files)
+    wrote."""
     if overwrite or ALLOW_REPLACE or not path.exists():
         return
-    new = input_sha256(case_text, command_line)
     with h5py.File(path, "r") as f:
         sg = f.get("provenance/stages")
         for stage in stages:
             if sg is None or stage not in sg or stage not in f:
                 continue
-            old = _attr_to_py(sg[stage].attrs.get("input_sha256", ""))
+            a = sg[stage].attrs
+            old = _attr_to_py(a.get("input_sha256", ""))
+            version = int(_attr_to_py(a.get("input_identity", 1)))
+            new = input_sha256(case_text, command_line, model_sha if version >= 2 else None)
             if old and old != new:
-                cmd = " ".join(_attr_to_py(sg[stage].attrs.get("command_line", [])) or ["?"])
-                raise DataError(f"{path}: /{stage} holds the result of another run ('{cmd}', other case "
-                                f"or arguments); not replaced: pass --overwrite to replace it, or --out "
-                                f"another file")
+                cmd = " ".join(_attr_to_py(a.get("command_line", [])) or ["?"])
+                why = "other case or arguments"
+                if version >= 2 and sorted(_attr_to_py(a.get("model_sha256", [])) or []) != sorted(model_sha):
+                    if input_sha256(case_text, command_line) == input_sha256(
+                            _attr_to_py(sg[stage]["case_text"][()]) if "case_text" in sg[stage] else None,
+                            _attr_to_py(a.get("command_line", []))):
+                        why = "same case and arguments, but a model file changed since"
+                raise DataError(f"{path}: /{stage} holds the result of another run ('{cmd}', {why}); "
+                                f"not replaced: pass --overwrite to replace it, or --out another file")
 
 
 def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
                  case_text: str | None = None, command_line: list[str] | None = None,
-                 overwrite: bool = False) -> Path:
+                 overwrite: bool = False, case=None) -> Path:
     """Write several stage groups at once (one atomic replace); see :func:`write_stage`.
 
-    A stage that exists in the file and was written from other inputs (resolved case text or
-    defining command arguments, :func:`input_sha256`) is not replaced unless ``overwrite`` (or the
-    CLI's ``--overwrite``): DataError, the file stays as it was."""
+    A stage that exists in the file and was written from other inputs (resolved case text,
+    defining command arguments or model files, :func:`input_sha256`) is not replaced unless
+    ``overwrite`` (or the CLI's ``--overwrite``): DataError, the file stays as it was.
+
+    ``case`` (a :class:`pilotsim.case.load.Case`) names the case whose files (case path, model
+    files and their sha256) are recorded; by default the case loaded in this process whose
+    resolved text is ``case_text`` (:func:`stage_inputs`). The running CLI command and its
+    parameters come from :func:`pilotsim.runinfo.command_chain`."""
     path = Path(path)
     for stage, spec in stages.items():
         _check_name(stage, str(path))
@@ -514,11 +556,17 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
     if path.exists():
         _check_file(path)
     cmd = list(command_line) if command_line is not None else list(sys.argv)
+    if case is not None and case_text is None:
+        case_text = case.resolved_text
     if case_text is None and path.exists():  # the stage inherits the file's case text
         with h5py.File(path, "r") as f:
             if "provenance/case_text" in f:
                 case_text = _read_dataset(f["provenance/case_text"], False)
-    _check_replace(path, stages, case_text, cmd, overwrite)
+    from pilotsim import runinfo
+
+    inputs = stage_inputs(case_text, case)
+    chain = runinfo.command_chain()
+    _check_replace(path, stages, case_text, cmd, overwrite, inputs.get("model_sha256", []))
     command_line = cmd
     folder = path.resolve().parent
     folder.mkdir(parents=True, exist_ok=True)
@@ -548,7 +596,7 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
                 for ak, av in (attrs or {}).items():
                     g.attrs[ak] = _attr_value(av, f"{path}:/{stage}/@{ak}")
                 _write_group(g, data, f"{path}:/{stage}")
-            _write_provenance(f, list(stages), case_text, command_line)
+            _write_provenance(f, list(stages), case_text, command_line, inputs, chain)
             f.flush()
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
@@ -567,7 +615,11 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
     return path
 
 
-def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) -> None:
+def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line, inputs=None,
+                      chain=None) -> None:
+    import json
+
+    inputs, chain = dict(inputs or {}), list(chain or [])
     p = f.require_group("provenance")
     now = _utc_now()
     cmd = list(command_line) if command_line is not None else list(sys.argv)
@@ -585,6 +637,7 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
         "hdf5_version": h5py.version.hdf5_version,
         "python_version": platform.python_version(),
         "git_commit": commit,
+        "host": platform.node(),
         "pilotsim_source": _source_kind(),
         "modified_utc": now,
         "command_line": cmd,
@@ -609,9 +662,18 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
         s.attrs["written_utc"] = now
         s.attrs["command_line"] = _attr_value(cmd, "/provenance/stages/@command_line")
         s.attrs["case_sha256"] = p.attrs["case_sha256"]
-        s.attrs["input_sha256"] = input_sha256(text, cmd)
-        s.attrs["git_commit"] = commit
-        s.attrs["pilotsim_version"] = info["pilotsim_version"]
+        model_sha = list(inputs.get("model_sha256", []))
+        s.attrs["input_sha256"] = input_sha256(text, cmd, model_sha)
+        s.attrs["input_identity"] = INPUT_IDENTITY
+        s.attrs["command"] = chain[-1]["command"] if chain else ""
+        s.attrs["parameters_json"] = json.dumps(chain, sort_keys=True, allow_nan=True)
+        for k in ("case_path", "case_file_sha256", "recording_file", "recording_sha256"):
+            s.attrs[k] = str(inputs.get(k, ""))
+        s.attrs["model_files"] = np.array([str(x) for x in inputs.get("model_files", [])], dtype=_STR_DT)
+        s.attrs["model_sha256"] = np.array(model_sha, dtype=_STR_DT)
+        for k in ("git_commit", "host", "pilotsim_version", "exudyn_version", "numpy_version",
+                  "scipy_version", "control_version", "h5py_version", "python_version"):
+            s.attrs[k] = _attr_value(info[k], f"/provenance/stages/{stage}/@{k}")
         if text is not None:  # each stage carries the case it was computed from
             ds = s.create_dataset("case_text", data=np.array(text, dtype=_STR_DT))
             ds.attrs["description"] = "resolved case text of this stage (after overrides)"
@@ -646,8 +708,12 @@ def list_stages(path) -> list[str]:
 
 def read_provenance(path) -> dict:
     """``/provenance`` as a dict: its attributes, ``case_text`` (str or None) and ``stages``
-    (``stage -> {written_utc, command_line, case_sha256, input_sha256, git_commit,
-    pilotsim_version, case_text}``: the case each stage was computed from)."""
+    (``stage -> {written_utc, command_line, command, parameters (the decoded parameters_json:
+    list of {command, params}), case_sha256, case_path, case_file_sha256, model_files,
+    model_sha256, input_sha256, versions, git_commit, host, case_text}``: the case and inputs
+    each stage was computed from)."""
+    import json
+
     with _open_read(path) as f:
         if "provenance" not in f:
             raise DataError(f"{path}: no group '/provenance'")
@@ -658,7 +724,16 @@ def read_provenance(path) -> dict:
         for s in p.get("stages", {}):
             g = p["stages"][s]
             out["stages"][s] = {k: _attr_to_py(v) for k, v in g.attrs.items()}
-            out["stages"][s]["case_text"] = _read_dataset(g["case_text"], False) if "case_text" in g else None
+            st = out["stages"][s]
+            st["case_text"] = _read_dataset(g["case_text"], False) if "case_text" in g else None
+            for k in ("model_files", "model_sha256"):
+                if isinstance(st.get(k), str):
+                    st[k] = [st[k]]
+                st[k] = list(st.get(k) or [])
+            try:
+                st["parameters"] = json.loads(st.get("parameters_json") or "[]")
+            except ValueError:
+                st["parameters"] = []
         return out
 
 
@@ -675,4 +750,4 @@ def iter_datasets(data: Mapping, prefix: str = ""):
 
 
 __all__ = ["Dataset", "LAYOUT_VERSION", "STAGES", "write_stage", "write_stages", "read_stage",
-           "list_stages", "read_provenance", "iter_datasets", "input_sha256"]
+           "list_stages", "read_provenance", "iter_datasets", "input_sha256", "stage_inputs"]

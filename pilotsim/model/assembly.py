@@ -251,6 +251,22 @@ def load_model_file(name_or_path, relative_to: Path | None = None) -> tuple[Mode
     return mf, path
 
 
+def model_sources(name_or_path, relative_to: Path | None = None) -> list[Path]:
+    """Every file a model reference loads: the model file itself and, for a composition
+    (``compose:``), the torso and limb files it names (the composition file first). Read from
+    the loader cache when it is current, else resolved and read like :func:`load_model_file`.
+    Used for the provenance of result files (their sha256)."""
+    path = paths.resolve(name_or_path, "models", relative_to=relative_to)
+    if path is None:
+        raise ModelError(f"{name_or_path}: model file not found (shipped: "
+                         f"{', '.join(paths.list_shipped('models')) or 'none'})")
+    hit = _MODEL_CACHE.get(str(path))
+    if hit is not None and all(_stamp(Path(p[0])) == p for p in hit[1]):
+        return [Path(p[0]) for p in hit[1]]
+    load_model_file(name_or_path, relative_to)
+    return [Path(p[0]) for p in _MODEL_CACHE[str(path)][1]]
+
+
 def _inertia_matrix(v) -> np.ndarray:
     v = list(v)
     if len(v) == 3:
