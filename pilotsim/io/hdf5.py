@@ -737,6 +737,119 @@ def read_provenance(path) -> dict:
         return out
 
 
+def _atomic_update(path: Path, edit) -> Path:
+    """Apply ``edit(h5py.File)`` to a copy of ``path`` (or a new file) and replace it atomically."""
+    folder = path.resolve().parent
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        if path.exists():
+            os.chmod(tmp, path.stat().st_mode & 0o7777)
+            shutil.copyfile(path, tmp)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+        with h5py.File(tmp, "r+" if path.exists() else "w", libver=_LIBVER) as f:
+            edit(f)
+            f.flush()
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def copy_stages(src, dst, stages) -> Path:
+    """Copy the groups ``stages`` of the result file ``src`` with their provenance
+    (``/provenance/stages/<stage>``) into ``dst`` (created when missing; other groups of ``dst``
+    stay), atomically like :func:`write_stages`. ``dst``'s root provenance is taken from ``src``
+    when ``dst`` is new."""
+    src, dst = Path(src), Path(dst)
+    _check_file(src)
+    if dst.exists():
+        _check_file(dst)
+
+    def edit(f):
+        with h5py.File(src, "r") as s:
+            new = "format" not in f.attrs
+            for k in ("format", "layout_version"):
+                f.attrs[k] = s.attrs[k]
+            p = f.require_group("provenance")
+            if new:
+                for k, v in s["provenance"].attrs.items():
+                    p.attrs[k] = v
+                if "case_text" in s["provenance"]:
+                    s.copy(s["provenance/case_text"], p, name="case_text")
+            p.attrs["modified_utc"] = _utc_now()
+            sg = p.require_group("stages")
+            for stage in stages:
+                for parent, g in ((f, s[stage]), (sg, s["provenance/stages"][stage])):
+                    if stage in parent:
+                        del parent[stage]
+                    s.copy(g, parent, name=stage)
+    return _atomic_update(dst, edit)
+
+
+#: datasets that are timings of the run, not results (left out when a rerun is compared)
+TIMING_DATASETS = frozenset({"wall_time_s"})
+
+
+def stage_differences(old: Mapping, new: Mapping, *, skip=TIMING_DATASETS) -> list[dict]:
+    """Compare two stages read by :func:`read_stage`: for every dataset, ``{'name', 'shape',
+    'max_rel_diff', 'note'}``, where ``max_rel_diff`` is ``max|new - old| / max|old|`` over the
+    elements (NaN in the same places and equal infinities count as equal; ``max|new - old|`` when
+    ``old`` is all zeros; ``inf`` for a different shape, a missing dataset, NaN or infinity in
+    other places, or different strings; 0 for equal strings). Datasets named in ``skip`` (the
+    last path component) are reported with ``note='timing, not compared'`` and
+    ``max_rel_diff`` None."""
+    a, b = dict(iter_datasets(old)), dict(iter_datasets(new))
+    out = []
+    for name in sorted(set(a) | set(b)):
+        row = {"name": name, "shape": None, "max_rel_diff": 0.0, "note": ""}
+        out.append(row)
+        if name.split("/")[-1] in skip:
+            row.update(max_rel_diff=None, note="timing, not compared")
+            continue
+        if name not in a or name not in b:
+            row.update(max_rel_diff=float("inf"), note="only in the " + ("rerun" if name in b else "stored stage"))
+            continue
+        x, y = a[name], b[name]
+        if isinstance(x, (str, list)) or isinstance(y, (str, list)):
+            if x != y:
+                row.update(max_rel_diff=float("inf"), note="strings differ")
+            continue
+        x, y = np.asarray(x), np.asarray(y)
+        row["shape"] = tuple(x.shape)
+        if x.shape != y.shape:
+            row.update(max_rel_diff=float("inf"), note=f"shape {x.shape} -> {y.shape}")
+            continue
+        if x.size == 0:
+            continue
+        if x.dtype.kind == "b" or y.dtype.kind == "b":
+            x, y = x.astype(np.uint8), y.astype(np.uint8)
+        x, y = x.astype(complex if "c" in (x.dtype.kind, y.dtype.kind) else float), \
+            y.astype(complex if "c" in (x.dtype.kind, y.dtype.kind) else float)
+        fx, fy = np.isfinite(x), np.isfinite(y)
+        same_special = (~fx & ~fy) & ((np.isnan(x) & np.isnan(y)) | (x == y))
+        if np.any((~fx | ~fy) & ~same_special):
+            row.update(max_rel_diff=float("inf"), note="NaN/inf in other places")
+            continue
+        both = fx & fy
+        if not both.any():
+            continue
+        d = float(np.max(np.abs(y[both] - x[both])))
+        scale = float(np.max(np.abs(x[both])))
+        row["max_rel_diff"] = d / scale if scale > 0 else d
+        if scale == 0:
+            row["note"] = "stored values all 0: absolute difference"
+    return out
+
+
 def iter_datasets(data: Mapping, prefix: str = ""):
     """Yield ``(path, value)`` for every dataset of a dict returned by :func:`read_stage`
     (nested groups flattened to ``'sub/name'``; ``'_attrs'`` skipped)."""
@@ -750,4 +863,5 @@ def iter_datasets(data: Mapping, prefix: str = ""):
 
 
 __all__ = ["Dataset", "LAYOUT_VERSION", "STAGES", "write_stage", "write_stages", "read_stage",
-           "list_stages", "read_provenance", "iter_datasets", "input_sha256", "stage_inputs"]
+           "list_stages", "read_provenance", "iter_datasets", "input_sha256", "stage_inputs", "copy_stages",
+           "stage_differences", "TIMING_DATASETS"]
