@@ -142,9 +142,12 @@ def command(ctx, result, stages, out, allow_changed, rtol, verbose):
     todo = list(stages) or present
     if out:
         check_output(Path(out))
-    # group the stages by the invocation that wrote them
-    groups: dict[str, list[str]] = {}
-    entries = {}
+    # group the stages by the invocation that wrote them: the innermost command of each stage's
+    # chain, or an outer one when that one wrote other selected stages itself (a whole report is
+    # rerun once, not once for it and again for the impedance it ran)
+    def key_of(entry, st):
+        return json.dumps([entry, st["case_text"]], sort_keys=True)
+
     for s in todo:
         st = prov["stages"].get(s)
         if not st or not st.get("parameters"):
@@ -152,11 +155,17 @@ def command(ctx, result, stages, out, allow_changed, rtol, verbose):
                   f"the Python API or a batch); cannot rerun")
         if not st.get("case_text"):
             _fail(f"{result}: /{s}: no case text in its provenance; cannot rerun")
-        entry = st["parameters"][-1]
-        if entry["command"] not in RERUNNABLE:
-            _fail(f"{result}: /{s}: written by '{entry['command']}', which rerun does not repeat "
+        name = st["parameters"][-1]["command"]
+        if name not in RERUNNABLE:
+            _fail(f"{result}: /{s}: written by '{name}', which rerun does not repeat "
                   f"(it repeats: {', '.join(RERUNNABLE)})")
-        key = json.dumps([entry, st["case_text"]], sort_keys=True)
+    inner = {key_of(prov["stages"][s]["parameters"][-1], prov["stages"][s]) for s in todo}
+    groups: dict[str, list[str]] = {}
+    entries = {}
+    for s in todo:
+        st = prov["stages"][s]
+        entry = next(e for e in st["parameters"] if key_of(e, st) in inner or e is st["parameters"][-1])
+        key = key_of(entry, st)
         groups.setdefault(key, []).append(s)
         entries[key] = entry
     for key, group in groups.items():   # check every input before running anything

@@ -12,15 +12,51 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from pilotsim.errors import CaseError
 
 
+#: general bound on the magnitude of every float of a case, model or grid file where the
+#: schema states no physical one: a bound of representation, not of physics. The largest value
+#: in a shipped file is 2.13e6 (a torso joint stiffness, N/m); 1e12 leaves six orders of magnitude
+#: and keeps products and squares of two such values far from float overflow (1.8e308), which
+#: is what a value like 1e308 caused (K = inf stored as an "unstable" setting)
+MAX_ABS_FLOAT = 1e12
+
+
+def _first_too_large(value):
+    """(item path, value) of the first float with ``|x| > MAX_ABS_FLOAT`` inside ``value``
+    (lists, tuples and dicts searched; sub-models validate themselves), or None."""
+    stack = [(value, "")]
+    while stack:
+        x, where = stack.pop()
+        if isinstance(x, float):
+            if abs(x) > MAX_ABS_FLOAT:
+                return where, x
+        elif isinstance(x, (list, tuple)):
+            stack += [(y, f"{where}[{i}]") for i, y in reversed(list(enumerate(x)))]
+        elif isinstance(x, dict):
+            stack += [(y, f"{where}[{k!r}]") for k, y in reversed(list(x.items()))]
+    return None
+
+
 class Strict(BaseModel):
-    """Base of every schema model: unknown keys rejected, frozen after validation."""
+    """Base of every schema model: unknown keys rejected, frozen after validation, NaN/inf
+    refused, and every float within +-:data:`MAX_ABS_FLOAT` (fields with a stated physical
+    bound check it themselves, with their own message)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=False, allow_inf_nan=False)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _general_float_bound(cls, v):
+        bad = _first_too_large(v)
+        if bad is not None:
+            where, x = bad
+            raise ValueError(f"{'item ' + where + ': ' if where else ''}|value| {abs(x):.3g} exceeds the general "
+                             f"bound {MAX_ABS_FLOAT:g} on numbers (pilotsim.schema.MAX_ABS_FLOAT)")
+        return v
 
 
 #: largest case/model/grid file read [bytes] (the largest shipped model is ~40 kB)
@@ -103,17 +139,29 @@ def yaml_load(text: str):
     :class:`InputError`), using libyaml's parser when PyYAML has it (the same SafeLoader
     constructors and resolvers; ~10x faster: the model files are read at every full-pilot
     iteration). A text libyaml rejects is re-read by the pure-Python loader, so that errors carry
-    its messages (except for too deep nesting, which libyaml reports itself)."""
-    if _CLoader is not None:
-        try:
-            return yaml.load(text, Loader=_CLoader)  # noqa: S506 - a safe loader
-        except yaml.YAMLError as exc:
-            if "nesting depth" in str(exc):
-                raise InputError(f"nested deeper than {MAX_DEPTH} levels") from None
+    its messages (except for too deep nesting, which libyaml reports itself).
+
+    A scalar the safe constructors cannot convert (``!!float abc``, ``!!int x``, a date-like
+    ``2020-13-45``) raises ``yaml.YAMLError`` like any other invalid YAML (the constructors raise
+    a bare ValueError, which used to escape as a traceback): a file with it is refused with one
+    line, a ``--set`` value with it is taken as a string (:func:`apply_overrides`)."""
     try:
-        return yaml.load(text, Loader=_PyLoader)  # noqa: S506 - a safe loader
-    except RecursionError:
-        raise InputError(f"nested deeper than {MAX_DEPTH} levels") from None
+        if _CLoader is not None:
+            try:
+                return yaml.load(text, Loader=_CLoader)  # noqa: S506 - a safe loader
+            except yaml.YAMLError as exc:
+                if "nesting depth" in str(exc):
+                    raise InputError(f"nested deeper than {MAX_DEPTH} levels") from None
+        try:
+            return yaml.load(text, Loader=_PyLoader)  # noqa: S506 - a safe loader
+        except RecursionError:
+            raise InputError(f"nested deeper than {MAX_DEPTH} levels") from None
+    except InputError:
+        raise
+    except (ValueError, TypeError, OverflowError) as exc:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a value cannot be converted to its YAML type ({_short_repr(str(exc))}); "
+                        f"quote it to make it a string") from None
 
 
 def read_raw(path: Path, error=CaseError) -> dict[str, Any]:
