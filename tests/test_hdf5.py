@@ -189,6 +189,7 @@ _WRITER = textwrap.dedent("""
     from pilotsim.io.hdf5 import Dataset, write_stage
     rng = np.random.default_rng(0)
     data = {f"run{i:02d}": Dataset(rng.random((2000, 25)), "N") for i in range(40)}
+    print("writing", flush=True)
     write_stage(sys.argv[1], "sweep", data, overwrite=True)  # another process: another run
 """)
 
@@ -199,18 +200,13 @@ def test_interrupted_write_keeps_previous_file(tmp_path):
     write_stage(p, "impedance", {"K_n_m_rad": Dataset(np.array([3.0]), "N*m/rad")})
     before = p.read_bytes()
     env = dict(os.environ, PILOTSIM_TEST_WRITE_DELAY_S="0.2")
-    proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(p)], env=env)
+    proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(p)], env=env, stdout=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
-        # wait until the writer is well inside write_stage: its temp file holds some runs
-        while time.monotonic() < deadline:
-            tmps = list(tmp_path.glob(".r.h5.*.tmp"))
-            if tmps and tmps[0].stat().st_size > len(before) + 50_000:
-                break
-            assert proc.poll() is None, "writer finished before it could be interrupted"
-            time.sleep(0.05)
-        else:
-            pytest.fail("writer never started writing its temporary file")
+        # the writer edits the file in memory (40 datasets, 0.2 s after each: 8 s); kill it
+        # well inside write_stage, after a few datasets
+        assert proc.stdout.readline().strip() == "writing"
+        time.sleep(2.0)
+        assert proc.poll() is None, "writer finished before it could be interrupted"
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     finally:

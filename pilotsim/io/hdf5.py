@@ -23,10 +23,11 @@ Axes named in ``Dataset.dims`` are other datasets of the same group; they are ma
 dimension scales (``H5DS``) and, for readers without dimension-scale support (MATLAB
 ``h5read``), their names are also stored as the string-list attribute ``dims``.
 
-Writes are atomic: the previous file is copied to a temporary file in the same folder, the
-stage group is replaced there, and the temporary file is flushed, fsync'ed and
-``os.replace``'d over the original. A crash leaves the previous file untouched (and possibly a
-stale ``.<name>.*.tmp`` next to it, which can be deleted).
+Writes are atomic: the previous file is read into memory (HDF5 core driver), the stage group
+is replaced there, and the new file image is written to a temporary file in the same folder,
+fsync'ed and ``os.replace``'d over the original. A crash leaves the previous file untouched
+(and at most a stale ``.<name>.*.tmp`` next to it, which can be deleted); a full disk or a
+read-only folder is one ``OSError`` naming the file, with nothing left behind.
 
 No pickles; the only object references in a file are those the HDF5 dimension-scale API keeps
 itself (``DIMENSION_LIST`` / ``REFERENCE_LIST``).
@@ -39,7 +40,6 @@ import importlib.metadata
 import os
 import platform
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -568,51 +568,17 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
     chain = runinfo.command_chain()
     _check_replace(path, stages, case_text, cmd, overwrite, inputs.get("model_sha256", []))
     command_line = cmd
-    folder = path.resolve().parent
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
-    # mkstemp makes the file 0600: give it the existing file's mode, else the usual 0666 - umask
-    if path.exists():
-        os.chmod(tmp, path.stat().st_mode & 0o7777)
-    else:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-    try:
-        if path.exists():
-            shutil.copyfile(path, tmp)
-            mode = "r+"
-        else:
-            mode = "w"
-        with h5py.File(tmp, mode, libver=_LIBVER) as f:
-            f.attrs["format"] = FORMAT_NAME
-            f.attrs["layout_version"] = LAYOUT_VERSION
-            for stage, (data, attrs) in stages.items():
-                if stage in f:
-                    del f[stage]
-                g = f.create_group(stage)
-                for ak, av in (attrs or {}).items():
-                    g.attrs[ak] = _attr_value(av, f"{path}:/{stage}/@{ak}")
-                _write_group(g, data, f"{path}:/{stage}")
-            _write_provenance(f, list(stages), case_text, command_line, inputs, chain)
-            f.flush()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        try:
-            dfd = os.open(folder, os.O_RDONLY)
-            try:
-                os.fsync(dfd)
-            finally:
-                os.close(dfd)
-        except OSError:  # pragma: no cover - directories cannot be fsync'ed on some systems
-            pass
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+
+    def edit(f):
+        for stage, (data, attrs) in stages.items():
+            if stage in f:
+                del f[stage]
+            g = f.create_group(stage)
+            for ak, av in (attrs or {}).items():
+                g.attrs[ak] = _attr_value(av, f"{path}:/{stage}/@{ak}")
+            _write_group(g, data, f"{path}:/{stage}")
+        _write_provenance(f, list(stages), case_text, command_line, inputs, chain)
+    return _atomic_update(path, edit)
 
 
 def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line, inputs=None,
@@ -737,28 +703,71 @@ def read_provenance(path) -> dict:
         return out
 
 
+def _memory_file(image: bytes | None) -> h5py.File:
+    """An HDF5 file held in memory (core driver, no backing store): empty, or opened from the
+    bytes ``image`` of a file; objects within HDF5 1.8 bounds (:data:`_LIBVER`)."""
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(block_size=1 << 20, backing_store=False)
+    fapl.set_libver_bounds(h5py.h5f.LIBVER_EARLIEST, h5py.h5f.LIBVER_V18)
+    if image is None:
+        fid = h5py.h5f.create(b"pilotsim-in-memory.h5", h5py.h5f.ACC_TRUNC, fapl=fapl)
+    else:
+        fapl.set_file_image(image)
+        fid = h5py.h5f.open(b"pilotsim-in-memory.h5", h5py.h5f.ACC_RDWR, fapl=fapl)
+    return h5py.File(fid)
+
+
 def _atomic_update(path: Path, edit) -> Path:
-    """Apply ``edit(h5py.File)`` to a copy of ``path`` (or a new file) and replace it atomically."""
+    """Apply ``edit(h5py.File)`` to the result file ``path`` (or a new one) and replace it atomically.
+
+    The file is edited in memory (HDF5 core driver, from the bytes of the old file) and its new
+    image written to a temporary file in the same folder with plain writes, fsync'ed and
+    ``os.replace``'d over ``path``. So a full disk or a read-only folder is a plain ``OSError``
+    naming the file (HDF5 itself, writing to a full disk, fails while closing and leaves its
+    objects half-open: "Can't destroy cache (slist already enabled?)"), and the old file is
+    untouched whatever happens."""
+    path = Path(path)
+    image = path.read_bytes() if path.exists() else None
+    with _memory_file(image) as f:
+        f.attrs["format"] = FORMAT_NAME
+        f.attrs["layout_version"] = LAYOUT_VERSION
+        edit(f)
+        f.flush()
+        image = f.id.get_file_image()
     folder = path.resolve().parent
     folder.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
     tmp = Path(tmp_name)
     try:
+        # mkstemp makes the file 0600: give it the existing file's mode, else the usual 0666 - umask
         if path.exists():
             os.chmod(tmp, path.stat().st_mode & 0o7777)
-            shutil.copyfile(path, tmp)
         else:
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(tmp, 0o666 & ~umask)
-        with h5py.File(tmp, "r+" if path.exists() else "w", libver=_LIBVER) as f:
-            edit(f)
-            f.flush()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fd = -1
+                fh.write(image)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            if exc.filename is None:   # a failed write() does not name the file
+                raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+            raise
         os.replace(tmp, path)
+        try:
+            dfd = os.open(folder, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
+        except OSError:  # pragma: no cover - directories cannot be fsync'ed on some systems
+            pass
     except BaseException:
+        if fd >= 0:
+            os.close(fd)
         tmp.unlink(missing_ok=True)
         raise
     return path
