@@ -785,9 +785,7 @@ def copy_stages(src, dst, stages) -> Path:
 
     def edit(f):
         with h5py.File(src, "r") as s:
-            new = "format" not in f.attrs
-            for k in ("format", "layout_version"):
-                f.attrs[k] = s.attrs[k]
+            new = "provenance" not in f
             p = f.require_group("provenance")
             if new:
                 for k, v in s["provenance"].attrs.items():
@@ -797,10 +795,19 @@ def copy_stages(src, dst, stages) -> Path:
             p.attrs["modified_utc"] = _utc_now()
             sg = p.require_group("stages")
             for stage in stages:
-                for parent, g in ((f, s[stage]), (sg, s["provenance/stages"][stage])):
-                    if stage in parent:
-                        del parent[stage]
-                    s.copy(g, parent, name=stage)
+                # the stage is rebuilt from what read_stage gives (H5Ocopy between files would keep
+                # dimension-scale references into the source file); its provenance has none
+                data = _read_group(s[stage], True)
+                attrs = data.pop("_attrs")
+                if stage in f:
+                    del f[stage]
+                g = f.create_group(stage)
+                for ak, av in attrs.items():
+                    g.attrs[ak] = _attr_value(av, f"{dst}:/{stage}/@{ak}")
+                _write_group(g, data, f"{dst}:/{stage}")
+                if stage in sg:
+                    del sg[stage]
+                s.copy(s["provenance/stages"][stage], sg, name=stage)
     return _atomic_update(dst, edit)
 
 
