@@ -84,6 +84,11 @@ BAD_VALUES = [
     ("name", ["../../x", "a/b", "", ".x"], None),
     ("side", ["up"], None),
     ("inceptor.kind", ["stick"], "inceptor"),
+    # beyond the general bound on numbers (pilotsim.schema.MAX_ABS_FLOAT = 1e12)
+    ("inceptor.stiffness_n_m_rad", [1e308], None),
+    ("reflex.kd", [1e13], None),
+    ("gravity_m_s2", [[0, 0, -1e20]], None),
+    ("activation.weights", [{"Biceps": 1e15}], None),
 ]
 
 #: misspelt keys: (key path, expected text)
@@ -145,6 +150,9 @@ def corpus() -> list[Entry]:
         "bad-yaml-tab": (b"name: x\n\tmodel: y\n", "not valid YAML"),
         "bad-yaml-indent": (b"a:\n  b: 1\n c: 2\n", "not valid YAML"),
         "control-char": (b"name: x\x07\n", "not valid YAML"),
+        "float-tag": (b"name: x\nmodel: !!float abc\n", "not valid YAML"),       # was a traceback
+        "int-tag": (b"name: x\nmodel: !!int x\n", "not valid YAML"),
+        "bad-date": (b"name: x\nmodel: 2020-13-45\n", "not valid YAML"),
     }
     for k, (blob, text) in structure.items():
         out.append(Entry(f"file-{k}", "file structure", imp, {"case.yaml": blob}, ["case.yaml", text]))
@@ -197,6 +205,9 @@ def corpus() -> list[Entry]:
         (["impedance", c, "--set", "reflex..kp=1"], "--set"), (["impedance", c, "--set", "nokey=1"], "nokey"),
         (["impedance", c, "--set", "description=[&a x, *a]"], "--set"),
         (["impedance", c, "--set", "reflex.kp.x=1"], "--set"), (["sweep"], "CASE"),
+        (["impedance", c, "--set", "reflex.kp=!!float abc"], "--set reflex.kp"),   # YAML cannot: a string
+        (["impedance", c, "--set", "reflex.kp=2020-13-45"], "--set reflex.kp"),
+        (["impedance", c, "--set", "reflex.kp=[1,"], "--set reflex.kp"),
         (["impedance", c, "--no-such-option"], "--no-such-option"),
     ]
     for i, (args, opt) in enumerate(opts):
