@@ -249,3 +249,43 @@ def test_sweep_sized_write(tmp_path, capsys):
         print(f"\n[sweep-sized result] write {dt:.2f} s, read {dt_read:.2f} s, "
               f"{size / 1e6:.1f} MB on disk (raw {sum(np.asarray(d.data).nbytes for d in data.values() if isinstance(d, Dataset)) / 1e6:.1f} MB)")
     assert dt < 30
+
+
+_STAGE_WRITER = textwrap.dedent("""
+    import sys, numpy as np
+    from pilotsim.io.hdf5 import Dataset, write_stage
+    data = {f"d{i}": Dataset(np.full(100, float(i)), "m") for i in range(10)}
+    print("ready", flush=True)
+    sys.stdin.readline()                       # both writers start together
+    write_stage(sys.argv[1], sys.argv[2], data, case_text="name: " + sys.argv[2] + "\\n")
+""")
+
+
+def test_two_writers_of_one_file_keep_both_stages(tmp_path):
+    """Two processes write different stages into one file at the same time (each edit takes
+    ~1 s: 0.1 s after each of 10 datasets): the file's lock makes the second wait, so both stages
+    are there (before the lock, the last writer won and the other stage was lost)."""
+    p = tmp_path / "r.h5"
+    write_stage(p, "case", {"x": Dataset(np.zeros(1), "1")})
+    env = dict(os.environ, PILOTSIM_TEST_WRITE_DELAY_S="0.1")
+    procs = [subprocess.Popen([sys.executable, "-c", _STAGE_WRITER, str(p), stage], env=env, text=True,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE) for stage in ("sweep", "impedance")]
+    try:
+        for pr in procs:
+            assert pr.stdout.readline().strip() == "ready"
+        t0 = time.monotonic()
+        for pr in procs:
+            pr.stdin.write("go\n")
+            pr.stdin.flush()
+        for pr in procs:
+            assert pr.wait(timeout=120) == 0
+        wall = time.monotonic() - t0
+    finally:
+        for pr in procs:
+            if pr.poll() is None:
+                pr.kill()
+    assert set(list_stages(p)) == {"case", "sweep", "impedance"}
+    np.testing.assert_array_equal(read_stage(p, "sweep")["d9"], np.full(100, 9.0))
+    np.testing.assert_array_equal(read_stage(p, "impedance")["d9"], np.full(100, 9.0))
+    assert wall > 1.9          # the writes were serialised (2 x 10 x 0.1 s), not interleaved
+    assert not list(tmp_path.glob(".r.h5.*"))   # no temporary or lock file left

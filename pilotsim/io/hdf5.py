@@ -717,6 +717,61 @@ def _memory_file(image: bytes | None) -> h5py.File:
     return h5py.File(fid)
 
 
+#: longest wait [s] for another process writing the same result file
+LOCK_TIMEOUT_S = 300.0
+
+
+class _ResultLock:
+    """Exclusive lock of one result file for a read-modify-write: ``flock`` on ``.<name>.lock``
+    next to it (released by the kernel if the process dies). The lock file is removed on release;
+    a waiter that then holds a lock on the removed file notices (other inode) and locks again.
+    A second writer waits (up to :data:`LOCK_TIMEOUT_S`, then one-line DataError), so two
+    writers of one file cannot lose a stage. Local-file locks: not across NFS hosts."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.lock = path.parent / f".{path.name}.lock"
+        self.fd = -1
+
+    def __enter__(self):
+        import fcntl
+
+        deadline = time.monotonic() + LOCK_TIMEOUT_S
+        while True:
+            fd = os.open(self.lock, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                while True:
+                    try:
+                        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                        break
+                    except BlockingIOError:
+                        if time.monotonic() > deadline:
+                            raise DataError(f"{self.path}: another process has been writing this result file for "
+                                            f"more than {LOCK_TIMEOUT_S:g} s (lock {self.lock}); try again later") from None
+                        time.sleep(0.05)
+                mine = os.fstat(fd)
+                try:
+                    now = os.stat(self.lock)
+                except FileNotFoundError:
+                    now = None
+            except BaseException:
+                os.close(fd)
+                raise
+            if now is not None and (now.st_ino, now.st_dev) == (mine.st_ino, mine.st_dev):
+                self.fd = fd
+                return self
+            os.close(fd)   # the previous holder removed the file while we waited: lock the new one
+
+    def __exit__(self, *exc):
+        try:
+            self.lock.unlink()
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = -1
+        return False
+
+
 def _atomic_update(path: Path, edit) -> Path:
     """Apply ``edit(h5py.File)`` to the result file ``path`` (or a new one) and replace it atomically.
 
@@ -725,8 +780,16 @@ def _atomic_update(path: Path, edit) -> Path:
     ``os.replace``'d over ``path``. So a full disk or a read-only folder is a plain ``OSError``
     naming the file (HDF5 itself, writing to a full disk, fails while closing and leaves its
     objects half-open: "Can't destroy cache (slist already enabled?)"), and the old file is
-    untouched whatever happens."""
+    untouched whatever happens. The read-modify-write holds the file's lock (:class:`_ResultLock`):
+    a second writer of the same file waits for the first, so neither loses the other's stage."""
     path = Path(path)
+    folder = path.resolve().parent
+    folder.mkdir(parents=True, exist_ok=True)
+    with _ResultLock(path):
+        return _update_locked(path, folder, edit)
+
+
+def _update_locked(path: Path, folder: Path, edit) -> Path:
     image = path.read_bytes() if path.exists() else None
     with _memory_file(image) as f:
         f.attrs["format"] = FORMAT_NAME
@@ -734,8 +797,6 @@ def _atomic_update(path: Path, edit) -> Path:
         edit(f)
         f.flush()
         image = f.id.get_file_image()
-    folder = path.resolve().parent
-    folder.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     tmp = Path(tmp_name)
     try:
