@@ -192,7 +192,7 @@ def test_rerun_reproduces_a_sweep(lever, tmp_path):
 
 @pytest.mark.slow
 def test_rerun_reproduces_a_sweep_of_the_default_case(tmp_path):
-    """~10 s of CPU (the inverse chain and two 2.5 s runs, twice); 24 s wall at load average 6."""
+    """The inverse chain and one 2.5 s run, twice: 24-35 s wall at load average 6-10."""
     out = tmp_path / "sw.h5"
     r = _run("sweep", DEFAULT, "--freqs", "2", "--set", "sweep.duration_s=2.5", "--set", "sweep.settle_s=1.2",
              "--workers", "1", "--no-progress", "--out", out)
@@ -204,7 +204,8 @@ def test_rerun_reproduces_a_sweep_of_the_default_case(tmp_path):
 
 @pytest.mark.slow
 def test_rerun_reproduces_a_report_of_the_default_case(tmp_path):
-    """report --quick at one position (~40-70 s here): every stage reproduced, the whole report rerun once."""
+    """report --quick at one position, then its rerun: every stage reproduced, the whole report rerun once
+    (130 s wall for both at load average ~6, 206 s at ~10, on the shared 2-core machine)."""
     d = tmp_path / "rep"
     r = _run("report", DEFAULT, "--quick", "--workers", "1", "--set", "impedance.positions_pct=[50]", "--out", d)
     assert r.exit_code == 0, r.output
