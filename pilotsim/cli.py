@@ -49,9 +49,23 @@ def _short_help(module: str) -> str:
 
     src = Path(commands.__path__[0]) / f"{module}.py"
     try:
-        tree = ast.parse(src.read_text(encoding="utf-8"))
-    except (OSError, SyntaxError):
+        text = src.read_text(encoding="utf-8")
+    except OSError:
         return ""
+    # parse only the ``def command`` block (compiling all 27 modules whole took ~0.3 s of --help)
+    lines = text.splitlines()
+    start = next((i for i, ln in enumerate(lines) if ln.startswith("def command(")), None)
+    if start is not None:
+        end = next((k for k in range(start + 1, len(lines)) if lines[k].strip() and not lines[k][0].isspace()
+                    and not lines[k].startswith((")", "#"))), len(lines))
+        text = "\n".join(lines[start:end])
+    try:
+        tree = ast.parse(text)
+    except SyntaxError:
+        try:
+            tree = ast.parse(src.read_text(encoding="utf-8"))
+        except (OSError, SyntaxError):
+            return ""
     for node in tree.body:
         if isinstance(node, ast.FunctionDef) and node.name == "command":
             doc = ast.get_docstring(node) or ""
