@@ -139,7 +139,7 @@ def command(ctx, result, stages, out, allow_changed, rtol, verbose):
     for s in stages:
         if s not in present:
             _fail(f"{result}: --stage {s}: no such stage (stages present: {', '.join(present) or 'none'})")
-    todo = list(stages) or present
+    todo = list(dict.fromkeys(stages)) or present
     if out:
         check_output(Path(out))
     # group the stages by the invocation that wrote them: the innermost command of each stage's
