@@ -29,7 +29,7 @@ def _run(*args):
 
 
 def main(argv):
-    from pilotsim.commands.compare import run_compare
+    from pilotsim.orchestration.compare import run_compare
     from pilotsim.io.hdf5 import read_provenance, read_stage
     from pilotsim.viz.plots import bode_figure
 
@@ -60,7 +60,7 @@ def main(argv):
     # metrics table from the stored stage
     at = cmp["_attrs"]
     rows = []
-    from pilotsim.commands.compare import metric_rows
+    from pilotsim.orchestration.compare import metric_rows
 
     for m in metric_rows(cmp["metrics"]):
         a = m

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 import numpy as np
 from click.testing import CliRunner
@@ -17,15 +16,13 @@ def test_version_and_help_start_without_the_numeric_stack():
             "print(','.join(heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
-    for args in (["--version"], ["--help"]):
-        best = min(_wall([sys.executable, "-m", "pilotsim", *args]) for _ in range(3))
-        assert best < 0.5, (args, best)
-
-
-def _wall(cmd):
-    t0 = time.perf_counter()
-    subprocess.run(cmd, capture_output=True, check=True)
-    return time.perf_counter() - t0
+    # --help lists every command without importing any command module's numeric stack either
+    code = ("import sys\nfrom click.testing import CliRunner\nfrom pilotsim.cli import main\n"
+            "r = CliRunner().invoke(main, ['--help'])\nassert r.exit_code == 0, r.output\n"
+            "print(','.join(m for m in ('numpy', 'scipy', 'exudyn', 'h5py', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+    # the start-up TIME is a benchmark (benchmarks/bench_cli_startup.py), not a timed test
 
 
 def test_help_lists_every_command_with_its_help():
@@ -79,7 +76,7 @@ def _tables(md: str):
 
 def test_report_md_tables_render(tmp_path):
     from pilotsim.case.load import load_case
-    from pilotsim.commands.report import write_markdown
+    from pilotsim.orchestration.report import write_markdown
     from pilotsim.io.hdf5 import Dataset, write_stages
 
     f = np.array([1.5, 3.0, 6.0])

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from pilotsim import paths
 from pilotsim.cli import main
-from pilotsim.commands.compare import default_compare_path, metric_rows
+from pilotsim.orchestration.compare import default_compare_path, metric_rows
 from pilotsim.io.hdf5 import read_stage
 
 # lever_antagonist by hand (docs/status.md, cases/lever_antagonist.yaml): m = 1.2 kg, L = 0.35 m,

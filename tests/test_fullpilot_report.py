@@ -1,4 +1,4 @@
-"""``pilotsim report`` on the full-pilot cases (pilotsim.commands._fullpilot_report)."""
+"""``pilotsim report`` on the full-pilot cases (pilotsim.orchestration.fullpilot_report)."""
 import numpy as np
 import pytest
 from click.testing import CliRunner

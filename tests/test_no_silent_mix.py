@@ -62,7 +62,7 @@ def test_cli_set_variant_into_the_same_file_asks_for_overwrite(tmp_path):
 
 
 def test_compare_writes_its_own_file(tmp_path):
-    from pilotsim.commands.compare import default_compare_path
+    from pilotsim.orchestration.compare import default_compare_path
 
     res = tmp_path / "r.h5"
     assert CliRunner().invoke(main, ["impedance", "lever_antagonist", "--out", str(res)]).exit_code == 0

@@ -53,7 +53,7 @@ def test_report_md_has_the_result_numbers(report):
         assert f"| {1e3 * abs(h):.3f} |" in md
     cmp = read_stage(res, "comparison")
     n = 0
-    from pilotsim.commands.compare import metric_rows
+    from pilotsim.orchestration.compare import metric_rows
 
     for m in metric_rows(cmp["metrics"]):
         n += 1

@@ -65,7 +65,7 @@ def test_compare_says_the_setting_is_unstable(unstable_result):
     r = CliRunner().invoke(main, ["compare", str(unstable_result), "--ref", "mayo-meso", "--lever-length", "0.35"])
     assert r.exit_code == 0, r.output
     assert "UNSTABLE setting" in r.output
-    from pilotsim.commands.compare import default_compare_path, metric_rows
+    from pilotsim.orchestration.compare import default_compare_path, metric_rows
 
     m = read_stage(default_compare_path(unstable_result), "comparison")["metrics"]
     assert [r["stable"] for r in metric_rows(m)] == [0] and list(m["stable"]) == [0]

@@ -212,14 +212,3 @@ def write_run_animation(op, history, path, title: str) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_animation_html(path, anim)
     click.echo(f"animation: {path} ({len(anim.time_s)} frames, {len(anim.bodies)} bodies)")
-
-
-def _md_cell(x) -> str:
-    """A table cell's text: pipes escaped (``|theta/a|`` would split the cell), no line breaks."""
-    return str(x).replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
-
-
-def md_table(head, rows) -> list[str]:
-    """Lines of a markdown table (used by both report chains), cells escaped (:func:`_md_cell`)."""
-    return ["| " + " | ".join(_md_cell(h) for h in head) + " |", "|" + "---|" * len(head)] + \
-        ["| " + " | ".join(_md_cell(x) for x in r) + " |" for r in rows]

@@ -26,13 +26,16 @@ from pilotsim.commands._common import console, print_table, command_line, set_op
               help="animation run: seat z frequency [Hz]")
 @click.option("--anim-amp", "anim_amp", type=click.FloatRange(min=1e-3, max=20.0), default=1.0, show_default=True,
               help="animation run: seat z acceleration amplitude [m/s^2]")
+@click.option("--case", "two_arm_case", default=None, metavar="CASE",
+              help="with --two-arms: any composed case with both hands on inceptors (default "
+                   "full_pilot_two_arms, with --six-body full_pilot_two_arms_6body)")
 @set_option
-def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_freq, anim_amp, overrides):
+def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_freq, anim_amp, overrides,
+            two_arm_case=None):
     """Operating point of the seated pilot (torso + left arm on the collective) and its linear BDFT
     against the clamped-shoulder arm (pilotsim.stages.fullpilot, docs/fullpilot_assembly.md).
     ``--set`` overrides apply to the torso case (or the two-arm case), e.g. ``--set seat.backrest=true``."""
     from pathlib import Path
-
 
     from pilotsim import paths
     from pilotsim.errors import CaseError
@@ -45,8 +48,10 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
         raise click.UsageError("--six-body needs --two-arms")
     if animate and not two_arms:
         raise click.UsageError("--animate needs --two-arms")
+    if two_arm_case and not two_arms:
+        raise click.UsageError("--case needs --two-arms (the single-arm comparison takes --torso-case)")
     if two_arms:
-        return _two_arms(out, overrides, six_body, animate, anim_freq, anim_amp)
+        return _two_arms(out, overrides, six_body, animate, anim_freq, anim_amp, case_name=two_arm_case)
     cases = []
     for c in (torso_case, arm_case):
         p = paths.resolve(c, "cases")
@@ -86,21 +91,23 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
         click.echo(f"Bode plot: {', '.join(map(str, paths_))}")
 
 
-def _two_arms(out, overrides=(), six_body=False, animate=None, anim_freq=1.0, anim_amp=1.0):
+def _two_arms(out, overrides=(), six_body=False, animate=None, anim_freq=1.0, anim_amp=1.0, case_name=None):
     from pathlib import Path
 
-
     from pilotsim.case.load import load_case
-    from pilotsim.commands._fullpilot_report import posture_data
+    from pilotsim.orchestration.fullpilot_report import posture_data
     from pilotsim.io.hdf5 import Dataset, write_stage
     from pilotsim.stages import fullpilot as fp
     from pilotsim.stages.linear import equivalent_impedance
 
     con = console()
-    case_name = fp.TWO_ARM_6BODY_CASE if six_body else fp.TWO_ARM_CASE
+    case_name = case_name or (fp.TWO_ARM_6BODY_CASE if six_body else fp.TWO_ARM_CASE)
     case = load_case(case_name, overrides)
-    point = fp.two_arm_point_6body if six_body else fp.two_arm_point
-    p = point(case, progress=lambda st: con.print(
+    if len(case.spec.extra_inceptors) != 1:
+        from pilotsim.errors import CaseError
+        raise CaseError(f"{case.path}: extra_inceptors: --two-arms needs a case with both hands on inceptors "
+                        f"(one extra inceptor), got {len(case.spec.extra_inceptors)}")
+    p = fp.point_for_case(case, progress=lambda st: con.print(
         f"iteration {st['iteration']}: shoulders moved {1e3 * st['shoulder_move_m']:.3f} mm, static residual "
         f"{st['residual_after_n']:.1e} N"))
     _, lm = fp.two_arm_linear(p)

@@ -23,7 +23,8 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
 
     from pilotsim.case.load import load_case
     from pilotsim.io.hdf5 import write_stages
-    from pilotsim.stages.impedance import HEADER, format_rows, rows_to_stage, study
+    from pilotsim.orchestration.chains import impedance_run
+    from pilotsim.stages.impedance import HEADER, format_rows
 
     if delay_s is not None:
         overrides = list(overrides or ()) + [f"reflex.delay_s={delay_s!r}"]
@@ -31,19 +32,11 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
     check_output(result_path(c, out))
     positions = parse_list(position, "--position", lo=0, hi=100, unit="%")
     kps, kds, tls = parse_list(kp, "--kp", lo=0), parse_list(kd, "--kd", lo=0), parse_list(tlam, "--tlam", lo=0)
-    r = c.spec.reflex
-    kps = kps or (c.spec.impedance.kp_values or [r.kp if r.enabled else 0.0])
-    kds = kds or (c.spec.impedance.kd_values or [r.kd if r.enabled else 0.0])
-    n_pos = len(positions or c.spec.impedance.positions_pct)
-    pairs = [(a, b) for a in kps for b in kds]
-    if intrinsic and (0.0, 0.0) not in pairs:
-        pairs = [(0.0, 0.0)] + pairs
-    total = n_pos * len(pairs) * len(tls or [c.spec.activation.tlam_level])
     with Progress(transient=True) as prog:
-        task = prog.add_task("impedance", total=total)
-        rows, freqs = study(c, positions=positions, gains=pairs, tlam_levels=tls,
-                            progress=lambda: prog.advance(task))
-    rows.sort(key=lambda x: (x.position_pct, x.tlam, x.kp, x.kd))
+        task = prog.add_task("impedance", total=None)
+        rows, freqs, stages = impedance_run(
+            c, positions=positions, kps=kps, kds=kds, tls=tls, intrinsic=intrinsic,
+            progress=lambda total=None: prog.update(task, total=total) if total is not None else prog.advance(task))
     print_table(console(), f"Equivalent impedance at the inceptor: {c.name} ('total' rows: reflex on; "
                            f"Kp = Kd = 0: intrinsic)", HEADER, format_rows(rows))
     n_bad = sum(not x.stable for x in rows)
@@ -51,16 +44,14 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
         click.echo(f"Warning: {n_bad} of {len(rows)} settings are statically unstable (K not positive "
                    f"definite): f and zeta are NaN, their linear BDFT is not a steady-state response "
                    f"(stored with stable = 0)", err=True)
-    data, bdft = rows_to_stage(rows, freqs)
     path = result_path(c, out)
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_stages(path, {"impedance": (data, {"case": c.name}), "bdft_linear": (bdft, {"input": "seat z acceleration",
-                                                                                     "output": "lever rotation"})},
-                 case_text=c.resolved_text, command_line=command_line())
+    write_stages(path, stages, case_text=c.resolved_text, command_line=command_line())
     click.echo(f"results: {path}")
     if bode:
         from pilotsim.viz.plots import bode_figure
-        curves = {lab: row.H for lab, row in zip(bdft["labels"], rows)}
-        paths = bode_figure(freqs, curves, bode, unstable=[lab for lab, row in zip(bdft["labels"], rows)
+        labels = stages["bdft_linear"][0]["labels"]
+        curves = {lab: row.H for lab, row in zip(labels, rows)}
+        paths = bode_figure(freqs, curves, bode, unstable=[lab for lab, row in zip(labels, rows)
                                                            if not row.stable])
         click.echo(f"Bode plot: {', '.join(map(str, paths))}")

@@ -2,7 +2,7 @@
 import click
 import numpy as np
 
-from pilotsim.commands._common import (MAX_RANGE_VALUES, FiniteFloat, check_output, command_line, console,
+from pilotsim.commands._common import (FiniteFloat, check_output, command_line, console,
                                       out_option, parse_list, print_table, result_path, set_option)
 
 
@@ -19,32 +19,16 @@ def command(case, position, path_spec, rate, overrides, out):
     from rich.progress import Progress
 
     from pilotsim.case.load import load_case
-    from pilotsim.errors import CaseError
-    from pilotsim.io.hdf5 import Dataset, write_stages
+    from pilotsim.io.hdf5 import write_stages
+    from pilotsim.orchestration.chains import inverse_samples, inverse_stages
     from pilotsim.stages.equilibrium import model_at
-    from pilotsim.stages.inverse import lever_path_angles, run_inverse
+    from pilotsim.stages.inverse import run_inverse
 
     c = load_case(case, overrides)
     check_output(result_path(c, out))
     model = model_at(c, None)
-    if path_spec:
-        try:
-            a, b, T = (float(x) for x in path_spec.split(":"))
-        except ValueError:
-            raise CaseError(f"--path: expected FROM:TO:DURATION_S, got {path_spec[:60]!r}") from None
-        if not all(np.isfinite([a, b, T])) or not (0 <= a <= 100 and 0 <= b <= 100) or T <= 0:
-            raise CaseError(f"--path {path_spec!r}: expected FROM and TO in [0, 100] % and DURATION_S > 0, "
-                            f"all finite")
-        if T * rate + 1 > MAX_RANGE_VALUES:
-            raise CaseError(f"--path {path_spec!r} at --rate {rate:g}: {int(T * rate) + 1} samples; expected at "
-                            f"most {MAX_RANGE_VALUES}")
-        t = np.arange(0.0, T + 0.5 / rate, 1.0 / rate)
-        pct = a + (b - a) * 0.5 * (1 - np.cos(2 * np.pi * t / T))  # smooth there and back
-        ang = np.array([lever_path_angles(model, p) for p in pct])
-    else:
-        pct = np.array(parse_list(position, "--position", lo=0, hi=100, unit="%") or c.spec.impedance.positions_pct)
-        ang = np.array([lever_path_angles(model, p) for p in pct])
-        t = None
+    pct, ang, t = inverse_samples(c, model, parse_list(position, "--position", lo=0, hi=100, unit="%"),
+                                  path_spec, rate)
     with Progress(transient=True) as prog:
         task = prog.add_task("inverse chain", total=len(ang))
         res = run_inverse(c, model, ang, t, progress=lambda k: prog.update(task, completed=k + 1))
@@ -68,52 +52,8 @@ def command(case, position, path_spec, rate, overrides, out):
                   f"(activation.shoulder_reserve; the muscle set alone cannot hold the posture)")
     con.print(f"max constraint residual {res.constraint_residual.max():.1e} m, "
               f"max torque residual {res.torque_residual.max():.1e} N m")
-    n = len(pct)
-    stage = {
-        "sample": Dataset(np.arange(n), "1"),
-        "time_s": Dataset(res.t, "s", ("sample",)),
-        "position_pct": Dataset(pct, "%", ("sample",)),
-        "inceptor_axis": list(model.inceptor.axis_names),
-        "lever_angle": Dataset(res.lever_angle, "rad", ("sample", "inceptor_axis")),
-        "joint": model.angle_names,
-        "theta": Dataset(res.theta, "rad", ("sample", "joint")),
-        "constraint_residual": Dataset(res.constraint_residual, "m", ("sample",)),
-        "ergonomy": Dataset(res.ergonomy, "1", ("sample",)),
-        "coordinate": _coordinate_names(model, res.q.shape[1]),
-        "q": Dataset(res.q, "m|1 (Exudyn ODE2: position, Euler parameters)", ("sample", "coordinate")),
-        "qd": Dataset(res.qd, "m/s|1/s", ("sample", "coordinate")),
-        "qdd": Dataset(res.qdd, "m/s^2|1/s^2", ("sample", "coordinate")),
-    }
-    dyn = {"sample": Dataset(np.arange(n), "1"), "joint": model.angle_names,
-           "torque": Dataset(res.torque, "N*m", ("sample", "joint")),
-           "reserve_torque": Dataset(rz.reshape(n, -1), "N*m")}
-    act = {"sample": Dataset(np.arange(n), "1"), "muscle": model.muscle_names,
-           "position_pct": Dataset(pct, "%", ("sample",)),
-           "a": Dataset(res.activation, "1", ("sample", "muscle")),
-           "a0": Dataset(res.activation_a0, "1", ("sample", "muscle")),
-           "muscle_force": Dataset(res.muscle_force, "N", ("sample", "muscle")),
-           "muscle_length": Dataset(res.muscle_length, "m", ("sample", "muscle")),
-           "torque_residual": Dataset(res.torque_residual, "N*m", ("sample",)),
-           "tlam_torque_change": Dataset(res.tlam_torque_change, "N*m", ("sample",))}
-    stages = {"kinematics": (stage, None), "dynamics": (dyn, None), "activation": (act, None)}
-    if c.spec.output.animation:
-        from pilotsim.stages.animation_data import inverse_animation
-        from pilotsim.viz.animation import animation_to_stage
-
-        anim = inverse_animation(model, res.q, res.lever_angle, res.activation, None if t is None else res.t,
-                                 title=f"pilotsim inverse: {c.name}" + ("" if t is not None else
-                                                                         " (static postures, 1 s apart)"))
-        stages["animation"] = (animation_to_stage(anim), {"source": "inverse"})
+    stages = inverse_stages(c, model, pct, t, res)
     path = result_path(c, out)
     path.parent.mkdir(parents=True, exist_ok=True)
     write_stages(path, stages, case_text=c.resolved_text, command_line=command_line())
     click.echo(f"results: {path}")
-
-
-def _coordinate_names(model, n: int) -> list[str]:
-    """Names of the ODE2 coordinates of the free arm: ``<body>.x|y|z`` (CoM position) and
-    ``<body>.ep0..ep3`` (Euler parameters), 7 per body in the order of the Exudyn system."""
-    from pilotsim.stages.inverse import _free_arm
-
-    names = [f"{b}.{c}" for b in _free_arm(model).body_names for c in ("x", "y", "z", "ep0", "ep1", "ep2", "ep3")]
-    return names if len(names) == n else [f"q{i}" for i in range(n)]

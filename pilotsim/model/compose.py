@@ -289,6 +289,43 @@ class _Limb:
         return nm
 
 
+class ResolvedLimb:
+    """One limb of a loaded composition: its part entry, the limb file's path and the side the
+    limb file is written for (``mirrored``: the composition mirrors it)."""
+
+    def __init__(self, part: LimbPart, path: Path, file_side: str):
+        self.part, self.path, self.file_side = part, path, file_side
+
+    @property
+    def mirrored(self) -> bool:
+        return self.file_side != self.part.side
+
+
+class LoadedComposition:
+    """A composition file with its parts located: ``spec`` (:class:`CompositionFile`), ``path``,
+    ``torso_path`` and ``limbs`` (:class:`ResolvedLimb`, in file order)."""
+
+    def __init__(self, spec: CompositionFile, path: Path, torso_path: Path, limbs: list[ResolvedLimb]):
+        self.spec, self.path, self.torso_path, self.limbs = spec, path, torso_path, limbs
+
+
+def load_composition(path: Path) -> LoadedComposition | None:
+    """The composition of the model file at ``path`` with its parts located, or None when the
+    file is an ordinary model file (not a composition). Used by the operating point of a composed
+    pilot to derive each limb's arm-only inverse chain from the composition itself."""
+    path = Path(path)
+    raw = read_raw(path, error=ModelError)
+    if not is_composition(raw):
+        return None
+    cf = validate(CompositionFile, raw, str(path), error=ModelError)
+    _, torso_path = _part(cf.compose.torso, path.parent, f"{path}: compose.torso")
+    limbs = []
+    for i, part in enumerate(cf.compose.limbs):
+        limb, limb_path = _part(part.model, path.parent, f"{path}: compose.limbs[{i}].model")
+        limbs.append(ResolvedLimb(part, limb_path, str(limb.get("side", "left"))))
+    return LoadedComposition(cf, path, torso_path, limbs)
+
+
 def composition_tree(raw: dict, path: Path) -> tuple[list[str], "CompositionFile"]:
     """Lines of the composed tree for `pilotsim check` (torso, then each limb with its side,
     prefix, attachment and grip) and the validated composition."""

@@ -4,12 +4,13 @@ A case's pilot is either an arm (or limb) hanging from the seat (``base``), whos
 is the inverse chain (:func:`pilotsim.stages.inverse.operating_point`: IK with the ergonomy
 potential, inverse dynamics, activations, TLAM, reflex references), or a pilot composed with a
 torso (:mod:`pilotsim.model.compose`), whose operating point is the seated equilibrium of
-:func:`pilotsim.stages.fullpilot.point_for_case` (torso equilibrium and each arm's inverse chain
-on the thorax, iterated until the shoulders stop moving).
+:func:`pilotsim.stages.fullpilot.composed_point` (torso equilibrium and each limb's inverse chain
+on the thorax, the limb's arm-only case derived from the composition, iterated until the
+attachment points stop moving).
 
-What is unified here is the interface, not yet the algorithm: the composed pilot's point still
-alternates the arms' inverse chains and the torso's static equilibrium (issue 18 asks for one
-joint minimisation; open, docs/status.md). Both kinds of point have the same ``build``
+The composed pilot's point alternates the limbs' inverse chains and the torso's static
+equilibrium; issue 18's single joint minimisation is open (docs/architecture.md says why it is
+not a drop-in). Both kinds of point have the same ``build``
 signature, ``model``, ``poses``, ``activations``, ``l_ref``, ``reserves``, ``kp`` and ``kd``,
 so the linear and direct stages take either.
 """
@@ -22,7 +23,7 @@ def is_composed(case) -> bool:
     from pilotsim.model.assembly import load_model_file
 
     mf, _ = load_model_file(case.spec.model, case.path.parent if case.path else None)  # cached, no build
-    return any(b.name == "pelvis" for b in mf.bodies)
+    return any(b.name == "pelvis" for b in mf.bodies)   # a composition has its torso's pelvis
 
 
 def operating_point(case, position_pct: float | None = None, *, kp: float | None = None,

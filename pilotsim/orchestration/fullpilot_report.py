@@ -1,4 +1,4 @@
-"""``pilotsim report CASE`` for a case on a composed seated-pilot model (torso/spine + arm(s)).
+"""The report chain of a case on a composed seated-pilot model (torso/spine + limbs), run by ``pilotsim report CASE``.
 
 Steps (all written into ``DIR/results.h5``):
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pilotsim.commands._common import md_table as _md_table
+from pilotsim.io.markdown import md_table as _md_table
 from pilotsim.viz.plots import save_figure
 
 CHECK_FREQS_HZ = (2.0, 5.0)
