@@ -5,8 +5,8 @@ docs/results.md) gives the resolved case text, the model files (paths and sha256
 command chain with its parameters. The model files are checked first (missing: error; changed:
 error unless ``--allow-changed``), the case text is written to a temporary case file whose
 ``model:`` (and ``recording.file``) point to the stored absolute paths, and the innermost
-command that wrote the stage (``impedance`` for the impedance of a report, ``report`` for its
-sweep) is run again with the stored parameters (``--set`` overrides are already in the case
+command that wrote the stage (``impedance``, ``report``, ...; a command run by another one with
+``ctx.invoke`` records both) is run again with the stored parameters (``--set`` overrides are already in the case
 text; side outputs such as ``--bode``/``--animate`` are not written) into a temporary result.
 Every dataset of the stage is compared with the stored one (:func:`pilotsim.io.hdf5.
 stage_differences`: ``max|new - old| / max|old|``), a table is printed, and the exit code is 0
