@@ -84,12 +84,10 @@ BAD_VALUES = [
     ("name", ["../../x", "a/b", "", ".x"], None),
     ("side", ["up"], None),
     ("inceptor.kind", ["stick"], "inceptor"),
-    # beyond the general bound on numbers (pilotsim.schema.MAX_ABS_FLOAT = 1e12)
-    ("inceptor.stiffness_n_m_rad", [1e308], None),
-    ("reflex.kd", [1e13], None),
-    ("gravity_m_s2", [[0, 0, -1e20]], None),
-    ("activation.weights", [{"Biceps": 1e15}], None),
 ]
+#: beyond the general bound on numbers (pilotsim.schema.MAX_ABS_FLOAT = 1e12): (key, value)
+BOUND_VALUES = [("inceptor.stiffness_n_m_rad", 1e308), ("reflex.kd", 1e13), ("gravity_m_s2", [0, 0, -1e20]),
+                ("activation.weights", {"Biceps": 1e15})]
 
 #: misspelt keys: (key path, expected text)
 TYPOS = [("inceptor.positon_pct", "did you mean 'position_pct'"), ("reflx", "did you mean 'reflex'"),
@@ -108,6 +106,10 @@ def corpus() -> list[Entry]:
             d = _set(copy.deepcopy(base), key, v)
             out.append(Entry(f"value-{key}-{i}", "value (range, NaN/inf, type)", imp,
                              {"case.yaml": _yaml(d)}, ["case.yaml", shown or key]))
+    for key, v in BOUND_VALUES:
+        d = _set(copy.deepcopy(base), key, v)
+        out.append(Entry(f"bound-{key}", "value (range, NaN/inf, type)", imp, {"case.yaml": _yaml(d)},
+                         ["case.yaml", key, "general bound"]))
     # 2. the same values by --set: the message names --set and the key
     for key, values, shown in BAD_VALUES[:12]:
         v = values[0]
