@@ -116,7 +116,10 @@ def describe(path) -> list[str]:
         lines.append(f"  {'case':18s} {len(prov['case_text'].splitlines())} lines, sha256 "
                      f"{prov.get('case_sha256', '')[:16]}...")
     for s, info in prov.get("stages", {}).items():
-        lines.append(f"  stage {s:12s} written {info.get('written_utc', '?')}")
+        by = f" by {info['command']}" if info.get("command") else ""
+        lines.append(f"  stage {s:12s} written {info.get('written_utc', '?')}{by}")
+        for f, sha in zip(info.get("model_files", []), info.get("model_sha256", [])):
+            lines.append(f"    model file {f} (sha256 {sha[:12]}...)")
     return lines
 
 
