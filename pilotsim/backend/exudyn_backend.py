@@ -90,7 +90,7 @@ from exudyn.utilities import (  # noqa: E402
 
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
 from pilotsim.model.muscle_law import make_law  # noqa: E402
-from pilotsim.model.wrapping import cylinder_wrap  # noqa: E402
+from pilotsim.model.wrapping import surface_wrap  # noqa: E402
 
 esym = exu.symbolic
 CUR = exu.ConfigurationType.Current
@@ -286,7 +286,7 @@ class _PathKinematics:
     def __init__(self, paths, n: int, wraps=None):
         pts, sa, sb, sm = [], [], [], []
         #: per muscle: wrap surfaces (idx | None, ref, centre in the body, wrap axes in the body,
-        #: radius, quadrant, range); muscles with any are evaluated by :meth:`_wrap_eval`
+        #: (kind, radius or radii), quadrant, range); muscles with any are evaluated by :meth:`_wrap_eval`
         self.wraps = list(wraps) if wraps is not None else [[] for _ in paths]
         self.wrapped = [i for i, w in enumerate(self.wraps) if w]
         self._first, self._count = [], []
@@ -448,28 +448,49 @@ class _PathKinematics:
             ix = None if self.idx[r, 0] == n else self.idx[r]
             c, A, e, _ = self._pose(qx, ix, self.ref[r])
             eff.append([k + 1.0, ix, self.ref[r], self.loc[r], c + A @ self.loc[r] if ix is not None else self.ref[r, :3]])
-        arcs = set()    # index j: the piece eff[j] -> eff[j + 1] is an arc
-        arc_len = 0.0
-        for (wix, wref, wc, wM, R, quad, rng) in self.wraps[i]:
+        # first pass: each surface, in order, wraps the first straight piece (within its range) it
+        # crosses; its tangent points are inserted, tagged with the surface (eff[.][5])
+        for e_ in eff:
+            e_.append(None)
+        arc_of, geo = {}, {}
+        for k, (wix, wref, wc, wM, R, quad, rng) in enumerate(self.wraps[i]):
             c, A, e, Rn = self._pose(qx, wix, wref)
             o = c + (A @ wc if wix is not None else wc)
             M = Rn @ wM if wix is not None else wM
+            geo[k] = (c, Rn, o, M, wix, wref, R, quad)
             lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
             for j in range(len(eff) - 1):
-                if j in arcs or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
+                if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
                     continue
-                res = cylinder_wrap(M.T @ (eff[j][4] - o), M.T @ (eff[j + 1][4] - o), R, quad)
+                res = surface_wrap(R[0], M.T @ (eff[j][4] - o), M.T @ (eff[j + 1][4] - o), R[1], quad)
                 if res is None:
                     continue
-                T1, T2 = o + M @ res.T1, o + M @ res.T2
-                ins = []
-                for T in (T1, T2):
-                    loc = Rn.T @ (T - c) if wix is not None else T
-                    ins.append([eff[j][0] + 0.5, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T])
-                eff[j + 1:j + 1] = ins
-                arcs = {a + 2 if a > j else a for a in arcs} | {j + 1}
-                arc_len += res.arc
+                eff[j + 1:j + 1] = self._wrap_points(geo[k], res, eff[j][0] + 0.5, k)
+                arc_of[k] = res.arc
                 break
+        # several surfaces on one path: re-wrap each between its current neighbours (which may be
+        # another surface's tangent points, as OpenSim does) until the tangent points stop moving,
+        # so the path is the shortest over all of them (its length stationary in every tangent point)
+        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
+            moved = 0.0
+            for k in list(arc_of):
+                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
+                g = geo[k]
+                o, M = g[2], g[3]
+                res = surface_wrap(g[6][0], M.T @ (eff[j - 1][4] - o), M.T @ (eff[j + 2][4] - o), g[6][1], g[7])
+                if res is None:   # no longer wrapped between its neighbours
+                    del eff[j:j + 2]
+                    del arc_of[k]
+                    moved = np.inf
+                    continue
+                new = self._wrap_points(g, res, eff[j][0], k)
+                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
+                eff[j:j + 2] = new
+                arc_of[k] = res.arc
+            if moved < WRAP_PASS_TOL:
+                break
+        arcs = {j for j in range(len(eff) - 1) if eff[j][5] is not None and eff[j][5] == eff[j + 1][5]}
+        arc_len = float(sum(arc_of.values()))
         l, gen = arc_len, np.zeros(n + 1)
         for j in range(len(eff) - 1):
             if j in arcs:
@@ -490,6 +511,17 @@ class _PathKinematics:
         b = gen[:n]
         ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
         return l, ld, b
+
+    @staticmethod
+    def _wrap_points(g, res, label, tag):
+        """The two path entries (label, idx, ref, body-fixed loc, world position, tag) of a
+        surface's tangent points, fixed in the surface's body."""
+        c, Rn, o, M, wix, wref = g[:6]
+        out = []
+        for T in (o + M @ res.T1, o + M @ res.T2):
+            loc = Rn.T @ (T - c) if wix is not None else T
+            out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag])
+        return out
 
     def _wrap_full(self, i, q, qd, hessian):
         l, ld, b = self._wrap_eval(i, q, qd)
@@ -550,6 +582,14 @@ class _PathKinematics:
             Hb[i] = Hi
         return l, ld, B, bv, Hb
 
+
+def _wrap_shape(w) -> tuple:
+    """(kind, radius | radii) of an assembly ``Wrap`` (older objects without ``shape``: cylinders)."""
+    return w.shape() if hasattr(w, "shape") else ("cylinder", float(w.radius))
+
+
+#: passes and tangent-point tolerance [m] of the re-wrapping of paths over several surfaces
+WRAP_PASSES, WRAP_PASS_TOL = 200, 1e-13
 
 #: central-difference step of the wrapped paths' B and db/dq [coordinate units]
 WRAP_FD_STEP = 1e-6
@@ -939,10 +979,10 @@ class ExudynSystem:
             if w.body != "base" and w.body not in self.bodies:
                 raise ModelError(f"muscle {m.name}: wrap surface {w.name or ''} on unknown body '{w.body}'")
             if w.body == "base":
-                wraps.append((w.body, np.asarray(w.center, float), w.frame(), float(w.radius), w.quadrant, w.range))
+                wraps.append((w.body, np.asarray(w.center, float), w.frame(), _wrap_shape(w), w.quadrant, w.range))
             else:
                 wraps.append((w.body, self.local(w.body, w.center), self.model_frame[w.body][1].T @ w.frame(),
-                              float(w.radius), w.quadrant, w.range))
+                              _wrap_shape(w), w.quadrant, w.range))
         self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0), wraps))
         (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)

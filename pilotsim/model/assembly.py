@@ -86,7 +86,8 @@ class Angle:
 
 @dataclass
 class Wrap:
-    """A cylinder a muscle path wraps over (seat frame, reference posture; pilotsim.model.wrapping)."""
+    """A surface a muscle path wraps over (seat frame, reference posture; pilotsim.model.wrapping):
+    ``kind`` cylinder / sphere (``radius``) or ellipsoid (``radii`` along the wrap frame's x, y, z)."""
 
     name: str
     body: str
@@ -96,6 +97,17 @@ class Wrap:
     radius: float
     quadrant: str = "all"
     range: tuple | None = None   # 1-based path-point range (OpenSim), None: all
+    kind: str = "cylinder"
+    radii: np.ndarray | None = None
+    length: float | None = None   # cylinder length (None: infinite)
+
+    def shape(self) -> tuple:
+        """(kind, dimensions) for pilotsim.model.wrapping.surface_wrap."""
+        if self.kind == "ellipsoid":
+            return (self.kind, np.asarray(self.radii, float))
+        if self.kind == "cylinder" and self.length is not None:
+            return (self.kind, (float(self.radius), float(self.length)))
+        return (self.kind, float(self.radius))
 
     def frame(self) -> np.ndarray:
         """Columns x, y, z of the wrap frame (right-handed)."""
@@ -421,7 +433,10 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
             if side != mf.side and quad[1:] == "y":  # y = z x x flips in a mirror
                 quad = ("-" if quad[0] == "+" else "+") + "y"
             rng = None if w.range is None or w.range[0] < 1 else (int(w.range[0]), int(w.range[1]))
-            wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, w.radius_m * kL, quad, rng))
+            radii = None if w.radii_m is None else np.asarray(w.radii_m, float) * kL
+            radius = float(np.mean(radii)) if w.radius_m is None else w.radius_m * kL
+            wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, radius, quad, rng, w.kind, radii,
+                              None if w.length_m is None else w.length_m * kL))
         muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, m.L0_m * kL, m.V0_m_s, m.group, wraps=wraps))
 
     markers = {mk.name: (mk.body, point(mk.body, mk.point_m, f"markers.{mk.name}")) for mk in mf.markers}

@@ -27,9 +27,10 @@ Everything else (coupled translations, other joint types, other constraints, coo
 couplers) is welded at the pose or skipped, and listed in the report.
 
 Muscles: ``PathPoint`` as is (via points, built by the Exudyn backend); ``ConditionalPathPoint``
-kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``
-uses written as ``wrap`` entries (infinite cylinder, quadrant, range; pilotsim.model.wrapping);
-other wrap surfaces (ellipsoids, spheres, tori) ignored. All approximations are listed in the
+kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``,
+``WrapSphere`` and ``WrapEllipsoid`` uses written as ``wrap`` entries (infinite cylinder, sphere,
+ellipsoid; quadrant, range; pilotsim.model.wrapping); other wrap surfaces (tori, double
+cylinders) ignored. All approximations are listed in the
 report. Locked coordinates are held at their default value (their axis fixed; a joint whose
 coordinates are all locked becomes a weld) and reported. ``straight_lines=True`` keeps only the
 first and the last point and scales L0 by the line/path length ratio at the pose (x = l / L0 as
@@ -265,6 +266,7 @@ class OsimModel:
                             _vec(w.findtext("translation") or "0 0 0", 3)),
                     "radius": float(w.findtext("radius") or 0.0), "quadrant": (w.findtext("quadrant") or "all").strip(),
                     "dimensions": _vec(w.findtext("dimensions") or ""),
+                    "length": float(w.findtext("length") or 0.0),
                     "active": (w.findtext("active") or "true").strip() != "false"}
 
         self.coord_default: dict[str, float] = {}
@@ -768,32 +770,13 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                                         f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
         if "MovingPathPoint" in kinds:
             rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
-        wrap_specs, ignored = [], []
-        for wname, wr in zip(mu.wraps, mu.wrap_ranges or [(-1, -1)] * len(mu.wraps)):
-            wo = osim.wrap_objects.get(wname)
-            if wo is None or not wo["active"]:
-                ignored.append(f"{wname} ({'not found' if wo is None else 'inactive'})")
-                continue
-            if wo["kind"] != "WrapCylinder":
-                ignored.append(f"{wname} ({wo['kind']}: not supported by the backend)")
-                continue
-            quad = wo["quadrant"].lower()
-            quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
-            if quad not in ("all", "+x", "-x", "+y", "-y"):
-                rep.approximated.append(f"muscle {mu.name}: wrap {wname}: quadrant {wo['quadrant']!r} taken as 'all'")
-                quad = "all"
-            Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
-            spec = {"name": wname, "body": bname(wo["body"]), "kind": "cylinder", "center_m": _r(P(Xw.p)),
-                    "axis": _r(V(Xw.R[:, 2])), "x_axis": _r(V(Xw.R[:, 0])), "radius_m": round(wo["radius"], 8),
-                    "quadrant": quad}
-            if wr[0] >= 1:
-                spec["range"] = [int(wr[0]), int(wr[1])]
-            wrap_specs.append(spec)
+        wrap_specs, ignored = _wrap_specs(osim, mu, poses, rep, P, V, bname)
         if ignored:
             rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored")
         if wrap_specs and not straight_lines:
-            rep.mapped.append(f"muscle {mu.name}: wrap cylinders {', '.join(w['name'] for w in wrap_specs)} "
-                              f"(infinite cylinders; OpenSim's wrapping method and cylinder length not used)")
+            rep.mapped.append(f"muscle {mu.name}: wrap surfaces {', '.join(w['name'] + ' (' + w['kind'] + ')' for w in wrap_specs)} "
+                              f"(cylinders of the source's length; spheres and ellipsoids by "
+                              f"the shortest (geodesic) path, not OpenSim's planar ellipsoid method)")
         if len(pts) < 2:
             rep.not_mapped.append(f"muscle {mu.name}: fewer than 2 active path points")
             continue
@@ -821,7 +804,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         if wrap_specs and not straight_lines:
             md["wrap"] = wrap_specs
         elif wrap_specs:
-            rep.approximated.append(f"muscle {mu.name}: wrap cylinders dropped with --straight-lines")
+            rep.approximated.append(f"muscle {mu.name}: wrap surfaces dropped with --straight-lines")
         md.update(F0_N=round(mu.F0, 4), L0_m=round(L0, 6), V0_m_s=round(mu.vmax * mu.Lopt, 6),
                   group=_group(mu, pts))
         muscles.append(md)
@@ -846,6 +829,52 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
     return _plain(model), rep
+
+
+WRAP_KINDS = {"WrapCylinder": "cylinder", "WrapSphere": "sphere", "WrapEllipsoid": "ellipsoid"}
+"""OpenSim wrap objects the backend evaluates (pilotsim.model.wrapping); others (WrapTorus,
+WrapDoubleCylinderObst, ...) are reported and ignored, or refused with ``strict_wrap``."""
+
+
+def _wrap_specs(osim: OsimModel, mu: OsimMuscle, poses, rep: ImportReport, P, V, bname):
+    """(model-file wrap entries, ignored wrap descriptions) of one muscle at the pose."""
+    wrap_specs, ignored = [], []
+    for wname, wr in zip(mu.wraps, mu.wrap_ranges or [(-1, -1)] * len(mu.wraps)):
+        wo = osim.wrap_objects.get(wname)
+        if wo is None or not wo["active"]:
+            ignored.append(f"{wname} ({'not found' if wo is None else 'inactive'})")
+            continue
+        kind = WRAP_KINDS.get(wo["kind"])
+        if kind is None:
+            ignored.append(f"{wname} ({wo['kind']}: not supported by the backend)")
+            continue
+        quad = wo["quadrant"].strip().lower()
+        quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
+        allowed = ("all", "+x", "-x", "+y", "-y") + (("+z", "-z") if kind != "cylinder" else ())
+        if quad not in allowed:
+            rep.approximated.append(f"muscle {mu.name}: wrap {wname}: quadrant {wo['quadrant']!r} taken as 'all'")
+            quad = "all"
+        Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
+        spec = {"name": wname, "body": bname(wo["body"]), "kind": kind, "center_m": _r(P(Xw.p)),
+                "axis": _r(V(Xw.R[:, 2])), "x_axis": _r(V(Xw.R[:, 0]))}
+        if kind == "ellipsoid":
+            dims = wo["dimensions"]
+            if len(dims) != 3 or np.any(dims <= 0):
+                raise ModelError(f"{osim.path}: muscle {mu.name}: wrap {wname}: <dimensions> must be 3 positive "
+                                 f"radii, got {list(dims)}")
+            spec["radii_m"] = _r(dims, 8)
+        else:
+            if wo["radius"] <= 0:
+                raise ModelError(f"{osim.path}: muscle {mu.name}: wrap {wname}: <radius> must be positive, "
+                                 f"got {wo['radius']}")
+            spec["radius_m"] = round(wo["radius"], 8)
+            if kind == "cylinder" and wo["length"] > 0:
+                spec["length_m"] = round(wo["length"], 8)
+        spec["quadrant"] = quad
+        if wr[0] >= 1:
+            spec["range"] = [int(wr[0]), int(wr[1])]
+        wrap_specs.append(spec)
+    return wrap_specs, ignored
 
 
 def _copy_unlocked(osim: OsimModel) -> OsimModel:

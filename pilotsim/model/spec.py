@@ -173,19 +173,39 @@ class Attachment(Strict):
 
 
 class WrapSpec(Strict):
-    """A wrap surface of a muscle path (issue 15.3; OpenSim's WrapCylinder): an infinite cylinder
-    fixed in ``body``, given in the model frame at the reference posture."""
+    """A wrap surface of a muscle path (issue 15.3; OpenSim's WrapCylinder, WrapSphere,
+    WrapEllipsoid), fixed in ``body``, given in the model frame at the reference posture: an
+    infinite cylinder along z of the wrap frame (``radius_m``), a sphere (``radius_m``) or an
+    ellipsoid (``radii_m`` along the wrap frame's x, y, z) centred at ``center_m``."""
 
     name: str = ""
     body: str
-    kind: Literal["cylinder"]
+    kind: Literal["cylinder", "sphere", "ellipsoid"]
     center_m: Vec3
-    axis: Vec3 = Field(description="cylinder axis (z of the wrap frame)")
+    axis: Vec3 = Field(description="z of the wrap frame (the cylinder axis)")
     x_axis: Vec3 = Field(description="x of the wrap frame (orthogonalised to axis); the quadrant refers to it")
-    radius_m: float = Field(gt=0)
-    quadrant: Literal["all", "+x", "-x", "+y", "-y"] = "all"
+    radius_m: float | None = Field(None, gt=0, description="cylinder or sphere radius")
+    length_m: float | None = Field(None, gt=0, description="cylinder length, centred on center_m (none: infinite); "
+                                   "a path whose tangent points fall beyond an end is not wrapped")
+    radii_m: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="ellipsoid radii along the wrap frame's x, y, z")
+    quadrant: Literal["all", "+x", "-x", "+y", "-y", "+z", "-z"] = "all"
     range: Annotated[list[int], Field(min_length=2, max_length=2)] | None = Field(
         None, description="path points (1-based, OpenSim's PathWrap range; -1 -1 or none: all) whose segments may wrap")
+
+    @model_validator(mode="after")
+    def _dims(self):
+        if self.kind == "ellipsoid":
+            if self.radii_m is None or self.radius_m is not None:
+                raise ValueError("an ellipsoid takes radii_m (3 radii), not radius_m")
+        else:
+            if self.radius_m is None or self.radii_m is not None:
+                raise ValueError(f"a {self.kind} takes radius_m, not radii_m")
+            if self.kind != "cylinder" and self.length_m is not None:
+                raise ValueError(f"a {self.kind} takes no length_m")
+            if self.kind == "cylinder" and self.quadrant[1:] == "z":
+                raise ValueError("a cylinder's quadrant is one of all, +x, -x, +y, -y")
+        return self
 
 
 class MuscleSpec(Strict):

@@ -39,8 +39,13 @@ class CylinderWrap:
     arc: float
 
 
-def cylinder_wrap(P, S, radius: float, quadrant: str = "all") -> CylinderWrap | None:
-    """Wrap of the segment P -> S (wrap-frame coordinates) over the cylinder, or None."""
+def cylinder_wrap(P, S, radius: float, quadrant: str = "all", length: float | None = None) -> CylinderWrap | None:
+    """Wrap of the segment P -> S (wrap-frame coordinates) over the cylinder, or None.
+
+    ``length``: the cylinder's length (centred on the frame origin); a path whose tangent points
+    fall beyond an end is not wrapped (measured against OpenSim 4.6 on arm26's TRIlongglen, 30 mm
+    long: at shoulder elevation 0.5 rad the tangent point lies 2.4 mm beyond the end and OpenSim
+    does not wrap; at 1.0 rad it lies inside and OpenSim does). None: infinite."""
     P, S = np.asarray(P, float), np.asarray(S, float)
     R = float(radius)
     p, s = P[:2], S[:2]
@@ -83,6 +88,237 @@ def cylinder_wrap(P, S, radius: float, quadrant: str = "all") -> CylinderWrap | 
     L = math.hypot(U, dz)
     z1 = P[2] + dz * lp / U
     z2 = P[2] + dz * (lp + R * phi) / U
+    if length is not None and max(abs(z1), abs(z2)) > 0.5 * length:
+        return None
     T1 = np.array([R * math.cos(th1), R * math.sin(th1), z1])
     T2 = np.array([R * math.cos(th2), R * math.sin(th2), z2])
     return CylinderWrap(T1, T2, L, R * phi * L / U)
+
+
+# ------------------------------------------------------------------------- spheres and ellipsoids
+QUADRANTS_3D = ("all", "+x", "-x", "+y", "-y", "+z", "-z")
+
+
+def _side_vector(quadrant: str) -> np.ndarray | None:
+    """Unit vector of a one-sided quadrant ('+x' ... '-z') in the wrap frame, None for 'all'."""
+    if quadrant == "all":
+        return None
+    v = np.zeros(3)
+    v["xyz".index(quadrant[1])] = 1.0 if quadrant[0] == "+" else -1.0
+    return v
+
+
+def _great_circle(p, s, quadrant: str, scale=None):
+    """Wrap of the segment p -> s over the UNIT sphere: (t1, t2, phi, plane normal) or None.
+
+    The path lies in the plane through the centre, p and s (a great circle, the geodesic): tangent
+    points t1 (from p) and t2 (towards s) and the arc angle phi between them; of the two arcs the
+    shorter, or for a one-sided surface the one whose middle lies on the allowed side (measured
+    after ``scale``, the radii of an ellipsoid mapped onto this sphere). None if p or s is inside
+    or the straight segment misses the sphere. The arc runs from t1 to t2 positively about the
+    returned plane normal."""
+    rp, rs = float(np.linalg.norm(p)), float(np.linalg.norm(s))
+    if rp <= 1.0 or rs <= 1.0:
+        return None
+    d = s - p
+    dd = float(d @ d)
+    t = 0.0 if dd == 0.0 else min(max(-float(p @ d) / dd, 0.0), 1.0)
+    if float(np.linalg.norm(p + t * d)) >= 1.0:
+        return None
+    n = np.cross(p, s)
+    if np.linalg.norm(n) < 1e-12 * rp * rs:   # p, centre, s collinear: any plane through them
+        a = np.eye(3)[int(np.argmin(np.abs(p)))]
+        n = np.cross(p, a)
+    n = n / np.linalg.norm(n)
+    e1 = p / rp
+    e2 = np.cross(n, e1)                      # in-plane, 90 deg from p towards s (ccw about n)
+    ang_s = math.atan2(float(s @ e2), float(s @ e1))
+    bp, bs = math.acos(1.0 / rp), math.acos(1.0 / rs)
+    side = _side_vector(quadrant)
+    cands = []
+    for ccw in (True, False):
+        if ccw:   # about +n: from p's tangent point at +bp to s's at ang_s - bs
+            th1, th2 = bp, ang_s - bs
+            phi = (th2 - th1) % (2 * math.pi)
+            mid = th1 + 0.5 * phi
+        else:
+            th1, th2 = -bp, ang_s + bs
+            phi = (th1 - th2) % (2 * math.pi)
+            mid = th1 - 0.5 * phi
+        cands.append((phi, th1, th2, mid, 1.0 if ccw else -1.0))
+    if side is None:
+        phi, th1, th2, _, sg = min(cands, key=lambda x: x[0])
+    else:
+        sc = np.ones(3) if scale is None else np.asarray(scale, float)
+        ok = [x for x in cands if float((sc * (math.cos(x[3]) * e1 + math.sin(x[3]) * e2)) @ side) > 0.0]
+        phi, th1, th2, _, sg = min(ok or cands, key=lambda x: x[0])
+    t1 = math.cos(th1) * e1 + math.sin(th1) * e2
+    t2 = math.cos(th2) * e1 + math.sin(th2) * e2
+    return t1, t2, phi, sg * n
+
+
+@dataclass
+class SurfaceWrap:
+    """Wrap over a sphere or ellipsoid in the wrap frame: tangent points T1, T2, the length of the
+    surface path between them (``arc``) and the total P -> S length."""
+
+    T1: np.ndarray
+    T2: np.ndarray
+    length: float
+    arc: float
+
+
+def sphere_wrap(P, S, radius: float, quadrant: str = "all") -> SurfaceWrap | None:
+    """Shortest path P -> S over a sphere of ``radius`` centred at the wrap-frame origin (exact:
+    the great circle in the plane of the centre, P and S), or None (see :func:`_great_circle`)."""
+    P, S = np.asarray(P, float), np.asarray(S, float)
+    R = float(radius)
+    g = _great_circle(P / R, S / R, quadrant)
+    if g is None:
+        return None
+    t1, t2, phi, _ = g
+    T1, T2 = R * t1, R * t2
+    arc = R * phi
+    return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
+
+
+#: RK4 steps of the ellipsoid geodesic (fixed, so the length is a smooth function of P and S)
+GEODESIC_STEPS = 48
+
+
+def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
+    """Integrate the unit-speed geodesic x'' = -(v' D^-2 v / |D^-2 x|^2) D^-2 x on the ellipsoid
+    sum x_i^2 / r_i^2 = 1 from (x, v) over arc length s (RK4); returns (x, v) at the end."""
+    a0, a1, a2 = r2inv
+    x0, x1, x2 = x
+    v0, v1, v2 = v
+    h = s / steps
+
+    def acc(x0, x1, x2, v0, v1, v2):
+        g0, g1, g2 = a0 * x0, a1 * x1, a2 * x2
+        k = (a0 * v0 * v0 + a1 * v1 * v1 + a2 * v2 * v2) / (g0 * g0 + g1 * g1 + g2 * g2)
+        return -k * g0, -k * g1, -k * g2
+
+    for _ in range(steps):
+        k1 = acc(x0, x1, x2, v0, v1, v2)
+        h2 = 0.5 * h
+        y0, y1, y2 = x0 + h2 * v0, x1 + h2 * v1, x2 + h2 * v2
+        w0, w1, w2 = v0 + h2 * k1[0], v1 + h2 * k1[1], v2 + h2 * k1[2]
+        k2 = acc(y0, y1, y2, w0, w1, w2)
+        z0, z1, z2 = x0 + h2 * w0, x1 + h2 * w1, x2 + h2 * w2
+        u0, u1, u2 = v0 + h2 * k2[0], v1 + h2 * k2[1], v2 + h2 * k2[2]
+        k3 = acc(z0, z1, z2, u0, u1, u2)
+        c0, c1, c2 = x0 + h * u0, x1 + h * u1, x2 + h * u2
+        d0, d1, d2 = v0 + h * k3[0], v1 + h * k3[1], v2 + h * k3[2]
+        k4 = acc(c0, c1, c2, d0, d1, d2)
+        x0 += h / 6 * (v0 + 2 * w0 + 2 * u0 + d0)
+        x1 += h / 6 * (v1 + 2 * w1 + 2 * u1 + d1)
+        x2 += h / 6 * (v2 + 2 * w2 + 2 * u2 + d2)
+        v0 += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        v1 += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        v2 += h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+    return np.array([x0, x1, x2]), np.array([v0, v1, v2])
+
+
+def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
+                   max_iter: int = 40) -> SurfaceWrap | None:
+    """Shortest path P -> S over the ellipsoid sum (x_i / r_i)^2 = 1 (wrap-frame coordinates,
+    ``radii`` along the frame's x, y, z), or None.
+
+    Method (written for pilotsim; OpenSim's WrapEllipsoid computes a different, planar path): the
+    path is straight from P to a tangent point T1, a geodesic of the ellipsoid from T1 to T2, and
+    straight from T2 to S; such a path is the shortest when it is tangent at both ends (the first
+    variation of its length vanishes). Under x = D u (D = diag(radii)) the points from which the
+    line to P touches the ellipsoid map onto a circle of the unit sphere ({u : u . D^-1 P = 1});
+    T1 is parametrised by its angle theta on that circle, the geodesic leaves T1 along
+    (T1 - P)/|T1 - P| and is integrated for an arc length s (RK4, :data:`GEODESIC_STEPS` fixed
+    steps, so the result is a smooth function of P and S); theta and s are solved by Newton
+    (finite-difference Jacobian, damped) so that the geodesic's end T2 sees S along its tangent.
+    Start: the great-circle wrap of D^-1 P -> D^-1 S over the unit sphere (exact for a sphere).
+    Wrap or not, and which side, as for :func:`sphere_wrap` in the mapped coordinates (no wrap if
+    P or S is inside or the straight segment misses the ellipsoid; one-sided: the side whose
+    middle lies in the allowed half-space)."""
+    P, S = np.asarray(P, float), np.asarray(S, float)
+    r = np.asarray(radii, float)
+    if np.ptp(r) <= 1e-12 * r.max():
+        return sphere_wrap(P, S, float(r.mean()), quadrant)
+    p, s = P / r, S / r
+    g = _great_circle(p, s, quadrant, scale=r)
+    if g is None:
+        return None
+    t1, t2, phi, n = g
+    r2inv = tuple(1.0 / r ** 2)
+    rp = float(np.linalg.norm(p))
+    c0 = p / rp ** 2
+    rho = math.sqrt(max(1.0 - 1.0 / rp ** 2, 0.0))
+    e1 = t1 - c0
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(p / rp, e1)
+
+    def tangent_point(theta):
+        u = c0 + rho * (math.cos(theta) * e1 + math.sin(theta) * e2)
+        return r * u
+
+    def shoot(z):
+        theta, sl = z
+        T1 = tangent_point(theta)
+        v = T1 - P
+        v /= np.linalg.norm(v)
+        T2, v2 = _geodesic(T1, v, sl, r2inv)
+        v2 = v2 / np.linalg.norm(v2)
+        w = S - T2
+        res = w - (w @ v2) * v2          # the part of T2 -> S not along the geodesic's tangent
+        nrm = np.asarray(r2inv) * T2
+        nrm /= np.linalg.norm(nrm)
+        b = np.cross(v2, nrm)
+        return np.array([res @ nrm, res @ b]), T1, T2, float(w @ v2)
+
+    # start: the mapped great circle, its arc length measured on the ellipsoid
+    ks = np.linspace(0.0, 1.0, 33)
+    arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
+    z = np.array([0.0, float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
+    f, T1, T2, ahead = shoot(z)
+    scale = float(r.max())
+    for _ in range(max_iter):
+        if np.linalg.norm(f) < tol * max(scale, 1.0):
+            break
+        J = np.zeros((2, 2))
+        hs = (1e-7, 1e-7 * max(z[1], scale))
+        for k in range(2):
+            zp = z.copy()
+            zp[k] += hs[k]
+            J[:, k] = (shoot(zp)[0] - f) / hs[k]
+        try:
+            dz = -np.linalg.solve(J, f)
+        except np.linalg.LinAlgError:
+            return None
+        lam = 1.0
+        while lam > 1e-4:
+            zn = z + lam * dz
+            if zn[1] > 0:
+                fn, T1n, T2n, an = shoot(zn)
+                if np.linalg.norm(fn) < np.linalg.norm(f):
+                    z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
+                    break
+            lam *= 0.5
+        else:
+            break
+    if ahead <= 0.0 or z[1] <= 0.0:
+        return None
+    arc = float(z[1])
+    return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
+
+
+def surface_wrap(kind: str, P, S, dims, quadrant: str = "all"):
+    """Wrap of the segment P -> S (wrap-frame coordinates) over a surface ``kind`` ('cylinder':
+    dims = radius or (radius, length or None); 'sphere': radius; 'ellipsoid': the 3 radii), or None. Results have T1, T2 and
+    ``arc`` (the surface part's length)."""
+    if kind == "cylinder":
+        if np.ndim(dims):   # (radius, length)
+            return cylinder_wrap(P, S, float(dims[0]), quadrant, None if dims[1] is None else float(dims[1]))
+        return cylinder_wrap(P, S, float(dims), quadrant)
+    if kind == "sphere":
+        return sphere_wrap(P, S, float(dims), quadrant)
+    if kind == "ellipsoid":
+        return ellipsoid_wrap(P, S, dims, quadrant)
+    raise ValueError(f"unknown wrap surface kind {kind!r}")
