@@ -3,10 +3,10 @@
 Needs ../shared/reference/opensim/arm26.osim (skips without it); the OpenSim comparison also
 needs the ``opensim`` wheel (optional extra; skips without it). Targets (issue 15): musculotendon
 length within 1 mm and moment arm within 2 mm where OpenSim's computeMomentArm equals -dl/dq of
-its own length, no sign flips. Muscles whose OpenSim path uses a surface the backend does not do
-(arm26: the humeral-head ellipsoids of TRIlong and BIClong) are checked to be reported by the
-importer and are held to the targets only at poses where OpenSim does not wrap them there
-(measured table: docs/osim_import.md)."""
+its own length, no sign flips. Every arm26 wrap surface (cylinders and the humeral-head
+ellipsoids) is modelled; TRIlong at shoulder elevation 1.5 rad, where its path wraps over an
+ellipsoid and a cylinder at once and OpenSim's (planar, not geodesic) ellipsoid arc is 45 % longer
+than its chord, is held to 5 mm there (measured 3.6 mm; table: docs/osim_import.md)."""
 from __future__ import annotations
 
 import itertools
@@ -29,7 +29,8 @@ if not ARM26.exists():
 COORDS = ["r_shoulder_elev", "r_elbow_flex"]
 #: arm26 coordinate ranges: shoulder -90..180 deg, elbow 0..130 deg (the .osim file)
 GRID = [dict(zip(COORDS, v)) for v in itertools.product([-0.5, 0.0, 0.5, 1.0, 1.5], [0.05, 0.5, 1.0, 1.5, 2.0, 2.25])]
-ELLIPSOID_ONLY = {"TRIlong", "BIClong"}
+#: (muscle, shoulder elevation [rad]) where the length target is relaxed to 5 mm (see the docstring)
+RELAXED = {("TRIlong", 1.5)}
 
 
 @pytest.fixture(scope="module")
@@ -43,12 +44,13 @@ def arm26(tmp_path_factory):
 def test_import_keeps_via_points_and_cylinders_and_reports_the_rest(arm26):
     model, d, rep = arm26
     mus = {m["name"]: m for m in d["muscles"]}
-    assert {w["name"] for w in mus["TRIlong"]["wrap"]} == {"TRI", "TRIlongglen"}
-    assert all(w["kind"] == "cylinder" for m in d["muscles"] for w in m.get("wrap", []))
+    assert [(w["name"], w["kind"]) for w in mus["TRIlong"]["wrap"]] == [
+        ("TRI", "cylinder"), ("TRIlonghh", "ellipsoid"), ("TRIlongglen", "cylinder")]
+    assert mus["BIClong"]["wrap"][0]["radii_m"] == [0.025, 0.02, 0.02]          # arm26.osim BIClonghh
+    assert mus["TRIlong"]["wrap"][2]["length_m"] == 0.03 and mus["TRIlong"]["wrap"][1]["quadrant"] == "+z"
     assert any(len(m.path) > 2 for m in model.muscles)
     txt = "\n".join(rep.lines())
-    for n, surf in (("TRIlong", "TRIlonghh"), ("BIClong", "BIClonghh")):
-        assert f"muscle {n}: wrap objects {surf} (WrapEllipsoid: not supported by the backend) ignored" in txt
+    assert "ignored" not in txt and "geodesic" in txt
 
 
 def test_wrapped_moment_arms_and_stiffness_are_consistent(arm26):
@@ -80,13 +82,9 @@ def test_wrapped_moment_arms_and_stiffness_are_consistent(arm26):
         f = s.forces(qq, z)
         with s.muscles_off():
             return f - s.forces(qq, z)
-    Kfd = np.zeros((s.n, s.n))
-    for j in range(s.n):
-        e = np.zeros(s.n)
-        e[j] = 1e-6
-        Kfd[:, j] = -(fm(q + e) - fm(q - e)) / 2e-6
+    KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
     K = p["K_i"] + p["K_r"]
-    np.testing.assert_allclose(N.T @ K @ N, N.T @ Kfd @ N, atol=1e-5 * np.abs(N.T @ K @ N).max())
+    np.testing.assert_allclose(N.T @ K @ N, N.T @ KN, atol=1e-5 * np.abs(N.T @ K @ N).max())
 
 
 def test_lengths_and_moment_arms_match_opensim(arm26):
@@ -97,15 +95,16 @@ def test_lengths_and_moment_arms_match_opensim(arm26):
     Lo, Ro, Rfd, _ = opensim_table(ARM26, names, COORDS, GRID)
     valid = np.abs(Ro - Rfd) < 1e-4                      # OpenSim's moment arm = -dl/dq of its length
     assert valid.mean() > 0.9
+    sh = np.array([g["r_shoulder_elev"] for g in GRID])
     for j, n in enumerate(names):
-        if n in ELLIPSOID_ONLY:
-            continue
-        assert np.abs(Lp[:, j] - Lo[:, j]).max() < 1e-3, n
+        relaxed = np.isin(sh, [s for m, s in RELAXED if m == n])
+        err = np.abs(Lp[:, j] - Lo[:, j])
+        assert err[~relaxed].max() < 1e-3, n
+        assert err.max() < 5e-3, n
         v = valid[:, j]
         assert np.abs(Rp[:, j][v] - Ro[:, j][v]).max() < 2e-3, n
         big = np.abs(Ro[:, j]) > 1e-3
         assert np.all(np.sign(Rp[:, j][big & v]) == np.sign(Ro[:, j][big & v])), n
-    # the ellipsoid muscles: within the targets at the elbow (the ellipsoids sit at the shoulder)
-    for n in ELLIPSOID_ONLY:
-        j = names.index(n)
-        assert np.abs(Rp[:, j, 1] - Ro[:, j, 1])[valid[:, j, 1]].max() < 2e-3, n
+        # and against OpenSim's -dl/dq where OpenSim's own moment arm disagrees with it: no sign flip
+        bigfd = np.abs(Rfd[:, j]) > 1e-3
+        assert np.all(np.sign(Rp[:, j][bigfd]) == np.sign(Rfd[:, j][bigfd])), n

@@ -182,8 +182,9 @@ def sphere_wrap(P, S, radius: float, quadrant: str = "all") -> SurfaceWrap | Non
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 
 
-#: RK4 steps of the ellipsoid geodesic (fixed, so the length is a smooth function of P and S)
-GEODESIC_STEPS = 48
+#: RK4 steps of the ellipsoid geodesic (fixed, so the length is a smooth function of P and S;
+#: 32 steps: length within 2e-10 m of 400 steps on a 35 x 20 x 25 mm ellipsoid, 0.018 m arc)
+GEODESIC_STEPS = 32
 
 
 def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
@@ -220,6 +221,14 @@ def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
     return np.array([x0, x1, x2]), np.array([v0, v1, v2])
 
 
+#: last solution (P, S, (theta, s), reference axis) per (radii, quadrant): the warm start
+_LAST: dict = {}
+
+
+def scale_of(r) -> float:
+    return float(np.max(r))
+
+
 def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
                    max_iter: int = 40) -> SurfaceWrap | None:
     """Shortest path P -> S over the ellipsoid sum (x_i / r_i)^2 = 1 (wrap-frame coordinates,
@@ -251,9 +260,11 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
     rp = float(np.linalg.norm(p))
     c0 = p / rp ** 2
     rho = math.sqrt(max(1.0 - 1.0 / rp ** 2, 0.0))
-    e1 = t1 - c0
+    ph = p / rp
+    ref = np.eye(3)[int(np.argmin(np.abs(ph)))]
+    e1 = ref - (ref @ ph) * ph                # a fixed in-plane reference, so theta is a smooth coordinate
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(p / rp, e1)
+    e2 = np.cross(ph, e1)
 
     def tangent_point(theta):
         u = c0 + rho * (math.cos(theta) * e1 + math.sin(theta) * e2)
@@ -265,18 +276,30 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
         v = T1 - P
         v /= np.linalg.norm(v)
         T2, v2 = _geodesic(T1, v, sl, r2inv)
+        T2 = T2 / math.sqrt(float(np.sum(T2 * T2 * np.asarray(r2inv))))   # remove the integration drift (~1e-9)
+        nrm = np.asarray(r2inv) * T2
+        nrm /= np.linalg.norm(nrm)
+        v2 = v2 - (v2 @ nrm) * nrm
         v2 = v2 / np.linalg.norm(v2)
         w = S - T2
         res = w - (w @ v2) * v2          # the part of T2 -> S not along the geodesic's tangent
-        nrm = np.asarray(r2inv) * T2
-        nrm /= np.linalg.norm(nrm)
         b = np.cross(v2, nrm)
         return np.array([res @ nrm, res @ b]), T1, T2, float(w @ v2)
 
-    # start: the mapped great circle, its arc length measured on the ellipsoid
-    ks = np.linspace(0.0, 1.0, 33)
-    arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
-    z = np.array([0.0, float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
+    # start: the last solution of this surface and side if P and S moved little (Newton then needs
+    # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
+    key = (tuple(r), quadrant)
+    last = _LAST.get(key)
+    z = None
+    if last is not None and np.abs(last[0] - P).max() < 1e-3 * scale_of(r) and np.abs(last[1] - S).max() < 1e-3 * scale_of(r) \
+            and np.abs(last[3] - ref).max() == 0.0:
+        z = last[2].copy()
+    if z is None:
+        ks = np.linspace(0.0, 1.0, 33)
+        arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
+        d1 = t1 - c0
+        z = np.array([math.atan2(float(d1 @ e2), float(d1 @ e1)),
+                      float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
     f, T1, T2, ahead = shoot(z)
     scale = float(r.max())
     for _ in range(max_iter):
@@ -303,8 +326,9 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
             lam *= 0.5
         else:
             break
-    if ahead <= 0.0 or z[1] <= 0.0:
+    if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
         return None
+    _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
     arc = float(z[1])
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 

@@ -1,0 +1,122 @@
+"""Sphere and ellipsoid wrapping (issue 15; pilotsim.model.wrapping): the geodesic's defining
+properties (tangent at both ends, length stationary in the tangent points, so dl/dP is the unit
+vector T1 -> P), the sphere limit, one-sided surfaces, no wrap when the line misses; and in the
+backend an ellipsoid-wrapped muscle of the imported arm26 (BIClong over BIClonghh) with
+moment arms = -dl/dq, the force direction = dl/dq, and the analytic stiffness = central
+differences of the generalised forces (as the cylinder test in test_osim_fidelity.py)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.linalg import null_space
+
+from pilotsim.model.wrapping import _great_circle, ellipsoid_wrap, sphere_wrap, surface_wrap
+
+RADII = np.array([0.035, 0.02, 0.025])
+P0, S0 = np.array([0.05, 0.01, 0.004]), np.array([-0.04, -0.03, 0.012])
+
+
+def _normal(x, r):
+    n = x / r ** 2
+    return n / np.linalg.norm(n)
+
+
+def test_ellipsoid_path_is_tangent_and_its_length_is_stationary():
+    w = ellipsoid_wrap(P0, S0, RADII)
+    assert w is not None and w.arc > 0.01
+    for T, X in ((w.T1, P0), (w.T2, S0)):
+        assert abs(np.sum((T / RADII) ** 2) - 1.0) < 1e-9            # on the surface
+        assert abs(_normal(T, RADII) @ (X - T)) < 1e-9 * np.linalg.norm(X - T)   # tangent there
+    h = 1e-6
+    for X, T, which in ((P0, w.T1, 0), (S0, w.T2, 1)):
+        u = (X - T) / np.linalg.norm(X - T)
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = h
+            args_p = (X + e, S0) if which == 0 else (P0, X + e)
+            args_m = (X - e, S0) if which == 0 else (P0, X - e)
+            d = (ellipsoid_wrap(*args_p, RADII).length - ellipsoid_wrap(*args_m, RADII).length) / (2 * h)
+            assert abs(d - u[k]) < 1e-6
+
+
+def test_ellipsoid_is_shorter_than_any_path_over_its_surface_curves():
+    """The geodesic wrap is shorter than the straight-chord-free path through the plane of the
+    mapped great circle (the starting guess), and longer than the straight line."""
+    w = ellipsoid_wrap(P0, S0, RADII)
+    t1, t2, phi, n = _great_circle(P0 / RADII, S0 / RADII, "all")
+    ks = np.linspace(0.0, 1.0, 2001)
+    pts = np.array([RADII * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
+    planar = np.linalg.norm(pts[0] - P0) + np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)) \
+        + np.linalg.norm(S0 - pts[-1])
+    assert np.linalg.norm(S0 - P0) < w.length < planar
+
+
+def test_ellipsoid_tends_to_the_exact_sphere_and_sides_and_misses():
+    s = sphere_wrap(P0, S0, 0.02)
+    e = ellipsoid_wrap(P0, S0, [0.02, 0.02 * (1 + 1e-6), 0.02])
+    assert abs(e.length - s.length) < 1e-7
+    # sphere: the analytic length (tangent lengths + R * angle between the tangent points)
+    R = 0.02
+    lp, ls = math.sqrt(P0 @ P0 - R * R), math.sqrt(S0 @ S0 - R * R)
+    ang = math.acos(P0 @ S0 / np.linalg.norm(P0) / np.linalg.norm(S0)) - math.acos(R / np.linalg.norm(P0)) \
+        - math.acos(R / np.linalg.norm(S0))
+    assert abs(s.length - (lp + ls + R * ang)) < 1e-12
+    # one-sided: the long way round when the short arc is on the forbidden side
+    short = ellipsoid_wrap(P0, S0, RADII, "all")
+    mid = 0.5 * (short.T1 + short.T2)
+    forbid = "-y" if mid[1] > 0 else "+y"
+    longer = ellipsoid_wrap(P0, S0, RADII, forbid)
+    assert longer.length > short.length + 0.01
+    assert ellipsoid_wrap(P0, S0, RADII, forbid.replace("-", "#").replace("+", "-").replace("#", "+")).length \
+        == pytest.approx(short.length, abs=1e-12)
+    # no wrap: the line misses, or an end point is inside
+    assert ellipsoid_wrap(P0 + [0, 0, 0.1], S0 + [0, 0, 0.1], RADII) is None
+    assert ellipsoid_wrap(np.array([0.0, 0.0, 0.01]), S0, RADII) is None
+    assert surface_wrap("cylinder", P0, S0, (0.02, 0.001)) is None        # tangent points beyond a 1 mm cylinder
+    assert surface_wrap("cylinder", P0, S0, (0.02, None)) is not None
+
+
+REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim"
+ARM26 = REF / "arm26.osim"
+
+
+@pytest.mark.skipif(not ARM26.exists(), reason="../shared/reference/opensim is absent")
+def test_ellipsoid_wrapped_muscle_in_the_backend(tmp_path):
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    from pilotsim.model.assembly import build_model
+    from pilotsim.model.osim_import import import_osim
+    from pilotsim.stages.osim_fidelity import revolute_chain_q
+
+    d, _ = import_osim(ARM26)
+    d["muscles"] = [m for m in d["muscles"] if m["name"] == "BIClong"]
+    assert [w["kind"] for w in d["muscles"][0]["wrap"]] == ["ellipsoid"]
+    f = tmp_path / "arm26_bic.yaml"
+    f.write_text(yaml.safe_dump(d, sort_keys=False))
+    model = build_model(str(f), side="right", gravity=(0.0, 0.0, 0.0))
+    s = ExudynSystem(model, inceptor=False, gravity=False)
+    q = revolute_chain_q(s, model, {"r_shoulder_elev": -0.3, "r_elbow_flex": 1.2})
+    pk, _ = s._geo_arrays()
+    straight = sum(np.linalg.norm(np.diff([s.point(q, b, p) for b, p in model.muscles[0].path], axis=0), axis=1))
+    l, _, B, bv = s.muscle_kinematics(q, jacobian=True)
+    assert l[0] > straight + 1e-3                 # the ellipsoid wraps at this pose
+    N = null_space(s.C(q))
+    h = 1e-6
+    for k in range(N.shape[1]):
+        dl = (s.muscle_lengths(s.project(q + h * N[:, k])) - s.muscle_lengths(s.project(q - h * N[:, k]))) / (2 * h)
+        np.testing.assert_allclose(bv @ N[:, k], dl, atol=1e-7)
+        np.testing.assert_allclose(B @ N[:, k], dl, atol=1e-7)
+    s.set_activations(np.array([0.3]))
+    z = np.zeros(s.n)
+    p = s.muscle_linear_parts(q, z)
+
+    def fm(qq):
+        f_ = s.forces(qq, z)
+        with s.muscles_off():
+            return f_ - s.forces(qq, z)
+    KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
+    K = p["K_i"] + p["K_r"]
+    np.testing.assert_allclose(N.T @ K @ N, N.T @ KN, atol=1e-5 * np.abs(N.T @ K @ N).max())
