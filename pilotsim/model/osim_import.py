@@ -123,12 +123,9 @@ class Func:
             self.approx = self.inner.approx
         elif el.tag in ("SimmSpline", "NaturalCubicSpline", "PiecewiseLinearFunction", "GCVSpline"):
             self.x, self.y = _vec(el.findtext("x")), _vec(el.findtext("y"))
-            if len(self.x) > 2 and el.tag != "PiecewiseLinearFunction":
-                from scipy.interpolate import CubicSpline
-                self.spline = CubicSpline(self.x, self.y, bc_type="natural")
+            self.spline = _spline_function(el.tag, self.x, self.y)
+            if el.tag in ("NaturalCubicSpline", "GCVSpline") and len(self.x) > 2:
                 self.approx = f"{el.tag} with {len(self.x)} knots evaluated as a natural cubic spline"
-            else:
-                self.spline = None
         elif el.tag == "PolynomialFunction":
             self.coef = _vec(el.findtext("coefficients"))
         else:
@@ -150,9 +147,86 @@ class Func:
             return self.scale * self.inner(q)
         if k == "PolynomialFunction":
             return float(np.polyval(self.coef, q))
-        if self.spline is not None:
-            return float(self.spline(q))
-        return float(np.interp(q, self.x, self.y))
+        return float(self.spline(q))
+
+
+def _divided_difference(x, y) -> float:
+    c = list(y)
+    for k in range(1, len(x)):
+        c = [(c[i + 1] - c[i]) / (x[i + k] - x[i]) for i in range(len(c) - 1)]
+    return c[0]
+
+
+class SimmSpline:
+    """OpenSim's SimmSpline: the cubic interpolating spline of Forsythe, Malcolm & Moler (1977,
+    Computer Methods for Mathematical Computations, routine SPLINE): the spline's third derivative
+    on the first (last) interval equals that of the cubic through the first (last) four knots
+    (zero with three knots, which gives the parabola through them); two knots: the line. Outside
+    the knots it continues linearly with the end slope. Checked against OpenSim 4.6's
+    ``SimmSpline.calcValue`` on 2-7 random knots, inside and 0.5 beyond the ends: equal to 4e-15
+    (tests/test_osim_splines.py)."""
+
+    def __init__(self, x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if len(x) < 2 or np.any(np.diff(x) <= 0):
+            raise ValueError(f"spline knots must be at least 2 and strictly increasing, got x = {list(x)}")
+        self.x, self.y = x, y
+        n = len(x)
+        d = np.diff(x)
+        self.d, self.D = d, np.diff(y) / d
+        if n == 2:
+            self.M = np.zeros(2)
+            return
+        A, b = np.zeros((n, n)), np.zeros(n)
+        for i in range(1, n - 1):
+            A[i, i - 1:i + 2] = d[i - 1], 2 * (d[i - 1] + d[i]), d[i]
+            b[i] = 6 * (self.D[i] - self.D[i - 1])
+        c0 = _divided_difference(x[:4], y[:4]) if n >= 4 else 0.0
+        c1 = _divided_difference(x[-4:], y[-4:]) if n >= 4 else 0.0
+        A[0, :2] = -1 / d[0], 1 / d[0]
+        b[0] = 6 * c0
+        A[-1, -2:] = -1 / d[-1], 1 / d[-1]
+        b[-1] = 6 * c1
+        self.M = np.linalg.solve(A, b)   # second derivatives at the knots
+
+    def __call__(self, t: float) -> float:
+        x, y, d, D, M = self.x, self.y, self.d, self.D, self.M
+        if t < x[0]:
+            return float(y[0] + (D[0] - d[0] * (2 * M[0] + M[1]) / 6) * (t - x[0]))
+        if t > x[-1]:
+            return float(y[-1] + (D[-1] + d[-1] * (M[-2] + 2 * M[-1]) / 6) * (t - x[-1]))
+        i = min(int(np.searchsorted(x, t, side="right")) - 1, len(x) - 2)
+        h = d[i]
+        a, b = (x[i + 1] - t) / h, (t - x[i]) / h
+        return float(a * y[i] + b * y[i + 1] + ((a ** 3 - a) * M[i] + (b ** 3 - b) * M[i + 1]) * h * h / 6)
+
+
+def _piecewise_linear(x, y):
+    """OpenSim's PiecewiseLinearFunction: linear between the knots, continued with the end
+    segments' slopes outside them (OpenSim 4.6, tests/test_osim_splines.py)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if len(x) < 2 or np.any(np.diff(x) <= 0):
+        raise ValueError(f"function knots must be at least 2 and strictly increasing, got x = {list(x)}")
+
+    def f(t):
+        if t < x[0]:
+            return float(y[0] + (y[1] - y[0]) / (x[1] - x[0]) * (t - x[0]))
+        if t > x[-1]:
+            return float(y[-1] + (y[-1] - y[-2]) / (x[-1] - x[-2]) * (t - x[-1]))
+        return float(np.interp(t, x, y))
+    return f
+
+
+def _spline_function(tag, x, y):
+    """The evaluator of an OpenSim spline element (SimmSpline, PiecewiseLinearFunction exactly;
+    NaturalCubicSpline / GCVSpline with > 2 knots as a natural cubic spline, reported)."""
+    if tag == "SimmSpline":
+        return SimmSpline(x, y)
+    if tag == "PiecewiseLinearFunction" or len(x) <= 2:
+        return _piecewise_linear(x, y)
+    from scipy.interpolate import CubicSpline
+    cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
+    return lambda t: float(cs(t))
 
 
 # --------------------------------------------------------------------------------------- model
