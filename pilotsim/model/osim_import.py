@@ -43,6 +43,7 @@ max_contraction_velocity [optimal lengths/s] * optimal_fiber_length.
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -604,7 +605,8 @@ def _orthonormal_frame(a1, a2=None) -> np.ndarray:
 def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines: bool = False,
                   base: str | None = None, origin: str | None = None, name: str | None = None,
                   st_stiffness=None, st_damping=None, free_locked: bool = False,
-                  rescale_l0: bool = True) -> tuple[dict, ImportReport]:
+                  rescale_l0: bool = True, side: str | None = None,
+                  grip: str | None = None) -> tuple[dict, ImportReport]:
     """pilotsim model-file dict of ``osim`` at the pose ``coords`` (defaults + overrides).
 
     ``base``: body that becomes pilotsim's ``base`` (default: ground and every body welded to it);
@@ -612,7 +614,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
     parent is the base, i.e. the base attachment); ``free_locked``: treat locked coordinates as
     free (reported as FREED), e.g. to build a limb whose elbow the source model locks;
     ``rescale_l0``: with ``straight_lines``, scale L0 by the line/path length ratio at the pose
-    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did).
+    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did);
+    ``side``: 'left'/'right' (default: detected, :func:`_side_of`); ``grip``: 'BODY:x,y,z' (a point
+    in the body's OpenSim frame [m]) or 'BODY:MARKER' (a marker on that body), written as the
+    model's ``grip``. A ``reference_subject`` is derived from the model's mass (:func:`_reference_subject`).
     """
     rep = ImportReport()
     if free_locked:
@@ -899,10 +904,117 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "notes": (f"Reference posture = the OpenSim coordinates [rad or m]: {pose_txt}. Axis map: pilotsim = A "
                   f"(OpenSim - origin), A = [[1,0,0],[0,0,-1],[0,1,0]]; origin = centre of joint "
                   f"{oj.name if oj else 'ground'}. Import report: " + " | ".join(rep.lines())),
-        "side": "right",
+        "side": _side_of(osim, moving, poses, O, side, rep),
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
+    ref = _reference_subject(osim, moving, joint_centre, rep)
+    if ref is not None:
+        model["reference_subject"] = ref
+    if grip is not None:
+        model["grip"] = _grip_spec(osim, grip, poses, P, bname, rep)
     return _plain(model), rep
+
+
+_R_NAME = re.compile(r"(^r_|_r$|_r_|^right|right$)", re.I)
+_L_NAME = re.compile(r"(^l_|_l$|_l_|^left|left$)", re.I)
+
+
+def _side_of(osim: OsimModel, moving, poses, origin, side, rep: ImportReport) -> str:
+    """The limb's side: ``side`` if given; else from the moving bodies' names (``r_``/``_r`` vs
+    ``l_``/``_l``), else from the lateral (OpenSim +z = right) position of the moving bodies'
+    mass centres relative to the model origin (the base attachment); reported."""
+    if side is not None:
+        if side not in ("left", "right"):
+            raise ModelError(f"{osim.path}: side {side!r}: expected 'left' or 'right'")
+        rep.mapped.append(f"side: {side} (given)")
+        return side
+    nr = sum(bool(_R_NAME.search(b)) for b in moving)
+    nl = sum(bool(_L_NAME.search(b)) for b in moving)
+    if nr != nl:
+        out = "right" if nr > nl else "left"
+        rep.mapped.append(f"side: {out} (detected from the body names: {nr} right, {nl} left)")
+        return out
+    ground = [poses[b].apply(osim.bodies[b]["com"]) for b in moving]
+    ref = poses["ground"].p if origin is None else origin
+    lateral = float(np.mean([g[2] - ref[2] for g in ground])) if ground else 0.0
+    out = "right" if lateral >= 0.0 else "left"
+    rep.mapped.append(f"side: {out} (detected from the lateral position of the bodies' mass centres, "
+                      f"{lateral * 1000:+.1f} mm along OpenSim +z = right; give --side if wrong)")
+    return out
+
+
+#: de Leva 1996 segments (pilotsim/data/anthropometry/deleva1996_table4.csv) matched by body name
+_DELEVA_OF = (("humer", ("upper_arm",)), ("upper", ("upper_arm",)), ("ulna_radius_hand", ("forearm", "hand")),
+              ("forearm", ("forearm",)), ("ulna", ("forearm",)), ("radius", ("forearm",)), ("hand", ("hand",)))
+
+
+def _reference_subject(osim: OsimModel, moving, joint_centre, rep: ImportReport) -> dict | None:
+    """A reference subject for the anthropometric scaling of the imported limb (male table):
+    body mass = the mass of the moving bodies / the sum of de Leva's (1996, Table 4) mass fractions
+    of the segments they represent (matched by body name, :data:`_DELEVA_OF`); stature = de Leva's
+    reference stature * upper-arm length (shoulder to elbow joint centre) / de Leva's mean
+    upper-arm length, or de Leva's reference stature without an identifiable humerus. None (and a
+    report line) when no body matches a segment."""
+    from pilotsim.anthropometry.segments import reference_stature_m
+    from pilotsim.anthropometry.tables import load_table
+
+    rows = {r["segment"]: r for r in load_table("deleva1996") if r["sex"] == "male"}
+    segs, mass = set(), 0.0
+    for b in moving:
+        match = next((sg for key, sg in _DELEVA_OF if key in b.lower()), None)
+        if match is None:
+            continue
+        segs.update(match)
+        mass += osim.bodies[b]["mass"]
+    if not segs or mass <= 0:
+        rep.not_mapped.append("reference_subject: no body matches a de Leva 1996 limb segment (humerus, ulna, "
+                              "radius, hand): none written, the case cannot scale the model to a pilot")
+        return None
+    frac = sum(rows[sg]["mass_frac"] for sg in segs)
+    body_mass = mass / frac
+    stature = reference_stature_m(sex="male")
+    how = "de Leva's reference stature (no humerus with two joints found)"
+    hum = next((b for b in moving if "humer" in b.lower() or "upper" in b.lower()), None)
+    if hum is not None:
+        prox = [joint_centre[j.name] for j in osim.joints if j.child.body == hum]
+        dist = [joint_centre[j.name] for j in osim.joints if j.parent.body == hum]
+        if prox and dist:
+            lh = float(np.linalg.norm(dist[0] - prox[0]))
+            stature = stature * lh / rows["upper_arm"]["mean_length_m"]
+            how = (f"upper-arm length {lh * 1000:.1f} mm / de Leva mean {rows['upper_arm']['mean_length_m'] * 1000:.1f} mm "
+                   f"x reference stature")
+    if not (20.0 < body_mass < 250.0 and 0.5 < stature < 2.5):
+        rep.not_mapped.append(f"reference_subject: derived body mass {body_mass:.1f} kg / stature {stature:.3f} m "
+                              f"out of range: none written")
+        return None
+    src = (f"derived by pilotsim import-osim: body mass = {mass:.3f} kg of {', '.join(sorted(segs))} / de Leva 1996 "
+           f"Table 4 male mass fractions ({frac:.4f}); stature = {how}")
+    rep.mapped.append(f"reference_subject: male, {stature:.3f} m, {body_mass:.1f} kg ({src})")
+    return {"sex": "male", "stature_m": round(stature, 4), "body_mass_kg": round(body_mass, 2), "source": src}
+
+
+def _grip_spec(osim: OsimModel, grip: str, poses, P, bname, rep: ImportReport) -> dict:
+    """'BODY:x,y,z' (point in the body's OpenSim frame [m]) or 'BODY:MARKER' -> the model's grip."""
+    body, sep, what = grip.partition(":")
+    body = body.strip()
+    if not sep or body not in osim.bodies:
+        raise ModelError(f"--grip {grip!r}: expected BODY:x,y,z or BODY:MARKER with BODY one of "
+                         f"{', '.join(osim.bodies)}")
+    try:
+        loc = np.array([float(v) for v in what.split(",")])
+        if len(loc) != 3:
+            raise ValueError
+        where = f"point {list(loc)} m of {body}"
+    except ValueError:
+        mk = next(((n, fr, lc) for n, fr, lc in osim.markers if n == what.strip()), None)
+        if mk is None or mk[1].body != body:
+            raise ModelError(f"--grip {grip!r}: {what!r} is neither x,y,z nor a marker on {body} (markers: "
+                             f"{', '.join(n for n, fr, _ in osim.markers if fr.body == body) or 'none'})") from None
+        loc = mk[1].X.apply(mk[2])
+        where = f"marker {mk[0]} of {body}"
+    x = poses[body].apply(loc)
+    rep.mapped.append(f"grip: {where}")
+    return {"body": bname(body), "point_m": _r(P(x))}
 
 
 WRAP_KINDS = {"WrapCylinder": "cylinder", "WrapSphere": "sphere", "WrapEllipsoid": "ellipsoid"}
