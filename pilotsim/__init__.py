@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 #: the public API (pilotsim.api), loaded on first use so that ``import pilotsim`` (and the CLI's
 #: ``--version``/``--help``) does not import numpy, scipy or Exudyn
 __all__ = ["load_case", "check", "inverse", "impedance", "Impedance", "bdft", "reference", "compare",
-           "critical_gearing", "read_bdft", "read_impedance", "__version__"]
+           "critical_gearing", "read_bdft", "read_impedance", "pose", "__version__"]
 
 
 def __getattr__(name):

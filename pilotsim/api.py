@@ -15,6 +15,7 @@ Names follow the command line (``pilotsim check``, ``inverse``, ``impedance``, `
 ``critical_gearing``   the collective-bounce critical gearing of a pilot LTI with a vehicle
 ``read_bdft``          a result file's linear BDFT back as ``control.FrequencyResponseData``
 ``read_impedance``     a result file's impedance table back as an :class:`Impedance`
+``pose``               the limb at given joint angles: lengths, moment arms (``pilotsim pose``)
 =====================  ====================================================================
 """
 from __future__ import annotations
@@ -26,7 +27,7 @@ import control as ct
 import numpy as np
 
 __all__ = ["load_case", "check", "inverse", "impedance", "Impedance", "bdft", "reference", "compare",
-           "critical_gearing", "read_bdft", "read_impedance"]
+           "critical_gearing", "read_bdft", "read_impedance", "pose"]
 
 #: signal names of the BDFT objects: seat vertical acceleration [m/s^2] -> inceptor rotation [rad]
 BDFT_INPUT, BDFT_OUTPUT = "seat_acc_z", "lever_rotation"
@@ -233,3 +234,12 @@ def read_impedance(path) -> list[dict]:
                         "K_n_m_rad": float(K[s, i, i]), "R_n_m_s_rad": float(R[s, i, i]),
                         "f_hz": float(f[s, i]), "zeta": float(z[s, i]), "stable": bool(st[s])})
     return out
+
+
+def pose(case, coords_deg: dict, overrides=()):
+    """The case's limb (no inceptor) with the motor angles ``coords_deg`` {name: deg} set and the
+    others at their reference values: :class:`pilotsim.stages.pose.PoseResult` (angles, muscle
+    lengths and moment arms -dl/dtheta at the pose, body poses)."""
+    from pilotsim.stages.pose import pose as _pose
+
+    return _pose(load_case(case, overrides), dict(coords_deg))
