@@ -108,3 +108,54 @@ def opensim_table(path: Path, muscles: list[str], coords: list[str], grid: list[
             Rfd[i, :, k] = -(lengths(pp) - lengths(pm)) / (2 * FD_STEP)
         lengths(pose)
     return L, R, Rfd, time.perf_counter() - t0
+
+
+def osim_motion_q(system, osim, q_import: dict, q: dict, origin) -> np.ndarray:
+    """ODE2 coordinates of ``system`` (an imported model built in its reference posture = the
+    OpenSim pose ``q_import``) with every body moved as OpenSim's forward kinematics
+    (:meth:`pilotsim.model.osim_import.OsimModel.forward_kinematics`, the same as OpenSim's to
+    rounding) moves it from ``q_import`` to ``q``: any joint type, also the ones the import
+    approximates (the path lengths then follow OpenSim's body motion exactly; the pilotsim joints
+    may be violated, which the lengths do not use). ``origin``: the import's model origin in
+    OpenSim ground (``A (x - origin)``)."""
+    from pilotsim.model.osim_import import A
+
+    X0, X1 = osim.forward_kinematics(q_import), osim.forward_kinematics(q)
+    O = np.asarray(origin, float)
+    out = np.zeros(system.n)
+    for b in system.body_names:
+        if b not in X0:
+            continue
+        M = X1[b] * X0[b].inv()                    # ground motion of the body
+        R = A @ M.R @ A.T
+        t = A @ (M.R @ O + M.p - O)
+        c_ref, R_ref = system.com[b], system.R_ref[b]
+        x, y, z, w = Rotation.from_matrix(R @ R_ref).as_quat()
+        ep = np.array([w, x, y, z])
+        ref = system.ref[b]
+        if ep @ ref[3:7] < 0:
+            ep = -ep
+        out[system.ltg[b]] = np.concatenate([R @ c_ref + t, ep]) - ref
+    return out
+
+
+def pilotsim_table_osim(model, osim, origin, coords: list[str], grid: list[dict]):
+    """As :func:`pilotsim_table` for any imported model: poses by :func:`osim_motion_q`, moment
+    arms -dl/dq by central differences over the OpenSim coordinates."""
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    s = ExudynSystem(model, inceptor=False, gravity=False)
+    q0 = osim.coordinates()
+    t0 = time.perf_counter()
+    L = np.zeros((len(grid), len(model.muscles)))
+    R = np.zeros((len(grid), len(model.muscles), len(coords)))
+
+    def lengths(pose):
+        return s.muscle_lengths(osim_motion_q(s, osim, q0, {**q0, **pose}, origin))
+    for i, pose in enumerate(grid):
+        L[i] = lengths(pose)
+        for k, c in enumerate(coords):
+            dp, dm = dict(pose), dict(pose)
+            dp[c] += FD_STEP
+            dm[c] -= FD_STEP
+            R[i, :, k] = -(lengths(dp) - lengths(dm)) / (2 * FD_STEP)
+    return L, R, time.perf_counter() - t0
