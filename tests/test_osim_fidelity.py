@@ -108,3 +108,48 @@ def test_lengths_and_moment_arms_match_opensim(arm26):
         # and against OpenSim's -dl/dq where OpenSim's own moment arm disagrees with it: no sign flip
         bigfd = np.abs(Rfd[:, j]) > 1e-3
         assert np.all(np.sign(Rp[:, j][bigfd]) == np.sign(Rfd[:, j][bigfd])), n
+
+
+SETH = REF / "ThoracoscapularShoulderModel.osim"
+SETH_COORDS = ["plane_elv", "shoulder_elv", "axial_rot"]
+#: 12 poses inside the .osim's ranges (plane_elv -1.5..3.14, shoulder_elv -0.78..2.53, axial_rot -1.57..1.57)
+SETH_GRID = [dict(zip(SETH_COORDS, v)) for v in itertools.product([0.0, 0.8], [0.3, 0.9, 1.5], [0.3, 1.0])]
+#: muscles outside the targets, and why (docs/osim_import.md): moving path points frozen at the import pose
+#: (LatissimusDorsi_*), paths over a one-sided cylinder and an ellipsoid where OpenSim's path differs (Infraspinatus_*)
+SETH_EXCEPTIONS = {"LatissimusDorsi_S", "LatissimusDorsi_M", "LatissimusDorsi_I", "Infraspinatus_I", "Infraspinatus_S"}
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SETH.exists(), reason="../shared/reference/opensim/ThoracoscapularShoulderModel.osim is absent")
+def test_seth2019_lengths_and_moment_arms_match_opensim(tmp_path):
+    """Seth 2019 thoracoscapular model (33 muscles, 37 wrap uses over cylinders, spheres and
+    ellipsoids): poses from OpenSim's forward kinematics (also through the joints the import
+    approximates), 12 poses x 3 shoulder coordinates. ~2 min on the 2-core machine."""
+    pytest.importorskip("opensim")
+    from pilotsim.model.osim_import import OsimModel
+    from pilotsim.stages.osim_fidelity import pilotsim_table_osim
+
+    om = OsimModel(SETH)
+    d, _ = import_osim(SETH)
+    f = tmp_path / "seth.yaml"
+    f.write_text(yaml.safe_dump(d, sort_keys=False))
+    model = build_model(str(f), side=d["side"], gravity=(0.0, 0.0, 0.0))
+    names = [m.name for m in model.muscles]
+    poses = om.forward_kinematics(om.coordinates())
+    oj = next(j for j in om.joints if j.parent.body == "ground")
+    Lp, Rp, _ = pilotsim_table_osim(model, om, om.frame_pose(poses, oj.child).p, SETH_COORDS, SETH_GRID)
+    Lo, Ro, Rfd, _ = opensim_table(SETH, names, SETH_COORDS, SETH_GRID)
+    valid = np.abs(Ro - Rfd) < 1e-4
+    for j, n in enumerate(names):
+        if n in SETH_EXCEPTIONS:
+            continue
+        assert np.abs(Lp[:, j] - Lo[:, j]).max() < 1e-3, n
+        v = valid[:, j]
+        assert np.abs(Rp[:, j][v] - Ro[:, j][v]).max() < 2e-3, n
+        big = np.abs(Ro[:, j]) > 1e-3
+        assert np.all(np.sign(Rp[:, j][big & v]) == np.sign(Ro[:, j][big & v])), n
+    # the exceptions are what the docs say: within 10 mm, and wrong where they are said to be
+    for n in SETH_EXCEPTIONS:
+        j = names.index(n)
+        assert np.abs(Lp[:, j] - Lo[:, j]).max() < 1e-2, n
+    assert max(np.abs(Lp[:, names.index(n)] - Lo[:, names.index(n)]).max() for n in SETH_EXCEPTIONS) > 1e-3
