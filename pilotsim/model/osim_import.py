@@ -851,7 +851,8 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
         wrap_specs, ignored = _wrap_specs(osim, mu, poses, rep, P, V, bname)
         if ignored:
-            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored")
+            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored (the path is "
+                                    f"shorter than OpenSim's where they would wrap; L0 kept)")
         if wrap_specs and not straight_lines:
             rep.mapped.append(f"muscle {mu.name}: wrap surfaces {', '.join(w['name'] + ' (' + w['kind'] + ')' for w in wrap_specs)} "
                               f"(cylinders of the source's length; spheres and ellipsoids by "
