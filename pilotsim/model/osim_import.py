@@ -854,7 +854,8 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored (the path is "
                                     f"shorter than OpenSim's where they would wrap; L0 kept)")
         if wrap_specs and not straight_lines:
-            rep.mapped.append(f"muscle {mu.name}: wrap surfaces {', '.join(w['name'] + ' (' + w['kind'] + ')' for w in wrap_specs)} "
+            surfs = ", ".join(f"{w['name']} ({w['kind']})" for w in wrap_specs)
+            rep.mapped.append(f"muscle {mu.name}: wrap surfaces {surfs} "
                               f"(cylinders of the source's length; spheres and ellipsoids by "
                               f"the shortest (geodesic) path, not OpenSim's planar ellipsoid method)")
         if len(pts) < 2:

@@ -291,7 +291,8 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
     key = (tuple(r), quadrant)
     last = _LAST.get(key)
     z = None
-    if last is not None and np.abs(last[0] - P).max() < 1e-3 * scale_of(r) and np.abs(last[1] - S).max() < 1e-3 * scale_of(r) \
+    near = 1e-3 * scale_of(r)
+    if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
             and np.abs(last[3] - ref).max() == 0.0:
         z = last[2].copy()
     if z is None:
@@ -335,8 +336,8 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
 
 def surface_wrap(kind: str, P, S, dims, quadrant: str = "all"):
     """Wrap of the segment P -> S (wrap-frame coordinates) over a surface ``kind`` ('cylinder':
-    dims = radius or (radius, length or None); 'sphere': radius; 'ellipsoid': the 3 radii), or None. Results have T1, T2 and
-    ``arc`` (the surface part's length)."""
+    dims = radius or (radius, length or None); 'sphere': radius; 'ellipsoid': the 3 radii), or None.
+    Results have T1, T2 and ``arc`` (the surface part's length)."""
     if kind == "cylinder":
         if np.ndim(dims):   # (radius, length)
             return cylinder_wrap(P, S, float(dims[0]), quadrant, None if dims[1] is None else float(dims[1]))
