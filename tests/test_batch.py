@@ -212,6 +212,15 @@ def test_local_pool_results(local_run, pop_grid):
     imp = read_stage(t.result_path, "impedance")
     on = np.flatnonzero(np.asarray(imp["kp"]) != 0)
     np.testing.assert_array_equal(bd["lever_rotation"][0], one["lever_rotation"][on])
+    # provenance: the command that wrote the case file is the batch's own (the process's argv;
+    # until 2026-12-17 a made-up 'pilotsim batch --case NAME' that no CLI accepts)
+    import sys
+
+    from pilotsim.io.hdf5 import read_provenance
+
+    cmd = read_provenance(t.result_path)["stages"]["impedance"]["command_line"]
+    cmd = [cmd] if isinstance(cmd, str) else list(cmd)
+    assert cmd == list(sys.argv) and "--case" not in cmd
     # every run logged once: one start and one end per case
     log = _log_lines(local_run)
     for tk in tasks:

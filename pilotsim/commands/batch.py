@@ -23,7 +23,11 @@ def command(inputs, workers, scheduler, scheduler_file, resume, out, dry_run, no
     3 when any case failed (the summary is written all the same)."""
     from pilotsim.orchestration.batch import expand_inputs, make_runner, run_batch, write_summary
 
+    import sys
+    from dataclasses import replace
+
     tasks, out_dir = expand_inputs(list(inputs), out, overrides)
+    tasks = [replace(t, command_line=tuple(sys.argv)) for t in tasks]
     if dry_run:
         for t in tasks:
             click.echo(f"{t.name}  {' '.join(t.overrides)}")

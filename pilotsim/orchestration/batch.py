@@ -112,6 +112,7 @@ class CaseTask:
     out_dir: str                   #: absolute output folder
     analysis: str = "impedance"
     index: int = 0                 #: position in the batch (summary row order)
+    command_line: tuple[str, ...] = ()   #: the batch command that runs this case (provenance)
 
     @property
     def result_path(self) -> Path:
@@ -602,8 +603,11 @@ def _run_case(task: CaseTask) -> CaseOutcome:
         stages[CASE_STAGE] = ({"metrics": mdata}, attrs)
         partial = out / f".{task.name}.partial.h5"
         partial.unlink(missing_ok=True)
-        write_stages(partial, stages, case_text=case.resolved_text,
-                     command_line=["pilotsim", "batch", "--case", task.name])
+        # the command that wrote the file: the batch's own (set by `pilotsim batch`); from the API, a
+        # one-case batch of the same base case and overrides (what a case-file input runs)
+        cmd = list(task.command_line) or ["pilotsim", "batch", task.base,
+                                          *[x for ov in task.overrides for x in ("--set", ov)]]
+        write_stages(partial, stages, case_text=case.resolved_text, command_line=cmd)
         os.replace(partial, task.result_path)
         task.error_path.unlink(missing_ok=True)
         outcome.metrics = {k: v for k, (v, _) in metrics.items()}
