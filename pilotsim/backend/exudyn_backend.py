@@ -639,9 +639,19 @@ class ExudynSystem:
         self._seat = {k: esym.Real(k, 0.0) for k in ("dyn", "ax", "ay", "az")}
         self.reflex = _ReflexGains([getattr(m, "reflex_scale", (1.0, 1.0)) for m in model.muscles] if muscles
                                    else np.zeros((0, 2)))
+        #: the system's default reflex delay [s] (case reflex.delay_s) and each muscle's own
+        #: (``Muscle.reflex_delay_s``, case reflex.delays_s; None there: the default)
         self.reflex_delay_s = float(reflex_delay_s)
-        if self.reflex_delay_s < 0:
-            raise ModelError(f"reflex delay: expected >= 0 s, got {reflex_delay_s!r}")
+        if not self.reflex_delay_s >= 0 or not math.isfinite(self.reflex_delay_s):
+            raise ModelError(f"reflex delay: expected a finite delay >= 0 s, got {reflex_delay_s!r}")
+        self.reflex_delays_s = np.array([self.reflex_delay_s if getattr(m, "reflex_delay_s", None) is None
+                                         else float(m.reflex_delay_s) for m in model.muscles] if muscles else [],
+                                        float)
+        bad = [m.name for m, d in zip(model.muscles, self.reflex_delays_s) if not (0 <= d < math.inf)]
+        if bad:
+            raise ModelError(f"reflex delay of muscle {bad[0]}: expected a finite delay >= 0 s")
+        #: muscles whose reflex is delayed (read from their ``damping`` parameter, pre-step hook)
+        self._delayed = self.reflex_delays_s > 0
         #: per muscle: ([(body, body-fixed point), ...], l_ref, L0, V0) for the numpy kinematics
         self._muscle_geo: list[tuple] = []
         #: indices of the multi-point muscles (forces from :meth:`_add_path_object`)
@@ -947,11 +957,12 @@ class ExudynSystem:
         (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)
         via = len(m.path) > 2 or bool(wraps)
-        uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0,
+        delayed = bool(self._delayed[len(self.muscle_items)])
+        uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=delayed,
                                          gains=self.reflex, index=len(self.muscle_items))
         co = self.mbs.AddObject(ObjectConnectorSpringDamper(
             name=m.name, markerNumbers=[m0, m1], referenceLength=m.L0, stiffness=m.F0,
-            damping=DELAY_OFFSET if self.reflex_delay_s > 0 else 0.0,
+            damping=DELAY_OFFSET if delayed else 0.0,
             force=0.0, springForceUserFunction=uf if (uf is not None and not self.symbolic) else 0,
             activeConnector=not via,
             visualization={"show": False, "drawSize": -1.0, "color": [-1.0, -1.0, -1.0, -1.0]}))
@@ -1004,14 +1015,18 @@ class ExudynSystem:
         par = np.array([self._muscle_geo[i][1:4] for i in via], float).reshape(-1, 3)
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         cos = [self.muscle_items[i] for i in via]
-        g, mbs_, delayed = self.reflex, self.mbs, self.reflex_delay_s > 0
+        g, mbs_ = self.reflex, self.mbs
         via_idx = np.array(via, int)
+        # per muscle: delayed (reflex term r from the damping parameter, written by the pre-step;
+        # no reflex share in the Jacobian) or undelayed (reflex from the current state)
+        dmask = self._delayed[via_idx]
+        delayed, mixed = bool(dmask.all()), bool(dmask.any() and not dmask.all())
         from pilotsim.model.muscle_law import f1, f2, f3, law_derivatives
 
         def params():
             F0 = np.array([mbs_.GetObjectParameter(co, "stiffness") for co in cos], float)
             a0 = np.array([mbs_.GetObjectParameter(co, "force") for co in cos], float)
-            if delayed:
+            if delayed or mixed:
                 r = np.array([mbs_.GetObjectParameter(co, "damping") for co in cos], float) - DELAY_OFFSET
                 return F0, a0, r, None
             return F0, a0, None, None
@@ -1023,6 +1038,9 @@ class ExudynSystem:
             kp = g.kp[via_idx]
             kd = np.full(len(via), g.kd_transient) if t < g.t_transient else g.kd[via_idx]
             pre = a0 + kp * (l - l_ref) / L0 + kd * ld / V0
+            if mixed:
+                pre = np.where(dmask, a0 + r, pre)
+                kp, kd = np.where(dmask, 0.0, kp), np.where(dmask, 0.0, kd)
             return np.clip(pre, 0.0, 1.0), pre, kp, kd
 
         def force_uf(mbs, t, itemNumber, q, q_t):
@@ -1109,16 +1127,18 @@ class ExudynSystem:
         takes over; before 2026-12-17 they saw no reflex at all, which is exact only when every
         muscle sits at its reflex reference length (the arm-only points, not a composed pilot)."""
         self.reflex.set(kp, kd, kd_transient, t_transient)
-        if self.reflex_delay_s > 0 and self.muscle_items:
+        if self._delayed.any() and self.muscle_items:
             _, par = self._geo_arrays()
             l, _ = self.muscle_kinematics(self.get_q(INI))
             self._write_reflex_terms(self.reflex.kp * (l - par[:, 0]) / par[:, 1])
 
     def _write_reflex_terms(self, r) -> None:
-        """The reflex activation terms ``r`` of a delayed-reflex system into the muscles' ``damping``
-        parameters, shifted by :data:`DELAY_OFFSET` (the user functions read them from there)."""
-        for co, ri in zip(self.muscle_items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
-            self.mbs.SetObjectParameter(co, "damping", ri)
+        """The reflex activation terms ``r`` (all muscles) of a delayed-reflex system into the
+        delayed muscles' ``damping`` parameters, shifted by :data:`DELAY_OFFSET` (their user
+        functions read them from there; the undelayed muscles compute their own)."""
+        r = (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()
+        for i in np.flatnonzero(self._delayed).tolist():
+            self.mbs.SetObjectParameter(self.muscle_items[i], "damping", r[i])
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Path length of every model muscle (sum of its segments) at ODE2 coordinates ``q``."""
@@ -1208,7 +1228,7 @@ class ExudynSystem:
         z = np.zeros((n, n))
         if nm == 0:
             return dict(K_i=z, K_r=z.copy(), D_i=z.copy(), D_r=z.copy(), g=np.zeros(0), F=np.zeros(0),
-                        a_pre=np.zeros(0))
+                        a_pre=np.zeros(0), reflex_groups=[])
         from pilotsim.model.muscle_law import law_derivatives
 
         l, ldot, B, bv, Hb = self.muscle_kinematics(q, qd, hessian=True)
@@ -1228,8 +1248,18 @@ class ExudynSystem:
         kv_r = F0 * F1 * F2 * g * kd / V0
         # generalised muscle force f = -F b  =>  K = -df/dq = dF/dl b B^T + F db/dq, D = dF/dldot b b^T
         K_i = bv.T @ (kl_i[:, None] * B) + np.tensordot(F, Hb, axes=1)
-        return dict(K_i=K_i, K_r=bv.T @ (kl_r[:, None] * B), D_i=bv.T @ (kv_i[:, None] * bv),
-                    D_r=bv.T @ (kv_r[:, None] * bv), g=g, F=F, a_pre=a_pre)
+        K_r, D_r = bv.T @ (kl_r[:, None] * B), bv.T @ (kv_r[:, None] * bv)
+        # the reflex share per distinct delay (sum = K_r, D_r); one entry holds K_r, D_r themselves
+        taus = np.asarray(self.reflex_delays_s, float)
+        groups = []
+        for tau in np.unique(taus).tolist():
+            if len(groups) == 0 and np.all(taus == tau):
+                groups.append((float(tau), K_r, D_r))
+                break
+            sel = (taus == tau).astype(float)
+            groups.append((float(tau), bv.T @ ((kl_r * sel)[:, None] * B), bv.T @ ((kv_r * sel)[:, None] * bv)))
+        return dict(K_i=K_i, K_r=K_r, D_i=bv.T @ (kv_i[:, None] * bv), D_r=D_r, g=g, F=F, a_pre=a_pre,
+                    reflex_groups=groups)
 
     @contextlib.contextmanager
     def muscles_off(self):
@@ -1524,7 +1554,7 @@ class ExudynSystem:
                 self._seat["ay"].SetValue(a * d[1])
                 self._seat["az"].SetValue(a * d[2])
             hooks.append(seat)
-        if self.reflex_delay_s > 0 and self.muscle_items:
+        if self._delayed.any() and self.muscle_items:
             hooks.append(self._delayed_reflex_hook(dt))
         if progress is not None:
             hooks.append(progress)
@@ -1570,21 +1600,26 @@ class ExudynSystem:
     def _delayed_reflex_hook(self, dt: float):
         """Pre-step hook of a delayed-reflex run (module docstring): before each step (t_n -> t_n + dt)
         it stores the muscle lengths and rates of the current state (t_n) in a ring buffer (fixed
-        step dt, sample k at k dt) and writes the reflex term of the delayed state at t_n + dt - tau, linearly
-        interpolated (before t = 0: the initial state), into each muscle's ``damping`` parameter."""
-        tau = self.reflex_delay_s
-        if tau < dt * (1 - 1e-9):
-            raise ModelError(f"reflex.delay_s = {tau:g} s is shorter than the time step {dt:g} s: a delayed "
-                             f"reflex needs delay_s = 0 or >= dt_s")
+        step dt, sample k at k dt) and writes the reflex term of the delayed state at
+        t_n + dt - tau_i, linearly interpolated (before t = 0: the initial state), into the
+        ``damping`` parameter of each delayed muscle i (its own delay tau_i, ``reflex_delays_s``;
+        one buffer of all muscles, as long as the longest delay). Muscles with tau_i = 0 are not
+        touched: their user functions take the reflex of the current state, as without delays."""
+        taus = self.reflex_delays_s
+        for name, tau in zip(self.model.muscle_names, taus):
+            if 0 < tau < dt * (1 - 1e-9):
+                raise ModelError(f"reflex delay {tau:g} s of muscle {name} (reflex.delay_s / reflex.delays_s) is "
+                                 f"shorter than the time step {dt:g} s: a delayed reflex needs 0 or >= dt_s")
         _, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
-        cap = int(math.ceil(tau / dt)) + 3
+        cap = int(math.ceil(float(taus.max()) / dt)) + 3
         nm = len(self.muscle_items)
         bufL, bufV = np.zeros((cap, nm)), np.zeros((cap, nm))
         state = {"k0": None}
         sd = self.mbs.systemData
         g = self.reflex
-        m_step = tau / dt
+        m_step = taus / dt
+        cols = np.arange(nm)
 
         def hook(t):
             # Exudyn calls the pre-step with the step's end time t_{n+1}; the current state is
@@ -1595,11 +1630,14 @@ class ExudynSystem:
                 state["k0"] = k
                 bufL[:], bufV[:] = l, ld
             bufL[k % cap], bufV[k % cap] = l, ld
-            pos = max(k + 1 - m_step, float(state["k0"]))
-            i0 = int(math.floor(pos + 1e-9))
-            fr = pos - i0 if pos - i0 > 1e-9 else 0.0
-            Ld = bufL[i0 % cap] if fr == 0.0 else (1 - fr) * bufL[i0 % cap] + fr * bufL[(i0 + 1) % cap]
-            Vd = bufV[i0 % cap] if fr == 0.0 else (1 - fr) * bufV[i0 % cap] + fr * bufV[(i0 + 1) % cap]
+            # per muscle: delayed sample position, its floor and the interpolation fraction
+            pos = np.maximum(k + 1 - m_step, float(state["k0"]))
+            i0 = np.floor(pos + 1e-9).astype(int)
+            fr = pos - i0
+            fr = np.where(fr > 1e-9, fr, 0.0)
+            j0, j1 = i0 % cap, (i0 + 1) % cap
+            Ld = (1 - fr) * bufL[j0, cols] + fr * bufL[j1, cols]
+            Vd = (1 - fr) * bufV[j0, cols] + fr * bufV[j1, cols]
             kde = g.kd_transient if t + dt < g.t_transient else g.kd
             self._write_reflex_terms(g.kp * (Ld - l_ref) / L0 + kde * Vd / V0)
         return hook

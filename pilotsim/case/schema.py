@@ -237,6 +237,13 @@ class ReflexSpec(Strict):
         "of 20-30 ms for arm muscles, as used in arm-impedance models (e.g. Stroeve 1999, Biol Cybern "
         "80:475-488, doi:10.1007/s004220050577); the number could not be checked against the sources "
         "here, so it is not the default"))
+    delays_s: dict[str, Annotated[float, Field(ge=0, le=0.5)]] = Field(
+        default_factory=dict, description=(
+            "per muscle or muscle group (the model file's muscle 'group', or a muscle name): that "
+            "muscle's reflex delay [s], 0-0.5, e.g. {forearm: 0.004}; the others keep delay_s. A muscle "
+            "named here takes its own entry over its group's (as in scale). Direct runs: each delayed "
+            "muscle reads the state of t - its delay (needs 0 or >= sweep.dt_s); linear stage: one "
+            "e^{-s tau} (Pade block) per distinct delay"))
     scale: dict[str, Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
         default_factory=dict, description=(
             "per muscle or muscle group (the model file's muscle 'group', or a muscle name): factors "

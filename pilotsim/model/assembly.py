@@ -111,6 +111,7 @@ class Muscle:
     V0: float
     group: str = ""
     reflex_scale: tuple = (1.0, 1.0)   # factors on the system's (kp, kd) for this muscle (case reflex.scale)
+    reflex_delay_s: float | None = None  # this muscle's reflex delay [s] (case reflex.delays_s); None: the system's
     wraps: list = field(default_factory=list)   # Wrap surfaces, applied in order
 
 
@@ -550,6 +551,9 @@ def build_from_case(case) -> PilotModel:
                         pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
                         extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
     apply_reflex_scale(model, c.reflex.scale, where=f"{case.path}: reflex.scale")
+    # names are checked also with the reflex off; the delays only apply with it on (as reflex.delay_s,
+    # :func:`pilotsim.stages.equilibrium.reflex_delay`)
+    apply_reflex_delays(model, c.reflex.delays_s, where=f"{case.path}: reflex.delays_s", apply=c.reflex.enabled)
     check_case_against_model(case, model)
     return model
 
@@ -587,17 +591,40 @@ def check_case_against_model(case, model: PilotModel) -> None:
                         f"joints); postural control needs a torso/spine model, or remove 'posture:'")
 
 
+def _check_muscle_keys(model: PilotModel, table: dict, where: str) -> None:
+    """One-line :class:`CaseError` (``where`` names the file and key) for a key of ``table`` that
+    is neither a muscle nor a muscle group of ``model``."""
+    names = {m.name for m in model.muscles}
+    groups = {m.group for m in model.muscles if m.group}
+    unknown = sorted(set(table) - names - groups)
+    if unknown:
+        raise CaseError(f"{where}: unknown muscle or group {unknown[0]!r} (groups: "
+                        f"{', '.join(sorted(groups)) or 'none'}; muscles: {', '.join(sorted(names)[:8])}, ...)")
+
+
+def apply_reflex_delays(model: PilotModel, delays: dict, where: str = "reflex.delays_s", *,
+                        apply: bool = True) -> None:
+    """Per-muscle reflex delays [s] from a case's ``reflex.delays_s`` (keys: a muscle name or a
+    muscle group; a muscle's own entry wins over its group's) into ``Muscle.reflex_delay_s``; the
+    muscles not named keep None (the system's default delay, the case's ``reflex.delay_s``).
+    ``apply=False`` only checks the names (the reflex is off)."""
+    if not delays:
+        return
+    _check_muscle_keys(model, delays, where)
+    if not apply:
+        return
+    for m in model.muscles:
+        d = delays.get(m.name, delays.get(m.group) if m.group else None)
+        if d is not None:
+            m.reflex_delay_s = float(d)
+
+
 def apply_reflex_scale(model: PilotModel, scale: dict, where: str = "reflex.scale") -> None:
     """Per-muscle reflex factors [on kp, on kd] from a case's ``reflex.scale`` (keys: a muscle
     name or a muscle group; a muscle's own entry wins over its group's)."""
     if not scale:
         return
-    names = {m.name for m in model.muscles}
-    groups = {m.group for m in model.muscles if m.group}
-    unknown = sorted(set(scale) - names - groups)
-    if unknown:
-        raise CaseError(f"{where}: unknown muscle or group {unknown[0]!r} (groups: "
-                        f"{', '.join(sorted(groups)) or 'none'}; muscles: {', '.join(sorted(names)[:8])}, ...)")
+    _check_muscle_keys(model, scale, where)
     for m in model.muscles:
         f = scale.get(m.name) or (scale.get(m.group) if m.group else None)
         if f is not None:

@@ -163,22 +163,25 @@ def _pre_step(system, ramps, progress):
 
 
 def reconstruct_activation(t, lengths, a0, l_ref, L0, V0, *, kp, kd, kd_transient=None,
-                           t_transient=-1.0, delay_s: float = 0.0) -> np.ndarray:
+                           t_transient=-1.0, delay_s=0.0) -> np.ndarray:
     """Activation (T, nm) the muscle user function applies (see the module docstring).
 
-    ``a0`` is (nm,) or (T, nm) (ramped baselines); ``delay_s``: the reflex term uses the length and
-    rate at t - delay_s (linear interpolation; the initial values before the start)."""
+    ``a0`` is (nm,) or (T, nm) (ramped baselines); ``kp``, ``kd``: scalars or per muscle (nm,);
+    ``delay_s`` (scalar or per muscle, the system's ``reflex_delays_s``): the reflex term uses the
+    length and rate at t - delay_s (linear interpolation; the initial values before the start)."""
     t = np.asarray(t, float)
     L = np.asarray(lengths, float)
     if L.shape[0] < 2:
         return np.clip(np.broadcast_to(a0, L.shape), 0.0, 1.0)
     Ld = np.gradient(L, t, axis=0)
-    if delay_s > 0:
-        td = np.maximum(t - delay_s, t[0])
-        L = np.column_stack([np.interp(td, t, L[:, i]) for i in range(L.shape[1])])
-        Ld = np.column_stack([np.interp(td, t, Ld[:, i]) for i in range(Ld.shape[1])])
+    taus = np.broadcast_to(np.asarray(delay_s, float), (L.shape[1],))
+    if np.any(taus > 0):
+        L, Ld = L.copy(), Ld.copy()
+        for i in np.flatnonzero(taus > 0):
+            td = np.maximum(t - taus[i], t[0])
+            L[:, i], Ld[:, i] = np.interp(td, t, L[:, i]), np.interp(td, t, Ld[:, i])
     kdt = kd if kd_transient is None else kd_transient
-    kde = np.where(t < t_transient, kdt, kd)[:, None]
+    kde = np.where((t < t_transient)[:, None], kdt, np.asarray(kd, float))
     a = np.asarray(a0, float) + kp * (L - l_ref) / L0 + kde * Ld / V0
     return np.clip(a, 0.0, 1.0)
 
@@ -244,9 +247,10 @@ def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=N
             a0[:, _ramp_index(system, r)] = r.value(t)
         kdt = op.kd if kd_transient is None else kd_transient
         L = out["muscle_length"]
+        # the system's per-muscle gains (reflex.scale) and delays (reflex.delay_s, reflex.delays_s)
         act = reconstruct_activation(t, L, a0, np.asarray(op.l_ref), L0, V0,
-                                     kp=op.kp, kd=op.kd, kd_transient=kdt, t_transient=t_transient,
-                                     delay_s=float(getattr(op, "reflex_delay_s", 0.0)))
+                                     kp=system.reflex.kp, kd=system.reflex.kd, kd_transient=kdt,
+                                     t_transient=t_transient, delay_s=system.reflex_delays_s)
         F = muscle_forces(muscles, t, L, act)
     else:
         act = F = L = np.zeros((len(t), 0))

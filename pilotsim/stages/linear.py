@@ -42,11 +42,13 @@ input, theta = alpha / s^2 (two integrator states per rotational input in the st
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+import scipy.linalg
 from scipy.linalg import null_space
 from scipy.spatial.transform import Rotation
 
@@ -80,7 +82,10 @@ class LinearModel:
     tilt: dict | None = None  # rotational axis -> generalised force per unit seat rotation angle (gravity tilt)
     K_reflex: np.ndarray | None = None  # reflex share K_r of K (n, n); K - K_r is the intrinsic part
     D_reflex: np.ndarray | None = None  # reflex share D_r of D (n, n)
-    delay_s: float = 0.0                # reflex delay tau [s]
+    delay_s: float = 0.0                # reflex delay tau [s] (several delays: the largest)
+    #: several distinct reflex delays (case reflex.delays_s): per delay (tau_g [s], K_r,g, D_r,g (n, n)),
+    #: sum_g K_r,g = K_reflex, sum_g D_r,g = D_reflex; None: one delay, ``delay_s``, on all of K_reflex
+    reflex_groups: tuple | None = None
 
     @property
     def Kr_reflex(self) -> np.ndarray:
@@ -90,17 +95,40 @@ class LinearModel:
     def Dr_reflex(self) -> np.ndarray:
         return np.zeros_like(self.Dr) if self.D_reflex is None else self.N.T @ self.D_reflex @ self.N
 
+    def delay_groups(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
+        """The reflex share per distinct delay: [(tau_g [s], K_r,g, D_r,g)] on the full coordinates
+        (one entry, (delay_s, K_reflex, D_reflex), without ``reflex_groups``; [] without a reflex share)."""
+        if self.reflex_groups is not None:
+            return [(float(t), Kg, Dg) for t, Kg, Dg in self.reflex_groups]
+        if self.K_reflex is None:
+            return []
+        return [(float(self.delay_s), self.K_reflex, self.D_reflex)]
+
+    def undelayed(self) -> "LinearModel":
+        """The same model with every reflex delay set to 0."""
+        return dataclasses.replace(self, delay_s=0.0, reflex_groups=None)
+
     @property
     def has_delay(self) -> bool:
-        return self.delay_s > 0 and self.K_reflex is not None and bool(
-            np.any(self.K_reflex) or np.any(self.D_reflex))
+        return any(t > 0 and bool(np.any(Kg) or np.any(Dg)) for t, Kg, Dg in self.delay_groups())
+
+    def _delayed_reduced(self):
+        """[(tau_g, N^T K_r,g N, N^T D_r,g N)] of the groups with tau_g > 0 (one group: Kr_reflex, Dr_reflex)."""
+        if self.reflex_groups is None:
+            return [(float(self.delay_s), self.Kr_reflex, self.Dr_reflex)] if self.delay_s > 0 else []
+        return [(t, self.N.T @ Kg @ self.N, self.N.T @ Dg @ self.N) for t, Kg, Dg in self.delay_groups() if t > 0]
 
     def dynamic_stiffness(self, w) -> np.ndarray:
-        """Reduced dynamic stiffness K_i + e^{-j w tau} K_r + j w (D_i + e^{-j w tau} D_r) - w^2 M
-        at angular frequency ``w`` [rad/s]."""
-        Kd, Dd = self.Kr_reflex, self.Dr_reflex
-        z = np.exp(-1j * w * self.delay_s)
-        return (self.Kr - Kd + z * Kd) + 1j * w * (self.Dr - Dd + z * Dd) - w ** 2 * self.Mr
+        """Reduced dynamic stiffness K_i + sum_g e^{-j w tau_g} K_r,g + j w (D_i + sum_g e^{-j w tau_g}
+        D_r,g) - w^2 M at angular frequency ``w`` [rad/s] (one delay: K_i + e^{-j w tau} K_r + ...)."""
+        if self.reflex_groups is None:
+            Kd, Dd = self.Kr_reflex, self.Dr_reflex
+            z = np.exp(-1j * w * self.delay_s)
+            return (self.Kr - Kd + z * Kd) + 1j * w * (self.Dr - Dd + z * Dd) - w ** 2 * self.Mr
+        Z = self.Kr + 1j * w * self.Dr - w ** 2 * self.Mr
+        for tau, Kd, Dd in self._delayed_reduced():
+            Z = Z + (np.exp(-1j * w * tau) - 1) * (Kd + 1j * w * Dd)
+        return Z
 
     @property
     def dof(self) -> int:
@@ -192,7 +220,10 @@ def linearize(system, q, lam, *, bound_rule: str | None = None) -> LinearModel:
     """Full linearisation of ``system`` at the equilibrium (q, lambda_static).
 
     ``bound_rule``: reflex gain of muscles on an activation bound ('half', 'stretch', 'zero'; default
-    the backend's BOUND_RULE, see its docstring). The reflex delay is the system's ``reflex_delay_s``."""
+    the backend's BOUND_RULE, see its docstring). The reflex delays are the system's per-muscle
+    ``reflex_delays_s`` (case ``reflex.delay_s`` and ``reflex.delays_s``): one distinct delay gives
+    ``delay_s`` on the whole reflex share (as before per-muscle delays existed); several give
+    ``reflex_groups``, the reflex share split per delay."""
     from pilotsim.backend.exudyn_backend import BOUND_RULE
 
     if system.inceptor is None:
@@ -243,10 +274,16 @@ def linearize(system, q, lam, *, bound_rule: str | None = None) -> LinearModel:
             own.append((J, float(inc.damping[k]), float(inc.stiffness[k])))
     inc = system.inceptor
     scale = max(1.0, float(np.abs(system.forces(q)).max()))
+    groups = parts.get("reflex_groups") or []
+    if len(groups) > 1:
+        delay, rgroups = max(t for t, _, _ in groups), tuple(groups)
+    else:
+        delay = groups[0][0] if groups else float(getattr(system, "reflex_delay_s", 0.0))
+        rgroups = None
     return LinearModel(M, K, D, C, N, Mr, Kr, Dr, rows, inputs, names, own, inc.length,
                        float(np.abs(r0).max() / scale),
                        np.vstack([_hinge_dirs(system, q, ic) for ic in system.inceptors]), np.array(lengths),
-                       tilt, parts["K_r"], parts["D_r"], float(getattr(system, "reflex_delay_s", 0.0)))
+                       tilt, parts["K_r"], parts["D_r"], float(delay), rgroups)
 
 
 @dataclass
@@ -261,18 +298,31 @@ class Impedance:
     K_reflex: np.ndarray | None = None  # condensed reflex share of K (delayed by delay_s) [N m/rad]
     R_reflex: np.ndarray | None = None  # condensed reflex share of the undelayed R [N m s/rad]
     delay_s: float = 0.0                # R above is the low-frequency R_i + R_r - delay_s K_r
+    #: several delays: per delay (tau_g [s], K_r,g, R_r,g) condensed (sums K_reflex, R_reflex); R
+    #: above is then R_i + R_r - sum_g tau_g K_r,g; None: one delay, delay_s
+    reflex_groups: tuple | None = None
+
+    def _groups(self):
+        if self.reflex_groups is not None:
+            return list(self.reflex_groups)
+        Kd = np.zeros_like(self.K) if self.K_reflex is None else self.K_reflex
+        Rd = np.zeros_like(self.R) if self.R_reflex is None else self.R_reflex
+        return [(float(self.delay_s), Kd, Rd)]
 
     def effective(self, freqs_hz) -> tuple[np.ndarray, np.ndarray]:
         """Frequency-dependent (K_eff, R_eff) (nf, k, k): real part and imaginary part / omega of the
-        condensed K_i + e^{-j w tau} K_r + j w (R_i + e^{-j w tau} R_r) (the inertia is J)."""
+        condensed K_i + sum_g e^{-j w tau_g} K_r,g + j w (R_i + sum_g e^{-j w tau_g} R_r,g) (the
+        inertia is J; one delay: K_i + e^{-j w tau} K_r + ...)."""
         w = 2 * math.pi * np.asarray(freqs_hz, float)
-        Kd = np.zeros_like(self.K) if self.K_reflex is None else self.K_reflex
-        Rd = np.zeros_like(self.R) if self.R_reflex is None else self.R_reflex
-        R0 = self.R + self.delay_s * Kd  # undelayed total R
+        groups = self._groups()
+        Kd = sum(Kg for _, Kg, _ in groups)
+        Rd = sum(Rg for _, _, Rg in groups)
+        R0 = self.R + sum(t * Kg for t, Kg, _ in groups)  # undelayed total R
         Ke, Re = [], []
         for wi in w:
-            z = np.exp(-1j * wi * self.delay_s)
-            Z = (self.K - Kd + z * Kd) + 1j * wi * (R0 - Rd + z * Rd)
+            zK = sum(np.exp(-1j * wi * t) * Kg for t, Kg, _ in groups)
+            zR = sum(np.exp(-1j * wi * t) * Rg for t, _, Rg in groups)
+            Z = (self.K - Kd + zK) + 1j * wi * (R0 - Rd + zR)
             Ke.append(Z.real)
             Re.append(Z.imag / wi if wi > 0 else self.R)
         return np.array(Ke), np.array(Re)
@@ -333,10 +383,17 @@ def equivalent_impedance(lm: LinearModel) -> Impedance:
     J, K, R = (Psi.T @ A @ Psi for A in (Mb, Kb, Db))
     Kx, Rx = (Psi.T @ B.T @ A @ B @ Psi for A in (lm.Kr_reflex, lm.Dr_reflex))
     tau = float(lm.delay_s)
-    R = R - tau * Kx  # low-frequency damping with the delay (module docstring)
+    groups = None
+    if lm.reflex_groups is None:
+        R = R - tau * Kx  # low-frequency damping with the delay (module docstring)
+    else:  # per delay: R = R_i + R_r - sum_g tau_g K_r,g
+        groups = tuple((t, Psi.T @ B.T @ (lm.N.T @ Kg @ lm.N) @ B @ Psi, Psi.T @ B.T @ (lm.N.T @ Dg @ lm.N) @ B @ Psi)
+                       for t, Kg, Dg in lm.delay_groups())
+        for t, Kg, _ in groups:
+            R = R - t * Kg
     own = np.array(lm.inceptor_own)
     Jl, Rl, Kl = np.diag(own[:, 0]), np.diag(own[:, 1]), np.diag(own[:, 2])
-    return Impedance(lm.inceptor_names, J, K, R, J - Jl, K - Kl, R - Rl, Kx, Rx, tau)
+    return Impedance(lm.inceptor_names, J, K, R, J - Jl, K - Kl, R - Rl, Kx, Rx, tau, groups)
 
 
 def _pade_ss(tau: float, order: int):
@@ -360,22 +417,35 @@ def state_space(lm: LinearModel, *, inputs=INPUTS, gravity_tilt: bool = True,
     S = lm.hinge_dirs
     k = (lm.theta_rows @ lm.N).shape[0]
     delayed = lm.has_delay and pade_order > 0
-    Kr_i, Dr_i = (lm.Kr - lm.Kr_reflex, lm.Dr - lm.Dr_reflex) if delayed else (lm.Kr, lm.Dr)
-    SK = S @ (lm.K - lm.K_reflex if delayed else lm.K) @ lm.N
-    SD = S @ (lm.D - lm.D_reflex if delayed else lm.D) @ lm.N
+    # the delayed reflex shares (one per distinct delay > 0; zero-delay shares stay undelayed)
+    dg = [(t, Kg, Dg) for t, Kg, Dg in lm.delay_groups() if t > 0] if delayed else []
+    if lm.reflex_groups is None:
+        Kr_i, Dr_i = (lm.Kr - lm.Kr_reflex, lm.Dr - lm.Dr_reflex) if delayed else (lm.Kr, lm.Dr)
+        SK = S @ (lm.K - lm.K_reflex if delayed else lm.K) @ lm.N
+        SD = S @ (lm.D - lm.D_reflex if delayed else lm.D) @ lm.N
+    else:
+        Kdel = sum((Kg for _, Kg, _ in dg), np.zeros_like(lm.K))
+        Ddel = sum((Dg for _, _, Dg in dg), np.zeros_like(lm.D))
+        Kr_i, Dr_i = lm.Kr - lm.N.T @ Kdel @ lm.N, lm.Dr - lm.N.T @ Ddel @ lm.N
+        SK, SD = S @ (lm.K - Kdel) @ lm.N, S @ (lm.D - Ddel) @ lm.N
     Bf = np.column_stack([lm.N.T @ lm.inputs[i] for i in inputs])
     nu = len(inputs)
     # mechanical states x = [z, zd] (+ Pade states xi); zdd = Minv (-Kr_i z - Dr_i zd - w_d[:d] + Bf u)
     if delayed:
-        Ap, Bp, Cp, Dp = _pade_ss(float(lm.delay_s), int(pade_order))
         nch = d + k
         P = np.vstack([lm.N.T, S])
-        Wz = np.hstack([P @ lm.K_reflex @ lm.N, P @ lm.D_reflex @ lm.N])  # (nch, 2d)
         I = np.eye(nch)
-        A_xi, B_xi, C_xi, D_xi = np.kron(I, Ap), np.kron(I, Bp), np.kron(I, Cp), np.kron(I, Dp)
+        # per delay g: xi_g' = A_xi,g xi_g + B_xi,g Wz_g x, its delayed force C_xi,g xi_g + D_xi,g Wz_g x
+        blocks = []
+        for t, Kg, Dg in dg:
+            Ap, Bp, Cp, Dp = _pade_ss(float(t), int(pade_order))
+            Wz = np.hstack([P @ Kg @ lm.N, P @ Dg @ lm.N])  # (nch, 2d)
+            blocks.append((np.kron(I, Ap), np.kron(I, Bp) @ Wz, np.kron(I, Cp), np.kron(I, Dp) @ Wz))
+        A_xi = scipy.linalg.block_diag(*[b[0] for b in blocks])
+        BW_xi = np.vstack([b[1] for b in blocks])
         npd = A_xi.shape[0]
-        # w_d = C_xi xi + D_xi Wz x
-        Wd = np.hstack([D_xi @ Wz, C_xi])                                  # (nch, 2d + npd)
+        # w_d = sum_g (C_xi,g xi_g + D_xi,g Wz_g x)
+        Wd = np.hstack([sum(b[3] for b in blocks)] + [b[2] for b in blocks])   # (nch, 2d + npd)
     else:
         npd = 0
         Wd = np.zeros((0, 2 * d))
@@ -387,7 +457,7 @@ def state_space(lm: LinearModel, *, inputs=INPUTS, gravity_tilt: bool = True,
     A[:d, d:2 * d] = np.eye(d)
     A[d:2 * d] = Zdd
     if delayed:
-        A[2 * d:, :2 * d] = B_xi @ Wz
+        A[2 * d:, :2 * d] = BW_xi
         A[2 * d:, 2 * d:] = A_xi
     B = np.zeros((ns, nu))
     B[d:2 * d] = Minv @ Bf
