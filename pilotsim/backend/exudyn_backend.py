@@ -59,6 +59,16 @@ kp (l - l_ref)/L0 + kd ldot/V0 of the delayed state into it before each step, fr
 the muscle lengths and rates computed in numpy from the coordinates (linear interpolation between
 stored steps; before t = 0 the initial state). The zero-delay path is unchanged (reflex in the
 symbolic function).
+
+Per-muscle delays (issue 18): the delay is a per-muscle array of the system,
+``reflex_delays_s`` (each muscle's ``Muscle.reflex_delay_s`` from the case's ``reflex.delays_s``,
+else the system's default ``reflex_delay_s``, the case's ``reflex.delay_s``). Muscles with
+tau_i = 0 keep the undelayed path (reflex of the current state in their user function, and in
+the Jacobian of the multi-point path object) in the same system as delayed ones; only the delayed
+muscles read their reflex term from ``damping``, which the pre-step writes from the one ring
+buffer (as long as the longest delay) at each muscle's own t + dt - tau_i. Every tau_i > 0 must
+be >= dt. :meth:`ExudynSystem.muscle_linear_parts` also returns the reflex share per distinct
+delay (``reflex_groups``) for the linear stage.
 """
 from __future__ import annotations
 
@@ -1222,7 +1232,9 @@ class ExudynSystem:
 
     def muscle_linear_parts(self, q, qd=None, *, bound_rule: str = BOUND_RULE) -> dict:
         """Analytic muscle stiffness and damping at (q, qd) (module docstring): dict with K_i, K_r,
-        D_i, D_r (n, n) [N/m...], the per-muscle clip factor ``g`` and forces ``F`` [N]."""
+        D_i, D_r (n, n) [N/m...], the per-muscle clip factor ``g`` and forces ``F`` [N], and
+        ``reflex_groups``: [(tau_g [s], K_r,g, D_r,g)] the reflex share of the muscles with each
+        distinct delay of :attr:`reflex_delays_s` (ascending; sums K_r, D_r; one entry: K_r, D_r)."""
         n = self.n
         nm = len(self.muscle_items)
         z = np.zeros((n, n))

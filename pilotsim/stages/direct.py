@@ -21,9 +21,11 @@ Muscle activation histories are *reconstructed* (the backend does not output the
 muscle user function computes a = clip(a0 + kp (l - l_ref)/L0 + kd_eff ldot/V0, 0, 1) with
 kd_eff = kd_transient for t < t_transient, else kd; here l(t) is the stored muscle length and
 ldot its central-difference derivative (np.gradient on the full-rate samples, O(dt^2) error),
-so the reconstruction matches the applied activation to that accuracy. With a reflex delay
-(``op.reflex_delay_s``, case ``reflex.delay_s``) the backend applies the reflex term of the state at
-t - tau (pre-step ring buffer, see the backend) and the reconstruction shifts l and ldot likewise.
+so the reconstruction matches the applied activation to that accuracy. With reflex delays
+(the system's per-muscle ``reflex_delays_s``, case ``reflex.delay_s`` and ``reflex.delays_s``) the
+backend applies each muscle's reflex term of the state at t - tau_i (pre-step ring buffer, see the
+backend) and the reconstruction shifts that muscle's l and ldot likewise; kp, kd are the system's
+per-muscle gains (``reflex.scale``).
 Muscle forces are likewise evaluated from the muscle law (:func:`muscle_forces`).
 """
 from __future__ import annotations

@@ -26,6 +26,15 @@ delayed reflex force is -(K_r dq + D_r dqdot)(t - tau). Hence
   frequency-dependent K_eff(omega) = Re Z_eq, R_eff(omega) = Im Z_eq / omega of the condensed
   dynamic stiffness for larger omega tau.
 
+Per-muscle delays (case ``reflex.delays_s``, issue 18): with several distinct delays tau_g among
+the muscles the reflex share is split per delay, K_r = sum_g K_r,g, D_r = sum_g D_r,g
+(``LinearModel.reflex_groups``, from the backend), and each share gets its own delay: the dynamic
+stiffness K_i + sum_g e^{-s tau_g} K_r,g + s (D_i + sum_g e^{-s tau_g} D_r,g) + s^2 M (exact), one
+Pade block per delay > 0 in the state space (zero-delay shares stay in the undelayed part), and
+R = R_i + R_r - sum_g tau_g K_r,g. With one distinct delay (also when it is given muscle by muscle)
+``reflex_groups`` is None and everything is computed as before (``delay_s``). With several,
+``delay_s`` is the largest (informational); :meth:`LinearModel.undelayed` sets all to 0.
+
 Equivalent impedance: static (Guyan) condensation of the reduced model onto the inceptor
 angle(s) theta: with z = t theta + T y (T spans the coordinates that leave theta unchanged),
 the condensed shape psi = [1; -K_yy^-1 K_y theta] gives K_eq = psi^T K psi, J_eq = psi^T M psi,
