@@ -239,13 +239,15 @@ def test_reconstructed_activation_uses_each_muscles_delay():
 @pytest.mark.slow
 def test_direct_matches_linear_one_group_delayed_default_arm(arm):
     """Default arm, reflex on (kp 0.8, kd 0.08), 4 ms on the elbow group and 0 on the shoulder and
-    forearm groups, 3 Hz, A = 0.399 m/s^2 (docs/methods.md 5), 6 s: direct vs linear within the
+    forearm groups, 6 Hz, A = 0.399 m/s^2 (docs/methods.md 5), 6 s: direct vs linear within the
     default-arm tolerance of tests/test_direct_arm.py (1 dB / 5 deg); and the delay's effect (the
-    run over the undelayed run) equals the linear one within 0.1 dB / 0.5 deg, which removes the
-    amplitude-dependent part both runs share. Measured (2026-12-17): direct - linear -0.06 dB /
-    -4.3 deg with and without the delay; the delay moves the linear response by +1.48 dB."""
+    run over the undelayed run) equals the linear one within 0.05 dB / 0.5 deg, which removes the
+    part both runs share. Measured (2026-12-17): direct - linear -0.076 dB / -0.17 deg (undelayed
+    -0.070 / -0.25); at 2 Hz 0.294 / -1.50 (0.293 / -1.58). Near the lever resonance, 3 Hz, the
+    delayed runs lag the linear model by a further 0.8 deg, per group as with the single delay
+    (docs/methods.md 3), so 3 Hz is not the check here."""
     A = 0.0101 * (2 * math.pi) ** 2
-    f = 3.0
+    f = 6.0
     res = {}
     for k in ("none", "elbow"):
         op, s, lm = arm[k]
@@ -256,5 +258,52 @@ def test_direct_matches_linear_one_group_delayed_default_arm(arm):
     assert abs(db) < 1.0 and abs(deg) < 5.0
     lin = _db_deg(res["elbow"][1], res["none"][1])
     run = _db_deg(res["elbow"][0], res["none"][0])
-    assert abs(lin[0]) > 0.5
-    assert abs(run[0] - lin[0]) < 0.1 and abs(run[1] - lin[1]) < 0.5
+    assert abs(lin[1]) > 1.0   # the delay moves the 6 Hz phase by ~2 deg
+    assert abs(run[0] - lin[0]) < 0.05 and abs(run[1] - lin[1]) < 0.5
+
+
+@pytest.mark.slow
+def test_shoulder_delay_destabilises_direct_matches_linear_pole():
+    """The default arm's 4.1 Hz mode is destabilised by the shoulder muscles' delay (linear, Pade 6:
+    shoulder 10 ms alone +0.26 1/s, elbow 10 ms alone leaves it damped, the lever mode least damped
+    at -1.87 1/s). With shoulder 15 ms, elbow 4 ms, forearm 0 (three kinds in one system) the direct
+    run's mode after a 1e-4 activation step (as tests/test_linear_reflex.py's single-delay check:
+    matrix pencil over 1-6 s) has the linear pole's sign, rate within 0.2 1/s and frequency within
+    1 %."""
+    from pilotsim.stages.coupled import dominant_mode
+    from pilotsim.stages.direct import ActivationRamp, ramp_run
+
+    op, s, lm = _lin(DEFAULT, ["reflex.delays_s={shoulder: 0.015, elbow: 0.004}"])
+    assert [t for t, _, _ in lm.delay_groups()] == [0.0, 0.004, 0.015]
+    ev = np.linalg.eigvals(state_space(lm, inputs=["z"], pade_order=6).A)
+    ev = ev[(ev.imag > 1e-6) & (np.abs(ev) < 2 * math.pi * 20.0)]
+    pole = ev[np.argmax(ev.real)]
+    assert pole.real > 0
+    names = list(s.model.muscle_names)
+    _, a0 = s.muscle_parameters()
+    i = int(np.argmax(a0))
+    h = ramp_run(op, [ActivationRamp(names[i], float(a0[i]), float(a0[i]) + 1e-4, 0.2, 0.21)], duration_s=6.0)
+    md, _ = dominant_mode(h.t, h.lever_angle[:, 0], 1.0, 6.0)
+    assert md.sigma_per_s > 0
+    assert abs(md.sigma_per_s - pole.real) < 0.2
+    assert md.freq_hz == pytest.approx(abs(pole.imag) / (2 * math.pi), rel=0.01)
+
+
+def test_composed_pilot_carries_per_muscle_delays():
+    """The seated pilot (torso + left arm, composed at load time) gets the per-group delays in its
+    systems: the delayed group's muscles have the delay, the others the case's delay_s; its
+    linear model splits the reflex share accordingly."""
+    from pilotsim.stages import fullpilot as fpm
+
+    p = fpm.operating_point(load_case("collective_left_p50_torso", ["reflex.delay_s=0.002",
+                                                                    "reflex.delays_s={shoulder: 0.02}"]),
+                            "collective_left_p50")
+    s = p.build()
+    groups = [m.group for m in s.model.muscles]
+    assert "shoulder" in groups
+    for g, tau in zip(groups, s.reflex_delays_s):
+        assert tau == (0.02 if g == "shoulder" else 0.002)
+    q = s.get_q()
+    lm = linearize(s, q, equilibrium_multipliers(s, q))
+    assert [t for t, _, _ in lm.delay_groups()] == [0.002, 0.02] and lm.has_delay
+    s.close_solver()
