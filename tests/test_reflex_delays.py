@@ -20,6 +20,7 @@ from pilotsim.cli import main
 from pilotsim.errors import CaseError, ModelError
 from pilotsim.model.assembly import build_from_case
 from pilotsim.stages.direct import sine_run
+from pilotsim.stages.equilibrium import reflex_delay, reflex_delays
 from pilotsim.stages.impedance import equilibrium_multipliers
 from pilotsim.stages.inverse import operating_point
 from pilotsim.stages.linear import equivalent_impedance, frequency_response, linearize, state_space
@@ -81,14 +82,23 @@ def test_muscle_entry_over_group_entry_and_system_default():
     assert got[one] == 0.01
     assert all(got[m.name] == 0.004 for m in elbow[1:])
     assert all(got[m.name] is None for m in model.muscles if m.group != "elbow")
-    # the system: unnamed muscles take the system's default (the case's reflex.delay_s)
-    s = ExudynSystem(model, reflex_delay_s=0.002)
+    # the operating point's per-muscle delays: unnamed muscles take the case's reflex.delay_s
+    case = load_case(DEFAULT, overrides=["reflex.delay_s=0.002", f"reflex.delays_s={{elbow: 0.004, {one}: 0.01}}"])
+    model = build_from_case(case)
+    delays = reflex_delays(case, model)
+    s = ExudynSystem(model, reflex_delay_s=reflex_delay(case), reflex_delays_s=delays)
     d = dict(zip(model.muscle_names, s.reflex_delays_s))
     assert d[one] == 0.01 and d[elbow[1].name] == 0.004
     assert all(d[m.name] == 0.002 for m in model.muscles if m.group != "elbow")
+    # without per-muscle delays every muscle has the system's scalar (the fully undelayed statics of
+    # the composed pilot's operating point rely on this)
+    assert np.all(ExudynSystem(model, reflex_delay_s=0.0).reflex_delays_s == 0.0)
+    with pytest.raises(ModelError, match="one per muscle"):
+        ExudynSystem(model, reflex_delays_s=delays[:-1])
     # reflex off: the delays are not applied (as reflex.delay_s, which is 0 then)
-    off = build_from_case(load_case(DEFAULT, overrides=["reflex.enabled=false", "reflex.delays_s={elbow: 0.004}"]))
-    assert all(m.reflex_delay_s is None for m in off.muscles)
+    off_case = load_case(DEFAULT, overrides=["reflex.enabled=false", "reflex.delays_s={elbow: 0.004}"])
+    off = build_from_case(off_case)
+    assert all(m.reflex_delay_s is None for m in off.muscles) and reflex_delays(off_case, off) is None
 
 
 # ----------------------------------------------------------------------------- one delay: as before

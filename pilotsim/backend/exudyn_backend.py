@@ -61,8 +61,9 @@ stored steps; before t = 0 the initial state). The zero-delay path is unchanged 
 symbolic function).
 
 Per-muscle delays (issue 18): the delay is a per-muscle array of the system,
-``reflex_delays_s`` (each muscle's ``Muscle.reflex_delay_s`` from the case's ``reflex.delays_s``,
-else the system's default ``reflex_delay_s``, the case's ``reflex.delay_s``). Muscles with
+``reflex_delays_s`` (given at construction, from the operating point: each muscle's
+``Muscle.reflex_delay_s`` from the case's ``reflex.delays_s``, else the case's ``reflex.delay_s``;
+without it every muscle has the scalar ``reflex_delay_s``). Muscles with
 tau_i = 0 keep the undelayed path (reflex of the current state in their user function, and in
 the Jacobian of the multi-point path object) in the same system as delayed ones; only the delayed
 muscles read their reflex term from ``damping``, which the pre-step writes from the one ring
@@ -644,20 +645,26 @@ class ExudynSystem:
     def __init__(self, model, *, inceptor: bool = True, muscles: bool = True, symbolic: bool = True,
                  gravity: bool = True, excitation: Excitation | None = None, gravity_ramp_s: float = 0.0,
                  poses: dict | None = None, reserve_bodies: tuple = (), reflex_lengths=None,
-                 reflex_delay_s: float = 0.0):
+                 reflex_delay_s: float = 0.0, reflex_delays_s=None):
         #: seat-excitation gate and sampled acceleration: named symbolic variables of THIS system
         self._seat = {k: esym.Real(k, 0.0) for k in ("dyn", "ax", "ay", "az")}
         self.reflex = _ReflexGains([getattr(m, "reflex_scale", (1.0, 1.0)) for m in model.muscles] if muscles
                                    else np.zeros((0, 2)))
-        #: the system's default reflex delay [s] (case reflex.delay_s) and each muscle's own
-        #: (``Muscle.reflex_delay_s``, case reflex.delays_s; None there: the default)
+        #: the system's default reflex delay [s] (case reflex.delay_s) and the delay of each muscle
+        #: (``reflex_delays_s``: per muscle, e.g. from the case's reflex.delays_s through the operating
+        #: point, :func:`pilotsim.stages.equilibrium.reflex_delays`; None: every muscle the default)
         self.reflex_delay_s = float(reflex_delay_s)
         if not self.reflex_delay_s >= 0 or not math.isfinite(self.reflex_delay_s):
             raise ModelError(f"reflex delay: expected a finite delay >= 0 s, got {reflex_delay_s!r}")
-        self.reflex_delays_s = np.array([self.reflex_delay_s if getattr(m, "reflex_delay_s", None) is None
-                                         else float(m.reflex_delay_s) for m in model.muscles] if muscles else [],
-                                        float)
-        bad = [m.name for m, d in zip(model.muscles, self.reflex_delays_s) if not (0 <= d < math.inf)]
+        nmus = len(model.muscles) if muscles else 0
+        if reflex_delays_s is None:
+            self.reflex_delays_s = np.full(nmus, self.reflex_delay_s)
+        else:
+            d = np.asarray(reflex_delays_s, float).ravel()
+            if muscles and d.shape != (nmus,):
+                raise ModelError(f"reflex delays: expected one per muscle ({nmus}), got {d.size}")
+            self.reflex_delays_s = d.copy() if muscles else np.zeros(0)
+        bad = [m.name for m, x in zip(model.muscles, self.reflex_delays_s) if not 0 <= x < math.inf]
         if bad:
             raise ModelError(f"reflex delay of muscle {bad[0]}: expected a finite delay >= 0 s")
         #: muscles whose reflex is delayed (read from their ``damping`` parameter, pre-step hook)

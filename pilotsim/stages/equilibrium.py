@@ -11,7 +11,8 @@ Two ways to get the activations that hold the inceptor:
 
 The reflex reference lengths are the muscle lengths at the equilibrium, so the reflex adds
 stiffness and damping but no static force. The operating point carries the case's reflex delay
-(``reflex.delay_s``), which the systems it builds use (linear stage and direct runs).
+(``reflex.delay_s``) and the per-muscle delays (``reflex.delays_s``), which the systems it builds
+use (linear stage and direct runs).
 """
 from __future__ import annotations
 
@@ -37,6 +38,7 @@ class OperatingPoint:
     info: dict = field(default_factory=dict)
     reserves: dict = field(default_factory=dict)  # body -> constant reserve torque (global) [N m]
     reflex_delay_s: float = 0.0   # reflex delay tau [s] (case reflex.delay_s)
+    reflex_delays_s: tuple | None = None  # per muscle [s] (case reflex.delays_s over delay_s); None: all delay_s
 
     def build(self, *, excitation: Excitation | None = None, gravity_ramp_s: float = 0.0,
               kd_transient: float | None = None, t_transient: float = -1.0, symbolic: bool = True,
@@ -52,7 +54,8 @@ def build_at(point, *, excitation=None, gravity_ramp_s=0.0, kd_transient=None, t
     ``reserves``, ``kp``, ``kd``) built in its posture, with activations, reserves and reflex set."""
     sysm = ExudynSystem(point.model, poses=point.poses, excitation=excitation, gravity_ramp_s=gravity_ramp_s,
                         symbolic=symbolic, reserve_bodies=tuple(point.reserves), reflex_lengths=point.l_ref,
-                        reflex_delay_s=float(getattr(point, "reflex_delay_s", 0.0)))
+                        reflex_delay_s=float(getattr(point, "reflex_delay_s", 0.0)),
+                        reflex_delays_s=getattr(point, "reflex_delays_s", None))
     for b, tau in point.reserves.items():
         sysm.set_reserve(b, tau)
     sysm.set_activations(point.activations)
@@ -112,10 +115,21 @@ def fixed_activation_point(case, position_pct=None, *, kp=None, kd=None) -> Oper
     # model frames are reference-posture frames: convert absolute poses back (body rotation R_abs)
     l_ref = sysm.muscle_lengths(q)
     return OperatingPoint(model, position_pct, poses, a, l_ref, kp, kd,
-                          info={"static_q_norm": float(np.linalg.norm(q))}, reflex_delay_s=reflex_delay(case))
+                          info={"static_q_norm": float(np.linalg.norm(q))}, reflex_delay_s=reflex_delay(case),
+                          reflex_delays_s=reflex_delays(case, model))
 
 
 def reflex_delay(case) -> float:
     """The case's reflex delay [s] (0 when the reflex is disabled)."""
     r = case.spec.reflex
     return float(r.delay_s) if r.enabled else 0.0
+
+
+def reflex_delays(case, model) -> tuple | None:
+    """Per-muscle reflex delays [s] of the case's ``model`` (built by ``build_from_case``): a
+    muscle's own ``reflex_delay_s`` (case ``reflex.delays_s``) or the case's ``reflex.delay_s``;
+    None when no muscle has its own (every muscle :func:`reflex_delay`) or the reflex is off."""
+    if not case.spec.reflex.enabled or all(getattr(m, "reflex_delay_s", None) is None for m in model.muscles):
+        return None
+    tau = reflex_delay(case)
+    return tuple(tau if m.reflex_delay_s is None else float(m.reflex_delay_s) for m in model.muscles)

@@ -218,6 +218,7 @@ class FullPilotPoint:
     history: list = field(default_factory=list)
     info: dict = field(default_factory=dict)
     reflex_delay_s: float = 0.0       # the case's reflex.delay_s (built into every system of this point)
+    reflex_delays_s: tuple | None = None  # per muscle (case reflex.delays_s), as reflex_delay_s; None: all that
 
     def build(self, *, excitation: Excitation | None = None, gravity_ramp_s: float = 0.0,
               kd_transient: float | None = None, t_transient: float = -1.0, symbolic: bool = True,
@@ -242,7 +243,7 @@ def operating_point(torso_case=TORSO_CASE, arm_case=ARM_CASE, *, position_pct=No
 
 def _operating_point(torso_case, arm_case, *, position_pct, kp, kd, max_iter, tol_m, turn_thorax, progress):
     from pilotsim.model.assembly import build_from_case
-    from pilotsim.stages.equilibrium import model_at, reflex_delay
+    from pilotsim.stages.equilibrium import model_at, reflex_delay, reflex_delays
     from pilotsim.stages.inverse import operating_point as arm_operating_point
     from pilotsim.stages.linear import inceptor_angles
 
@@ -315,6 +316,7 @@ def _operating_point(torso_case, arm_case, *, position_pct, kp, kd, max_iter, to
     # state, and the delayed backend reads the reflex from a pre-step that statics never call);
     # the point's linearisations and direct runs get the case's delay
     fp.reflex_delay_s = reflex_delay(tc)
+    fp.reflex_delays_s = reflex_delays(tc, model)
     fp.shoulder_position = history[-1]["shoulder_eq_m"]
     fp.lever_angle_change_rad = math.radians(history[-1]["lever_angle_change_deg"])
     fp.static_residual_n = history[-1]["residual_after_n"]
@@ -479,7 +481,7 @@ def two_arm_point(case=TWO_ARM_CASE, left_case=ARM_CASE, right_case=RIGHT_ARM_CA
 def _two_arm_point(case, left_case, right_case, *, max_iter, tol_m, progress, attach_points, backtrack,
                    warm_start):
     from pilotsim.model.assembly import build_from_case
-    from pilotsim.stages.equilibrium import reflex_delay
+    from pilotsim.stages.equilibrium import reflex_delay, reflex_delays
     from pilotsim.stages.inverse import operating_point as arm_operating_point
     from pilotsim.stages.linear import inceptor_angles
 
@@ -546,6 +548,7 @@ def _two_arm_point(case, left_case, right_case, *, max_iter, tol_m, progress, at
             break
     fp.poses = poses_eq
     fp.reflex_delay_s = reflex_delay(tc)   # as in _operating_point: statics undelayed, dynamics delayed
+    fp.reflex_delays_s = reflex_delays(tc, model)
     fp.static_residual_n = history[-1]["residual_after_n"]
     fp.force_scale_n = history[-1]["static"]["force_scale_n"]
     fp.history = history

@@ -799,7 +799,8 @@ def _kkt(M, G, rhs, b):
 def operating_point(case, position_pct=None, *, kp=None, kd=None, tlam_level=None, q0=None):
     """OperatingPoint (posture, activations, reflex) from the inverse chain or fixed activations;
     ``q0``: IK start posture (e.g. the previous solution when the case changes a little)."""
-    from pilotsim.stages.equilibrium import OperatingPoint, case_activations, fixed_activation_point, model_at
+    from pilotsim.stages.equilibrium import (OperatingPoint, case_activations, fixed_activation_point, model_at,
+                                             reflex_delays)
 
     model = model_at(case, position_pct)
     if case_activations(case, model) is not None:
@@ -824,7 +825,8 @@ def operating_point(case, position_pct=None, *, kp=None, kd=None, tlam_level=Non
     from pilotsim.stages.equilibrium import reflex_delay
 
     return OperatingPoint(model, position_pct, poses, res.activation[0], res.muscle_length[0], kp, kd,
-                          info={"inverse": res}, reserves=reserves, reflex_delay_s=reflex_delay(case))
+                          info={"inverse": res}, reserves=reserves, reflex_delay_s=reflex_delay(case),
+                          reflex_delays_s=reflex_delays(case, model))
 
 
 def seat_fixed_limb(model) -> bool:
