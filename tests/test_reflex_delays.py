@@ -253,9 +253,9 @@ def test_direct_matches_linear_one_group_delayed_default_arm(arm):
     default-arm tolerance of tests/test_direct_arm.py (1 dB / 5 deg); and the delay's effect (the
     run over the undelayed run) equals the linear one within 0.05 dB / 0.5 deg, which removes the
     part both runs share. Measured (2026-12-17): direct - linear -0.076 dB / -0.17 deg (undelayed
-    -0.070 / -0.25); at 2 Hz 0.294 / -1.50 (0.293 / -1.58). Near the lever resonance, 3 Hz, the
-    delayed runs lag the linear model by a further 0.8 deg, per group as with the single delay
-    (docs/methods.md 3), so 3 Hz is not the check here."""
+    -0.070 / -0.25); at 2 Hz 0.294 / -1.50 (0.293 / -1.58). At the lever resonance, 3 Hz, the
+    undelayed run's phase offset (-4.3 deg) grows as 1/zeta when the delay takes damping away
+    (-5.15 deg; docs/methods.md 3), so 3 Hz is not the check here."""
     A = 0.0101 * (2 * math.pi) ** 2
     f = 6.0
     res = {}
