@@ -317,3 +317,24 @@ def test_composed_pilot_carries_per_muscle_delays():
     lm = linearize(s, q, equilibrium_multipliers(s, q))
     assert [t for t, _, _ in lm.delay_groups()] == [0.002, 0.02] and lm.has_delay
     s.close_solver()
+
+
+@pytest.mark.slow
+def test_direct_matches_linear_mixed_delays_on_via_paths():
+    """The multi-point (via-point) muscles share one path object whose force and Jacobian user
+    functions mix delayed (reflex term from the parameter written by the pre-step, no reflex share in
+    the Jacobian) and undelayed muscles (reflex of the current state): the lever of
+    tests/cases/lever_via.yaml with reflex, upper muscle 25 ms, lower 0; direct vs linear within the
+    lever tolerance (0.1 dB, 0.5 deg)."""
+    from pathlib import Path
+
+    via = Path(__file__).resolve().parent / "cases" / "lever_via.yaml"
+    op, s, lm = _lin(via, LEVER_REFLEX + ["reflex.delays_s={upper: 0.025}"])
+    assert s.path_object is not None and list(s.reflex_delays_s) == [0.025, 0.0]
+    f = 8.0
+    r = sine_run(op, "z", f, 0.4, duration_s=6.0, settle_s=3.0, dt_s=1e-3)
+    H = frequency_response(lm, [f])[0]
+    assert r.settled.all()
+    db, deg = _db_deg(r.H[0], H)
+    assert abs(db) < 0.1 and abs(deg) < 0.5
+    assert abs(_db_deg(H, frequency_response(lm.undelayed(), [f])[0])[0]) > 0.5
