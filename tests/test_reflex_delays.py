@@ -325,7 +325,8 @@ def test_direct_matches_linear_mixed_delays_on_via_paths():
     functions mix delayed (reflex term from the parameter written by the pre-step, no reflex share in
     the Jacobian) and undelayed muscles (reflex of the current state): the lever of
     tests/cases/lever_via.yaml with reflex, upper muscle 25 ms, lower 0; direct vs linear within the
-    lever tolerance (0.1 dB, 0.5 deg)."""
+    lever tolerance (0.1 dB, 0.5 deg). Measured: -0.001 dB / -0.012 deg (delay effect 1.03 dB); slow
+    because the via-point run is (Python path user functions, ~40-70 s here)."""
     from pathlib import Path
 
     via = Path(__file__).resolve().parent / "cases" / "lever_via.yaml"
