@@ -76,6 +76,8 @@ def test_muscle_entry_over_group_entry_and_system_default():
     model = build_from_case(case)
     elbow = [m for m in model.muscles if m.group == "elbow"]
     assert len(elbow) > 1
+    # an explicit 0 is a delay (0 s), not "no entry"
+    assert all(m.reflex_delay_s == 0.0 for m in model.muscles if m.group == "forearm")
     one = elbow[0].name
     model = build_from_case(load_case(DEFAULT, overrides=[f"reflex.delays_s={{elbow: 0.004, {one}: 0.01}}"]))
     got = {m.name: m.reflex_delay_s for m in model.muscles}
