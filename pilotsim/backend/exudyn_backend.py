@@ -1629,7 +1629,7 @@ class ExudynSystem:
             if 0 < tau < dt * (1 - 1e-9):
                 raise ModelError(f"reflex delay {tau:g} s of muscle {name} (reflex.delay_s / reflex.delays_s) is "
                                  f"shorter than the time step {dt:g} s: a delayed reflex needs 0 or >= dt_s")
-        _, par = self._geo_arrays()
+        pk, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         cap = int(math.ceil(float(taus.max()) / dt)) + 3
         nm = len(self.muscle_items)
@@ -1644,7 +1644,9 @@ class ExudynSystem:
             # Exudyn calls the pre-step with the step's end time t_{n+1}; the current state is
             # still that of t_n = t - dt (sample k)
             k = int(round(t / dt)) - 1
-            l, ld = self.muscle_kinematics(sd.GetODE2Coordinates(CUR), sd.GetODE2Coordinates_t(CUR))
+            # the lean evaluation of the path object's force function (same values as
+            # muscle_kinematics to 1e-16, half its cost; the hook dominates a delayed run's time)
+            l, ld, _ = pk.fast_state(sd.GetODE2Coordinates(CUR), sd.GetODE2Coordinates_t(CUR))
             if state["k0"] is None:  # history before the start: the initial state
                 state["k0"] = k
                 bufL[:], bufV[:] = l, ld
