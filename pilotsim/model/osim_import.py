@@ -27,9 +27,10 @@ Everything else (coupled translations, other joint types, other constraints, coo
 couplers) is welded at the pose or skipped, and listed in the report.
 
 Muscles: ``PathPoint`` as is (via points, built by the Exudyn backend); ``ConditionalPathPoint``
-kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``
-uses written as ``wrap`` entries (infinite cylinder, quadrant, range; pilotsim.model.wrapping);
-other wrap surfaces (ellipsoids, spheres, tori) ignored. All approximations are listed in the
+kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``,
+``WrapSphere`` and ``WrapEllipsoid`` uses written as ``wrap`` entries (infinite cylinder, sphere,
+ellipsoid; quadrant, range; pilotsim.model.wrapping); other wrap surfaces (tori, double
+cylinders) ignored. All approximations are listed in the
 report. Locked coordinates are held at their default value (their axis fixed; a joint whose
 coordinates are all locked becomes a weld) and reported. ``straight_lines=True`` keeps only the
 first and the last point and scales L0 by the line/path length ratio at the pose (x = l / L0 as
@@ -42,6 +43,7 @@ max_contraction_velocity [optimal lengths/s] * optimal_fiber_length.
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -122,12 +124,9 @@ class Func:
             self.approx = self.inner.approx
         elif el.tag in ("SimmSpline", "NaturalCubicSpline", "PiecewiseLinearFunction", "GCVSpline"):
             self.x, self.y = _vec(el.findtext("x")), _vec(el.findtext("y"))
-            if len(self.x) > 2 and el.tag != "PiecewiseLinearFunction":
-                from scipy.interpolate import CubicSpline
-                self.spline = CubicSpline(self.x, self.y, bc_type="natural")
+            self.spline = _spline_function(el.tag, self.x, self.y)
+            if el.tag in ("NaturalCubicSpline", "GCVSpline") and len(self.x) > 2:
                 self.approx = f"{el.tag} with {len(self.x)} knots evaluated as a natural cubic spline"
-            else:
-                self.spline = None
         elif el.tag == "PolynomialFunction":
             self.coef = _vec(el.findtext("coefficients"))
         else:
@@ -149,9 +148,86 @@ class Func:
             return self.scale * self.inner(q)
         if k == "PolynomialFunction":
             return float(np.polyval(self.coef, q))
-        if self.spline is not None:
-            return float(self.spline(q))
-        return float(np.interp(q, self.x, self.y))
+        return float(self.spline(q))
+
+
+def _divided_difference(x, y) -> float:
+    c = list(y)
+    for k in range(1, len(x)):
+        c = [(c[i + 1] - c[i]) / (x[i + k] - x[i]) for i in range(len(c) - 1)]
+    return c[0]
+
+
+class SimmSpline:
+    """OpenSim's SimmSpline: the cubic interpolating spline of Forsythe, Malcolm & Moler (1977,
+    Computer Methods for Mathematical Computations, routine SPLINE): the spline's third derivative
+    on the first (last) interval equals that of the cubic through the first (last) four knots
+    (zero with three knots, which gives the parabola through them); two knots: the line. Outside
+    the knots it continues linearly with the end slope. Checked against OpenSim 4.6's
+    ``SimmSpline.calcValue`` on 2-7 random knots, inside and 0.5 beyond the ends: equal to 4e-15
+    (tests/test_osim_splines.py)."""
+
+    def __init__(self, x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if len(x) < 2 or np.any(np.diff(x) <= 0):
+            raise ValueError(f"spline knots must be at least 2 and strictly increasing, got x = {list(x)}")
+        self.x, self.y = x, y
+        n = len(x)
+        d = np.diff(x)
+        self.d, self.D = d, np.diff(y) / d
+        if n == 2:
+            self.M = np.zeros(2)
+            return
+        A, b = np.zeros((n, n)), np.zeros(n)
+        for i in range(1, n - 1):
+            A[i, i - 1:i + 2] = d[i - 1], 2 * (d[i - 1] + d[i]), d[i]
+            b[i] = 6 * (self.D[i] - self.D[i - 1])
+        c0 = _divided_difference(x[:4], y[:4]) if n >= 4 else 0.0
+        c1 = _divided_difference(x[-4:], y[-4:]) if n >= 4 else 0.0
+        A[0, :2] = -1 / d[0], 1 / d[0]
+        b[0] = 6 * c0
+        A[-1, -2:] = -1 / d[-1], 1 / d[-1]
+        b[-1] = 6 * c1
+        self.M = np.linalg.solve(A, b)   # second derivatives at the knots
+
+    def __call__(self, t: float) -> float:
+        x, y, d, D, M = self.x, self.y, self.d, self.D, self.M
+        if t < x[0]:
+            return float(y[0] + (D[0] - d[0] * (2 * M[0] + M[1]) / 6) * (t - x[0]))
+        if t > x[-1]:
+            return float(y[-1] + (D[-1] + d[-1] * (M[-2] + 2 * M[-1]) / 6) * (t - x[-1]))
+        i = min(int(np.searchsorted(x, t, side="right")) - 1, len(x) - 2)
+        h = d[i]
+        a, b = (x[i + 1] - t) / h, (t - x[i]) / h
+        return float(a * y[i] + b * y[i + 1] + ((a ** 3 - a) * M[i] + (b ** 3 - b) * M[i + 1]) * h * h / 6)
+
+
+def _piecewise_linear(x, y):
+    """OpenSim's PiecewiseLinearFunction: linear between the knots, continued with the end
+    segments' slopes outside them (OpenSim 4.6, tests/test_osim_splines.py)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if len(x) < 2 or np.any(np.diff(x) <= 0):
+        raise ValueError(f"function knots must be at least 2 and strictly increasing, got x = {list(x)}")
+
+    def f(t):
+        if t < x[0]:
+            return float(y[0] + (y[1] - y[0]) / (x[1] - x[0]) * (t - x[0]))
+        if t > x[-1]:
+            return float(y[-1] + (y[-1] - y[-2]) / (x[-1] - x[-2]) * (t - x[-1]))
+        return float(np.interp(t, x, y))
+    return f
+
+
+def _spline_function(tag, x, y):
+    """The evaluator of an OpenSim spline element (SimmSpline, PiecewiseLinearFunction exactly;
+    NaturalCubicSpline / GCVSpline with > 2 knots as a natural cubic spline, reported)."""
+    if tag == "SimmSpline":
+        return SimmSpline(x, y)
+    if tag == "PiecewiseLinearFunction" or len(x) <= 2:
+        return _piecewise_linear(x, y)
+    from scipy.interpolate import CubicSpline
+    cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
+    return lambda t: float(cs(t))
 
 
 # --------------------------------------------------------------------------------------- model
@@ -265,6 +341,7 @@ class OsimModel:
                             _vec(w.findtext("translation") or "0 0 0", 3)),
                     "radius": float(w.findtext("radius") or 0.0), "quadrant": (w.findtext("quadrant") or "all").strip(),
                     "dimensions": _vec(w.findtext("dimensions") or ""),
+                    "length": float(w.findtext("length") or 0.0),
                     "active": (w.findtext("active") or "true").strip() != "false"}
 
         self.coord_default: dict[str, float] = {}
@@ -528,7 +605,8 @@ def _orthonormal_frame(a1, a2=None) -> np.ndarray:
 def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines: bool = False,
                   base: str | None = None, origin: str | None = None, name: str | None = None,
                   st_stiffness=None, st_damping=None, free_locked: bool = False,
-                  rescale_l0: bool = True) -> tuple[dict, ImportReport]:
+                  rescale_l0: bool = True, side: str | None = None,
+                  grip: str | None = None) -> tuple[dict, ImportReport]:
     """pilotsim model-file dict of ``osim`` at the pose ``coords`` (defaults + overrides).
 
     ``base``: body that becomes pilotsim's ``base`` (default: ground and every body welded to it);
@@ -536,7 +614,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
     parent is the base, i.e. the base attachment); ``free_locked``: treat locked coordinates as
     free (reported as FREED), e.g. to build a limb whose elbow the source model locks;
     ``rescale_l0``: with ``straight_lines``, scale L0 by the line/path length ratio at the pose
-    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did).
+    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did);
+    ``side``: 'left'/'right' (default: detected, :func:`_side_of`); ``grip``: 'BODY:x,y,z' (a point
+    in the body's OpenSim frame [m]) or 'BODY:MARKER' (a marker on that body), written as the
+    model's ``grip``. A ``reference_subject`` is derived from the model's mass (:func:`_reference_subject`).
     """
     rep = ImportReport()
     if free_locked:
@@ -768,32 +849,15 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                                         f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
         if "MovingPathPoint" in kinds:
             rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
-        wrap_specs, ignored = [], []
-        for wname, wr in zip(mu.wraps, mu.wrap_ranges or [(-1, -1)] * len(mu.wraps)):
-            wo = osim.wrap_objects.get(wname)
-            if wo is None or not wo["active"]:
-                ignored.append(f"{wname} ({'not found' if wo is None else 'inactive'})")
-                continue
-            if wo["kind"] != "WrapCylinder":
-                ignored.append(f"{wname} ({wo['kind']}: not supported by the backend)")
-                continue
-            quad = wo["quadrant"].lower()
-            quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
-            if quad not in ("all", "+x", "-x", "+y", "-y"):
-                rep.approximated.append(f"muscle {mu.name}: wrap {wname}: quadrant {wo['quadrant']!r} taken as 'all'")
-                quad = "all"
-            Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
-            spec = {"name": wname, "body": bname(wo["body"]), "kind": "cylinder", "center_m": _r(P(Xw.p)),
-                    "axis": _r(V(Xw.R[:, 2])), "x_axis": _r(V(Xw.R[:, 0])), "radius_m": round(wo["radius"], 8),
-                    "quadrant": quad}
-            if wr[0] >= 1:
-                spec["range"] = [int(wr[0]), int(wr[1])]
-            wrap_specs.append(spec)
+        wrap_specs, ignored = _wrap_specs(osim, mu, poses, rep, P, V, bname)
         if ignored:
-            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored")
+            rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored (the path is "
+                                    f"shorter than OpenSim's where they would wrap; L0 kept)")
         if wrap_specs and not straight_lines:
-            rep.mapped.append(f"muscle {mu.name}: wrap cylinders {', '.join(w['name'] for w in wrap_specs)} "
-                              f"(infinite cylinders; OpenSim's wrapping method and cylinder length not used)")
+            surfs = ", ".join(f"{w['name']} ({w['kind']})" for w in wrap_specs)
+            rep.mapped.append(f"muscle {mu.name}: wrap surfaces {surfs} "
+                              f"(cylinders of the source's length; spheres and ellipsoids by "
+                              f"the shortest (geodesic) path, not OpenSim's planar ellipsoid method)")
         if len(pts) < 2:
             rep.not_mapped.append(f"muscle {mu.name}: fewer than 2 active path points")
             continue
@@ -821,7 +885,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         if wrap_specs and not straight_lines:
             md["wrap"] = wrap_specs
         elif wrap_specs:
-            rep.approximated.append(f"muscle {mu.name}: wrap cylinders dropped with --straight-lines")
+            rep.approximated.append(f"muscle {mu.name}: wrap surfaces dropped with --straight-lines")
         md.update(F0_N=round(mu.F0, 4), L0_m=round(L0, 6), V0_m_s=round(mu.vmax * mu.Lopt, 6),
                   group=_group(mu, pts))
         muscles.append(md)
@@ -842,10 +906,163 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "notes": (f"Reference posture = the OpenSim coordinates [rad or m]: {pose_txt}. Axis map: pilotsim = A "
                   f"(OpenSim - origin), A = [[1,0,0],[0,0,-1],[0,1,0]]; origin = centre of joint "
                   f"{oj.name if oj else 'ground'}. Import report: " + " | ".join(rep.lines())),
-        "side": "right",
+        "side": _side_of(osim, moving, poses, O, side, rep),
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
+    ref = _reference_subject(osim, moving, joint_centre, rep)
+    if ref is not None:
+        model["reference_subject"] = ref
+    if grip is not None:
+        model["grip"] = _grip_spec(osim, grip, poses, P, bname, rep)
     return _plain(model), rep
+
+
+_R_NAME = re.compile(r"(^r_|_r$|_r_|^right|right$)", re.I)
+_L_NAME = re.compile(r"(^l_|_l$|_l_|^left|left$)", re.I)
+
+
+def _side_of(osim: OsimModel, moving, poses, origin, side, rep: ImportReport) -> str:
+    """The limb's side: ``side`` if given; else from the moving bodies' names (``r_``/``_r`` vs
+    ``l_``/``_l``), else from the lateral (OpenSim +z = right) position of the moving bodies'
+    mass centres relative to the model origin (the base attachment); reported."""
+    if side is not None:
+        if side not in ("left", "right"):
+            raise ModelError(f"{osim.path}: side {side!r}: expected 'left' or 'right'")
+        rep.mapped.append(f"side: {side} (given)")
+        return side
+    nr = sum(bool(_R_NAME.search(b)) for b in moving)
+    nl = sum(bool(_L_NAME.search(b)) for b in moving)
+    if nr != nl:
+        out = "right" if nr > nl else "left"
+        rep.mapped.append(f"side: {out} (detected from the body names: {nr} right, {nl} left)")
+        return out
+    ground = [poses[b].apply(osim.bodies[b]["com"]) for b in moving]
+    ref = poses["ground"].p if origin is None else origin
+    lateral = float(np.mean([g[2] - ref[2] for g in ground])) if ground else 0.0
+    out = "right" if lateral >= 0.0 else "left"
+    rep.mapped.append(f"side: {out} (detected from the lateral position of the bodies' mass centres, "
+                      f"{lateral * 1000:+.1f} mm along OpenSim +z = right; give --side if wrong)")
+    return out
+
+
+#: de Leva 1996 segments (pilotsim/data/anthropometry/deleva1996_table4.csv) matched by body name
+_DELEVA_OF = (("humer", ("upper_arm",)), ("upper", ("upper_arm",)), ("ulna_radius_hand", ("forearm", "hand")),
+              ("forearm", ("forearm",)), ("ulna", ("forearm",)), ("radius", ("forearm",)), ("hand", ("hand",)))
+
+
+def _reference_subject(osim: OsimModel, moving, joint_centre, rep: ImportReport) -> dict | None:
+    """A reference subject for the anthropometric scaling of the imported limb (male table):
+    body mass = the mass of the moving bodies / the sum of de Leva's (1996, Table 4) mass fractions
+    of the segments they represent (matched by body name, :data:`_DELEVA_OF`); stature = de Leva's
+    reference stature * upper-arm length (shoulder to elbow joint centre) / de Leva's mean
+    upper-arm length, or de Leva's reference stature without an identifiable humerus. None (and a
+    report line) when no body matches a segment."""
+    from pilotsim.anthropometry.segments import reference_stature_m
+    from pilotsim.anthropometry.tables import load_table
+
+    rows = {r["segment"]: r for r in load_table("deleva1996") if r["sex"] == "male"}
+    segs, mass = set(), 0.0
+    for b in moving:
+        match = next((sg for key, sg in _DELEVA_OF if key in b.lower()), None)
+        if match is None:
+            continue
+        segs.update(match)
+        mass += osim.bodies[b]["mass"]
+    if not segs or mass <= 0:
+        rep.not_mapped.append("reference_subject: no body matches a de Leva 1996 limb segment (humerus, ulna, "
+                              "radius, hand): none written, the case cannot scale the model to a pilot")
+        return None
+    frac = sum(rows[sg]["mass_frac"] for sg in segs)
+    body_mass = mass / frac
+    stature = reference_stature_m(sex="male")
+    how = "de Leva's reference stature (no humerus with two joints found)"
+    hum = next((b for b in moving if "humer" in b.lower() or "upper" in b.lower()), None)
+    if hum is not None:
+        prox = [joint_centre[j.name] for j in osim.joints if j.child.body == hum]
+        dist = [joint_centre[j.name] for j in osim.joints if j.parent.body == hum]
+        if prox and dist:
+            lh = float(np.linalg.norm(dist[0] - prox[0]))
+            stature = stature * lh / rows["upper_arm"]["mean_length_m"]
+            how = (f"upper-arm length {lh * 1000:.1f} mm / de Leva mean {rows['upper_arm']['mean_length_m'] * 1000:.1f} mm "
+                   f"x reference stature")
+    if not (20.0 < body_mass < 250.0 and 0.5 < stature < 2.5):
+        rep.not_mapped.append(f"reference_subject: derived body mass {body_mass:.1f} kg / stature {stature:.3f} m "
+                              f"out of range: none written")
+        return None
+    src = (f"derived by pilotsim import-osim: body mass = {mass:.3f} kg of {', '.join(sorted(segs))} / de Leva 1996 "
+           f"Table 4 male mass fractions ({frac:.4f}); stature = {how}")
+    rep.mapped.append(f"reference_subject: male, {stature:.3f} m, {body_mass:.1f} kg ({src})")
+    return {"sex": "male", "stature_m": round(stature, 4), "body_mass_kg": round(body_mass, 2), "source": src}
+
+
+def _grip_spec(osim: OsimModel, grip: str, poses, P, bname, rep: ImportReport) -> dict:
+    """'BODY:x,y,z' (point in the body's OpenSim frame [m]) or 'BODY:MARKER' -> the model's grip."""
+    body, sep, what = grip.partition(":")
+    body = body.strip()
+    if not sep or body not in osim.bodies:
+        raise ModelError(f"--grip {grip!r}: expected BODY:x,y,z or BODY:MARKER with BODY one of "
+                         f"{', '.join(osim.bodies)}")
+    try:
+        loc = np.array([float(v) for v in what.split(",")])
+        if len(loc) != 3:
+            raise ValueError
+        where = f"point {list(loc)} m of {body}"
+    except ValueError:
+        mk = next(((n, fr, lc) for n, fr, lc in osim.markers if n == what.strip()), None)
+        if mk is None or mk[1].body != body:
+            raise ModelError(f"--grip {grip!r}: {what!r} is neither x,y,z nor a marker on {body} (markers: "
+                             f"{', '.join(n for n, fr, _ in osim.markers if fr.body == body) or 'none'})") from None
+        loc = mk[1].X.apply(mk[2])
+        where = f"marker {mk[0]} of {body}"
+    x = poses[body].apply(loc)
+    rep.mapped.append(f"grip: {where}")
+    return {"body": bname(body), "point_m": _r(P(x))}
+
+
+WRAP_KINDS = {"WrapCylinder": "cylinder", "WrapSphere": "sphere", "WrapEllipsoid": "ellipsoid"}
+"""OpenSim wrap objects the backend evaluates (pilotsim.model.wrapping); others (WrapTorus,
+WrapDoubleCylinderObst, ...) are reported and ignored, or refused with ``strict_wrap``."""
+
+
+def _wrap_specs(osim: OsimModel, mu: OsimMuscle, poses, rep: ImportReport, P, V, bname):
+    """(model-file wrap entries, ignored wrap descriptions) of one muscle at the pose."""
+    wrap_specs, ignored = [], []
+    for wname, wr in zip(mu.wraps, mu.wrap_ranges or [(-1, -1)] * len(mu.wraps)):
+        wo = osim.wrap_objects.get(wname)
+        if wo is None or not wo["active"]:
+            ignored.append(f"{wname} ({'not found' if wo is None else 'inactive'})")
+            continue
+        kind = WRAP_KINDS.get(wo["kind"])
+        if kind is None:
+            ignored.append(f"{wname} ({wo['kind']}: not supported by the backend)")
+            continue
+        quad = wo["quadrant"].strip().lower()
+        quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
+        allowed = ("all", "+x", "-x", "+y", "-y") + (("+z", "-z") if kind != "cylinder" else ())
+        if quad not in allowed:
+            rep.approximated.append(f"muscle {mu.name}: wrap {wname}: quadrant {wo['quadrant']!r} taken as 'all'")
+            quad = "all"
+        Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
+        spec = {"name": wname, "body": bname(wo["body"]), "kind": kind, "center_m": _r(P(Xw.p)),
+                "axis": _r(V(Xw.R[:, 2])), "x_axis": _r(V(Xw.R[:, 0]))}
+        if kind == "ellipsoid":
+            dims = wo["dimensions"]
+            if len(dims) != 3 or np.any(dims <= 0):
+                raise ModelError(f"{osim.path}: muscle {mu.name}: wrap {wname}: <dimensions> must be 3 positive "
+                                 f"radii, got {list(dims)}")
+            spec["radii_m"] = _r(dims, 8)
+        else:
+            if wo["radius"] <= 0:
+                raise ModelError(f"{osim.path}: muscle {mu.name}: wrap {wname}: <radius> must be positive, "
+                                 f"got {wo['radius']}")
+            spec["radius_m"] = round(wo["radius"], 8)
+            if kind == "cylinder" and wo["length"] > 0:
+                spec["length_m"] = round(wo["length"], 8)
+        spec["quadrant"] = quad
+        if wr[0] >= 1:
+            spec["range"] = [int(wr[0]), int(wr[1])]
+        wrap_specs.append(spec)
+    return wrap_specs, ignored
 
 
 def _copy_unlocked(osim: OsimModel) -> OsimModel:
