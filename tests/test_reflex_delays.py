@@ -341,3 +341,16 @@ def test_direct_matches_linear_mixed_delays_on_via_paths():
     db, deg = _db_deg(r.H[0], H)
     assert abs(db) < 0.1 and abs(deg) < 0.5
     assert abs(_db_deg(H, frequency_response(lm.undelayed(), [f])[0])[0]) > 0.5
+
+
+def test_cross_coupling_receptances_include_the_delays(lever_two_delays):
+    """The full pilot's inceptor receptances and seat BDFT (fullpilot.cross_coupling) use the delayed
+    dynamic stiffness: its seat-z column is the linear stage's frequency response (it ignored every
+    reflex delay before 2026-12-17)."""
+    from pilotsim.stages import fullpilot as fpm
+
+    op, s, lm = lever_two_delays
+    f = np.array([1.0, 3.0, 6.0])
+    cc = fpm.cross_coupling(lm, f)
+    np.testing.assert_allclose(cc["bdft_z"][0], frequency_response(lm, f), rtol=1e-10)
+    assert np.abs(fpm.cross_coupling(lm.undelayed(), f)["bdft_z"][0] / cc["bdft_z"][0] - 1).max() > 1e-2

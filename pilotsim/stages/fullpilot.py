@@ -720,7 +720,8 @@ def cross_coupling(lm, freqs_hz=BDFT_FREQS_HZ) -> dict:
     G = np.empty((cr.shape[0], cr.shape[0], len(w)), complex)
     Hz = np.empty((cr.shape[0], len(w)), complex)
     for i, wi in enumerate(w):
-        Z = lm.Kr - wi ** 2 * lm.Mr + 1j * wi * lm.Dr
+        # with reflex delays the exact delayed dynamic stiffness (per delay group, linear stage)
+        Z = lm.dynamic_stiffness(wi) if lm.has_delay else lm.Kr - wi ** 2 * lm.Mr + 1j * wi * lm.Dr
         X = np.linalg.solve(Z, np.column_stack([Fr, fz]))
         G[:, :, i] = cr @ X[:, :-1]
         Hz[:, i] = cr @ X[:, -1]
