@@ -223,6 +223,7 @@ class FullPilotPoint:
     history: list = field(default_factory=list)
     info: dict = field(default_factory=dict)
     reflex_delay_s: float = 0.0       # the case's reflex.delay_s (built into every system of this point)
+    reflex_delays_s: tuple | None = None  # per muscle (case reflex.delays_s), as reflex_delay_s; None: all that
 
     def build(self, *, excitation: Excitation | None = None, gravity_ramp_s: float = 0.0,
               kd_transient: float | None = None, t_transient: float = -1.0, symbolic: bool = True,
@@ -357,7 +358,7 @@ def composed_point(case, *, limbs: list[LimbChain] | None = None, max_iter: int 
 
 def _composed_point(case, *, limbs, max_iter, tol_m, progress, backtrack, warm_start, turn_thorax):
     from pilotsim.model.assembly import build_from_case
-    from pilotsim.stages.equilibrium import reflex_delay
+    from pilotsim.stages.equilibrium import reflex_delay, reflex_delays
     from pilotsim.stages.inverse import operating_point as arm_operating_point
     from pilotsim.stages.linear import inceptor_angles
 
@@ -447,6 +448,7 @@ def _composed_point(case, *, limbs, max_iter, tol_m, progress, backtrack, warm_s
     # state, and the delayed backend reads the reflex from a pre-step that statics never call);
     # the point's linearisations and direct runs get the case's delay
     fp.reflex_delay_s = reflex_delay(tc)
+    fp.reflex_delays_s = reflex_delays(tc, model)
     fp.shoulder_position = history[-1]["shoulder_eq_m"]
     fp.lever_angle_change_rad = math.radians(history[-1]["lever_angle_change_deg"])
     fp.static_residual_n = history[-1]["residual_after_n"]
@@ -718,7 +720,8 @@ def cross_coupling(lm, freqs_hz=BDFT_FREQS_HZ) -> dict:
     G = np.empty((cr.shape[0], cr.shape[0], len(w)), complex)
     Hz = np.empty((cr.shape[0], len(w)), complex)
     for i, wi in enumerate(w):
-        Z = lm.Kr - wi ** 2 * lm.Mr + 1j * wi * lm.Dr
+        # with reflex delays the exact delayed dynamic stiffness (per delay group, linear stage)
+        Z = lm.dynamic_stiffness(wi) if lm.has_delay else lm.Kr - wi ** 2 * lm.Mr + 1j * wi * lm.Dr
         X = np.linalg.solve(Z, np.column_stack([Fr, fz]))
         G[:, :, i] = cr @ X[:, :-1]
         Hz[:, i] = cr @ X[:, -1]
