@@ -59,6 +59,17 @@ kp (l - l_ref)/L0 + kd ldot/V0 of the delayed state into it before each step, fr
 the muscle lengths and rates computed in numpy from the coordinates (linear interpolation between
 stored steps; before t = 0 the initial state). The zero-delay path is unchanged (reflex in the
 symbolic function).
+
+Per-muscle delays (issue 18): the delay is a per-muscle array of the system,
+``reflex_delays_s`` (given at construction, from the operating point: each muscle's
+``Muscle.reflex_delay_s`` from the case's ``reflex.delays_s``, else the case's ``reflex.delay_s``;
+without it every muscle has the scalar ``reflex_delay_s``). Muscles with
+tau_i = 0 keep the undelayed path (reflex of the current state in their user function, and in
+the Jacobian of the multi-point path object) in the same system as delayed ones; only the delayed
+muscles read their reflex term from ``damping``, which the pre-step writes from the one ring
+buffer (as long as the longest delay) at each muscle's own t + dt - tau_i. Every tau_i > 0 must
+be >= dt. :meth:`ExudynSystem.muscle_linear_parts` also returns the reflex share per distinct
+delay (``reflex_groups``) for the linear stage.
 """
 from __future__ import annotations
 
@@ -90,7 +101,7 @@ from exudyn.utilities import (  # noqa: E402
 
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
 from pilotsim.model.muscle_law import make_law  # noqa: E402
-from pilotsim.model.wrapping import cylinder_wrap  # noqa: E402
+from pilotsim.model.wrapping import surface_wrap  # noqa: E402
 
 esym = exu.symbolic
 CUR = exu.ConfigurationType.Current
@@ -286,7 +297,7 @@ class _PathKinematics:
     def __init__(self, paths, n: int, wraps=None):
         pts, sa, sb, sm = [], [], [], []
         #: per muscle: wrap surfaces (idx | None, ref, centre in the body, wrap axes in the body,
-        #: radius, quadrant, range); muscles with any are evaluated by :meth:`_wrap_eval`
+        #: (kind, radius or radii), quadrant, range); muscles with any are evaluated by :meth:`_wrap_eval`
         self.wraps = list(wraps) if wraps is not None else [[] for _ in paths]
         self.wrapped = [i for i, w in enumerate(self.wraps) if w]
         self._first, self._count = [], []
@@ -448,28 +459,49 @@ class _PathKinematics:
             ix = None if self.idx[r, 0] == n else self.idx[r]
             c, A, e, _ = self._pose(qx, ix, self.ref[r])
             eff.append([k + 1.0, ix, self.ref[r], self.loc[r], c + A @ self.loc[r] if ix is not None else self.ref[r, :3]])
-        arcs = set()    # index j: the piece eff[j] -> eff[j + 1] is an arc
-        arc_len = 0.0
-        for (wix, wref, wc, wM, R, quad, rng) in self.wraps[i]:
+        # first pass: each surface, in order, wraps the first straight piece (within its range) it
+        # crosses; its tangent points are inserted, tagged with the surface (eff[.][5])
+        for e_ in eff:
+            e_.append(None)
+        arc_of, geo = {}, {}
+        for k, (wix, wref, wc, wM, R, quad, rng) in enumerate(self.wraps[i]):
             c, A, e, Rn = self._pose(qx, wix, wref)
             o = c + (A @ wc if wix is not None else wc)
             M = Rn @ wM if wix is not None else wM
+            geo[k] = (c, Rn, o, M, wix, wref, R, quad)
             lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
             for j in range(len(eff) - 1):
-                if j in arcs or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
+                if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
                     continue
-                res = cylinder_wrap(M.T @ (eff[j][4] - o), M.T @ (eff[j + 1][4] - o), R, quad)
+                res = surface_wrap(R[0], M.T @ (eff[j][4] - o), M.T @ (eff[j + 1][4] - o), R[1], quad)
                 if res is None:
                     continue
-                T1, T2 = o + M @ res.T1, o + M @ res.T2
-                ins = []
-                for T in (T1, T2):
-                    loc = Rn.T @ (T - c) if wix is not None else T
-                    ins.append([eff[j][0] + 0.5, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T])
-                eff[j + 1:j + 1] = ins
-                arcs = {a + 2 if a > j else a for a in arcs} | {j + 1}
-                arc_len += res.arc
+                eff[j + 1:j + 1] = self._wrap_points(geo[k], res, eff[j][0] + 0.5, k)
+                arc_of[k] = res.arc
                 break
+        # several surfaces on one path: re-wrap each between its current neighbours (which may be
+        # another surface's tangent points, as OpenSim does) until the tangent points stop moving,
+        # so the path is the shortest over all of them (its length stationary in every tangent point)
+        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
+            moved = 0.0
+            for k in list(arc_of):
+                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
+                g = geo[k]
+                o, M = g[2], g[3]
+                res = surface_wrap(g[6][0], M.T @ (eff[j - 1][4] - o), M.T @ (eff[j + 2][4] - o), g[6][1], g[7])
+                if res is None:   # no longer wrapped between its neighbours
+                    del eff[j:j + 2]
+                    del arc_of[k]
+                    moved = np.inf
+                    continue
+                new = self._wrap_points(g, res, eff[j][0], k)
+                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
+                eff[j:j + 2] = new
+                arc_of[k] = res.arc
+            if moved < WRAP_PASS_TOL:
+                break
+        arcs = {j for j in range(len(eff) - 1) if eff[j][5] is not None and eff[j][5] == eff[j + 1][5]}
+        arc_len = float(sum(arc_of.values()))
         l, gen = arc_len, np.zeros(n + 1)
         for j in range(len(eff) - 1):
             if j in arcs:
@@ -490,6 +522,17 @@ class _PathKinematics:
         b = gen[:n]
         ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
         return l, ld, b
+
+    @staticmethod
+    def _wrap_points(g, res, label, tag):
+        """The two path entries (label, idx, ref, body-fixed loc, world position, tag) of a
+        surface's tangent points, fixed in the surface's body."""
+        c, Rn, o, M, wix, wref = g[:6]
+        out = []
+        for T in (o + M @ res.T1, o + M @ res.T2):
+            loc = Rn.T @ (T - c) if wix is not None else T
+            out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag])
+        return out
 
     def _wrap_full(self, i, q, qd, hessian):
         l, ld, b = self._wrap_eval(i, q, qd)
@@ -550,6 +593,14 @@ class _PathKinematics:
             Hb[i] = Hi
         return l, ld, B, bv, Hb
 
+
+def _wrap_shape(w) -> tuple:
+    """(kind, radius | radii) of an assembly ``Wrap`` (older objects without ``shape``: cylinders)."""
+    return w.shape() if hasattr(w, "shape") else ("cylinder", float(w.radius))
+
+
+#: passes and tangent-point tolerance [m] of the re-wrapping of paths over several surfaces
+WRAP_PASSES, WRAP_PASS_TOL = 200, 1e-13
 
 #: central-difference step of the wrapped paths' B and db/dq [coordinate units]
 WRAP_FD_STEP = 1e-6
@@ -634,14 +685,30 @@ class ExudynSystem:
     def __init__(self, model, *, inceptor: bool = True, muscles: bool = True, symbolic: bool = True,
                  gravity: bool = True, excitation: Excitation | None = None, gravity_ramp_s: float = 0.0,
                  poses: dict | None = None, reserve_bodies: tuple = (), reflex_lengths=None,
-                 reflex_delay_s: float = 0.0):
+                 reflex_delay_s: float = 0.0, reflex_delays_s=None):
         #: seat-excitation gate and sampled acceleration: named symbolic variables of THIS system
         self._seat = {k: esym.Real(k, 0.0) for k in ("dyn", "ax", "ay", "az")}
         self.reflex = _ReflexGains([getattr(m, "reflex_scale", (1.0, 1.0)) for m in model.muscles] if muscles
                                    else np.zeros((0, 2)))
+        #: the system's default reflex delay [s] (case reflex.delay_s) and the delay of each muscle
+        #: (``reflex_delays_s``: per muscle, e.g. from the case's reflex.delays_s through the operating
+        #: point, :func:`pilotsim.stages.equilibrium.reflex_delays`; None: every muscle the default)
         self.reflex_delay_s = float(reflex_delay_s)
-        if self.reflex_delay_s < 0:
-            raise ModelError(f"reflex delay: expected >= 0 s, got {reflex_delay_s!r}")
+        if not self.reflex_delay_s >= 0 or not math.isfinite(self.reflex_delay_s):
+            raise ModelError(f"reflex delay: expected a finite delay >= 0 s, got {reflex_delay_s!r}")
+        nmus = len(model.muscles) if muscles else 0
+        if reflex_delays_s is None:
+            self.reflex_delays_s = np.full(nmus, self.reflex_delay_s)
+        else:
+            d = np.asarray(reflex_delays_s, float).ravel()
+            if muscles and d.shape != (nmus,):
+                raise ModelError(f"reflex delays: expected one per muscle ({nmus}), got {d.size}")
+            self.reflex_delays_s = d.copy() if muscles else np.zeros(0)
+        bad = [m.name for m, x in zip(model.muscles, self.reflex_delays_s) if not 0 <= x < math.inf]
+        if bad:
+            raise ModelError(f"reflex delay of muscle {bad[0]}: expected a finite delay >= 0 s")
+        #: muscles whose reflex is delayed (read from their ``damping`` parameter, pre-step hook)
+        self._delayed = self.reflex_delays_s > 0
         #: per muscle: ([(body, body-fixed point), ...], l_ref, L0, V0) for the numpy kinematics
         self._muscle_geo: list[tuple] = []
         #: indices of the multi-point muscles (forces from :meth:`_add_path_object`)
@@ -939,19 +1006,20 @@ class ExudynSystem:
             if w.body != "base" and w.body not in self.bodies:
                 raise ModelError(f"muscle {m.name}: wrap surface {w.name or ''} on unknown body '{w.body}'")
             if w.body == "base":
-                wraps.append((w.body, np.asarray(w.center, float), w.frame(), float(w.radius), w.quadrant, w.range))
+                wraps.append((w.body, np.asarray(w.center, float), w.frame(), _wrap_shape(w), w.quadrant, w.range))
             else:
                 wraps.append((w.body, self.local(w.body, w.center), self.model_frame[w.body][1].T @ w.frame(),
-                              float(w.radius), w.quadrant, w.range))
+                              _wrap_shape(w), w.quadrant, w.range))
         self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0), wraps))
         (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)
         via = len(m.path) > 2 or bool(wraps)
-        uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0,
+        delayed = bool(self._delayed[len(self.muscle_items)])
+        uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=delayed,
                                          gains=self.reflex, index=len(self.muscle_items))
         co = self.mbs.AddObject(ObjectConnectorSpringDamper(
             name=m.name, markerNumbers=[m0, m1], referenceLength=m.L0, stiffness=m.F0,
-            damping=DELAY_OFFSET if self.reflex_delay_s > 0 else 0.0,
+            damping=DELAY_OFFSET if delayed else 0.0,
             force=0.0, springForceUserFunction=uf if (uf is not None and not self.symbolic) else 0,
             activeConnector=not via,
             visualization={"show": False, "drawSize": -1.0, "color": [-1.0, -1.0, -1.0, -1.0]}))
@@ -1004,14 +1072,18 @@ class ExudynSystem:
         par = np.array([self._muscle_geo[i][1:4] for i in via], float).reshape(-1, 3)
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         cos = [self.muscle_items[i] for i in via]
-        g, mbs_, delayed = self.reflex, self.mbs, self.reflex_delay_s > 0
+        g, mbs_ = self.reflex, self.mbs
         via_idx = np.array(via, int)
+        # per muscle: delayed (reflex term r from the damping parameter, written by the pre-step;
+        # no reflex share in the Jacobian) or undelayed (reflex from the current state)
+        dmask = self._delayed[via_idx]
+        delayed, mixed = bool(dmask.all()), bool(dmask.any() and not dmask.all())
         from pilotsim.model.muscle_law import f1, f2, f3, law_derivatives
 
         def params():
             F0 = np.array([mbs_.GetObjectParameter(co, "stiffness") for co in cos], float)
             a0 = np.array([mbs_.GetObjectParameter(co, "force") for co in cos], float)
-            if delayed:
+            if delayed or mixed:
                 r = np.array([mbs_.GetObjectParameter(co, "damping") for co in cos], float) - DELAY_OFFSET
                 return F0, a0, r, None
             return F0, a0, None, None
@@ -1023,6 +1095,9 @@ class ExudynSystem:
             kp = g.kp[via_idx]
             kd = np.full(len(via), g.kd_transient) if t < g.t_transient else g.kd[via_idx]
             pre = a0 + kp * (l - l_ref) / L0 + kd * ld / V0
+            if mixed:
+                pre = np.where(dmask, a0 + r, pre)
+                kp, kd = np.where(dmask, 0.0, kp), np.where(dmask, 0.0, kd)
             return np.clip(pre, 0.0, 1.0), pre, kp, kd
 
         def force_uf(mbs, t, itemNumber, q, q_t):
@@ -1034,6 +1109,8 @@ class ExudynSystem:
             return pk.fast_force(cache, F)
 
         def jac_uf(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
+            if fODE2 == 0.0 and fODE2_t == 0.0:   # e.g. constraint_jacobian: no path evaluation needed
+                return np.zeros((n_loc, n_loc))
             F0, a0, r, _ = params()
             l, ld, B, bv, Hb = pk.full(q, q_t, hessian=True)
             a, pre, kp, kd = activation(t, l, ld, a0, r)
@@ -1109,16 +1186,18 @@ class ExudynSystem:
         takes over; before 2026-12-17 they saw no reflex at all, which is exact only when every
         muscle sits at its reflex reference length (the arm-only points, not a composed pilot)."""
         self.reflex.set(kp, kd, kd_transient, t_transient)
-        if self.reflex_delay_s > 0 and self.muscle_items:
+        if self._delayed.any() and self.muscle_items:
             _, par = self._geo_arrays()
             l, _ = self.muscle_kinematics(self.get_q(INI))
             self._write_reflex_terms(self.reflex.kp * (l - par[:, 0]) / par[:, 1])
 
     def _write_reflex_terms(self, r) -> None:
-        """The reflex activation terms ``r`` of a delayed-reflex system into the muscles' ``damping``
-        parameters, shifted by :data:`DELAY_OFFSET` (the user functions read them from there)."""
-        for co, ri in zip(self.muscle_items, (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()):
-            self.mbs.SetObjectParameter(co, "damping", ri)
+        """The reflex activation terms ``r`` (all muscles) of a delayed-reflex system into the
+        delayed muscles' ``damping`` parameters, shifted by :data:`DELAY_OFFSET` (their user
+        functions read them from there; the undelayed muscles compute their own)."""
+        r = (np.maximum(r, -DELAY_OFFSET) + DELAY_OFFSET).tolist()
+        for i in np.flatnonzero(self._delayed).tolist():
+            self.mbs.SetObjectParameter(self.muscle_items[i], "damping", r[i])
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Path length of every model muscle (sum of its segments) at ODE2 coordinates ``q``."""
@@ -1202,13 +1281,15 @@ class ExudynSystem:
 
     def muscle_linear_parts(self, q, qd=None, *, bound_rule: str = BOUND_RULE) -> dict:
         """Analytic muscle stiffness and damping at (q, qd) (module docstring): dict with K_i, K_r,
-        D_i, D_r (n, n) [N/m...], the per-muscle clip factor ``g`` and forces ``F`` [N]."""
+        D_i, D_r (n, n) [N/m...], the per-muscle clip factor ``g`` and forces ``F`` [N], and
+        ``reflex_groups``: [(tau_g [s], K_r,g, D_r,g)] the reflex share of the muscles with each
+        distinct delay of :attr:`reflex_delays_s` (ascending; sums K_r, D_r; one entry: K_r, D_r)."""
         n = self.n
         nm = len(self.muscle_items)
         z = np.zeros((n, n))
         if nm == 0:
             return dict(K_i=z, K_r=z.copy(), D_i=z.copy(), D_r=z.copy(), g=np.zeros(0), F=np.zeros(0),
-                        a_pre=np.zeros(0))
+                        a_pre=np.zeros(0), reflex_groups=[])
         from pilotsim.model.muscle_law import law_derivatives
 
         l, ldot, B, bv, Hb = self.muscle_kinematics(q, qd, hessian=True)
@@ -1228,8 +1309,18 @@ class ExudynSystem:
         kv_r = F0 * F1 * F2 * g * kd / V0
         # generalised muscle force f = -F b  =>  K = -df/dq = dF/dl b B^T + F db/dq, D = dF/dldot b b^T
         K_i = bv.T @ (kl_i[:, None] * B) + np.tensordot(F, Hb, axes=1)
-        return dict(K_i=K_i, K_r=bv.T @ (kl_r[:, None] * B), D_i=bv.T @ (kv_i[:, None] * bv),
-                    D_r=bv.T @ (kv_r[:, None] * bv), g=g, F=F, a_pre=a_pre)
+        K_r, D_r = bv.T @ (kl_r[:, None] * B), bv.T @ (kv_r[:, None] * bv)
+        # the reflex share per distinct delay (sum = K_r, D_r); one entry holds K_r, D_r themselves
+        taus = np.asarray(self.reflex_delays_s, float)
+        groups = []
+        for tau in np.unique(taus).tolist():
+            if len(groups) == 0 and np.all(taus == tau):
+                groups.append((float(tau), K_r, D_r))
+                break
+            sel = (taus == tau).astype(float)
+            groups.append((float(tau), bv.T @ ((kl_r * sel)[:, None] * B), bv.T @ ((kv_r * sel)[:, None] * bv)))
+        return dict(K_i=K_i, K_r=K_r, D_i=bv.T @ (kv_i[:, None] * bv), D_r=D_r, g=g, F=F, a_pre=a_pre,
+                    reflex_groups=groups)
 
     @contextlib.contextmanager
     def muscles_off(self):
@@ -1524,7 +1615,7 @@ class ExudynSystem:
                 self._seat["ay"].SetValue(a * d[1])
                 self._seat["az"].SetValue(a * d[2])
             hooks.append(seat)
-        if self.reflex_delay_s > 0 and self.muscle_items:
+        if self._delayed.any() and self.muscle_items:
             hooks.append(self._delayed_reflex_hook(dt))
         if progress is not None:
             hooks.append(progress)
@@ -1570,36 +1661,46 @@ class ExudynSystem:
     def _delayed_reflex_hook(self, dt: float):
         """Pre-step hook of a delayed-reflex run (module docstring): before each step (t_n -> t_n + dt)
         it stores the muscle lengths and rates of the current state (t_n) in a ring buffer (fixed
-        step dt, sample k at k dt) and writes the reflex term of the delayed state at t_n + dt - tau, linearly
-        interpolated (before t = 0: the initial state), into each muscle's ``damping`` parameter."""
-        tau = self.reflex_delay_s
-        if tau < dt * (1 - 1e-9):
-            raise ModelError(f"reflex.delay_s = {tau:g} s is shorter than the time step {dt:g} s: a delayed "
-                             f"reflex needs delay_s = 0 or >= dt_s")
-        _, par = self._geo_arrays()
+        step dt, sample k at k dt) and writes the reflex term of the delayed state at
+        t_n + dt - tau_i, linearly interpolated (before t = 0: the initial state), into the
+        ``damping`` parameter of each delayed muscle i (its own delay tau_i, ``reflex_delays_s``;
+        one buffer of all muscles, as long as the longest delay). Muscles with tau_i = 0 are not
+        touched: their user functions take the reflex of the current state, as without delays."""
+        taus = self.reflex_delays_s
+        for name, tau in zip(self.model.muscle_names, taus):
+            if 0 < tau < dt * (1 - 1e-9):
+                raise ModelError(f"reflex delay {tau:g} s of muscle {name} (reflex.delay_s / reflex.delays_s) is "
+                                 f"shorter than the time step {dt:g} s: a delayed reflex needs 0 or >= dt_s")
+        pk, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
-        cap = int(math.ceil(tau / dt)) + 3
+        cap = int(math.ceil(float(taus.max()) / dt)) + 3
         nm = len(self.muscle_items)
         bufL, bufV = np.zeros((cap, nm)), np.zeros((cap, nm))
         state = {"k0": None}
         sd = self.mbs.systemData
         g = self.reflex
-        m_step = tau / dt
+        m_step = taus / dt
+        cols = np.arange(nm)
 
         def hook(t):
             # Exudyn calls the pre-step with the step's end time t_{n+1}; the current state is
             # still that of t_n = t - dt (sample k)
             k = int(round(t / dt)) - 1
-            l, ld = self.muscle_kinematics(sd.GetODE2Coordinates(CUR), sd.GetODE2Coordinates_t(CUR))
+            # the lean evaluation of the path object's force function (same values as
+            # muscle_kinematics to 1e-16, half its cost; the hook dominates a delayed run's time)
+            l, ld, _ = pk.fast_state(sd.GetODE2Coordinates(CUR), sd.GetODE2Coordinates_t(CUR))
             if state["k0"] is None:  # history before the start: the initial state
                 state["k0"] = k
                 bufL[:], bufV[:] = l, ld
             bufL[k % cap], bufV[k % cap] = l, ld
-            pos = max(k + 1 - m_step, float(state["k0"]))
-            i0 = int(math.floor(pos + 1e-9))
-            fr = pos - i0 if pos - i0 > 1e-9 else 0.0
-            Ld = bufL[i0 % cap] if fr == 0.0 else (1 - fr) * bufL[i0 % cap] + fr * bufL[(i0 + 1) % cap]
-            Vd = bufV[i0 % cap] if fr == 0.0 else (1 - fr) * bufV[i0 % cap] + fr * bufV[(i0 + 1) % cap]
+            # per muscle: delayed sample position, its floor and the interpolation fraction
+            pos = np.maximum(k + 1 - m_step, float(state["k0"]))
+            i0 = np.floor(pos + 1e-9).astype(int)
+            fr = pos - i0
+            fr = np.where(fr > 1e-9, fr, 0.0)
+            j0, j1 = i0 % cap, (i0 + 1) % cap
+            Ld = (1 - fr) * bufL[j0, cols] + fr * bufL[j1, cols]
+            Vd = (1 - fr) * bufV[j0, cols] + fr * bufV[j1, cols]
             kde = g.kd_transient if t + dt < g.t_transient else g.kd
             self._write_reflex_terms(g.kp * (Ld - l_ref) / L0 + kde * Vd / V0)
         return hook

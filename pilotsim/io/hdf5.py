@@ -9,18 +9,25 @@ Layout (``layout_version`` 1, documented for users in ``docs/results.md``)::
         <name>_imag             part='real'|'imag'
         <names>             variable-length UTF-8 strings (joint / muscle / axis names)
         <sub>/              nested dicts become sub-groups (same rules)
-    /provenance/            attrs: layout_version, versions, git commit, UTC times, command line,
-        case_text               case_sha256; the resolved case text (UTF-8 string)
-        stages/<stage>          attrs: written_utc, command_line, case_sha256, git_commit
+    /provenance/            attrs: layout_version, versions, git commit, host, UTC times, command
+        case_text               line, case_sha256; the resolved case text (UTF-8 string)
+        stages/<stage>/         attrs: written_utc, command_line, command, parameters_json (the
+                                CLI parameters of the command chain that wrote the stage, JSON),
+                                case_sha256, case_path, case_file_sha256, model_files,
+                                model_sha256 (every model file the case loads, composition parts
+                                included), input_sha256 (case text + defining arguments + model
+                                sha256), versions, git_commit, host
+            case_text           the resolved case text the stage was computed from
 
 Axes named in ``Dataset.dims`` are other datasets of the same group; they are made HDF5
 dimension scales (``H5DS``) and, for readers without dimension-scale support (MATLAB
 ``h5read``), their names are also stored as the string-list attribute ``dims``.
 
-Writes are atomic: the previous file is copied to a temporary file in the same folder, the
-stage group is replaced there, and the temporary file is flushed, fsync'ed and
-``os.replace``'d over the original. A crash leaves the previous file untouched (and possibly a
-stale ``.<name>.*.tmp`` next to it, which can be deleted).
+Writes are atomic: the previous file is read into memory (HDF5 core driver), the stage group
+is replaced there, and the new file image is written to a temporary file in the same folder,
+fsync'ed and ``os.replace``'d over the original. A crash leaves the previous file untouched
+(and at most a stale ``.<name>.*.tmp`` next to it, which can be deleted); a full disk or a
+read-only folder is one ``OSError`` naming the file, with nothing left behind.
 
 No pickles; the only object references in a file are those the HDF5 dimension-scale API keeps
 itself (``DIMENSION_LIST`` / ``REFERENCE_LIST``).
@@ -33,7 +40,6 @@ import importlib.metadata
 import os
 import platform
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -470,40 +476,76 @@ def run_inputs(command_line) -> list[str]:
     return out
 
 
-def input_sha256(case_text: str | None, command_line) -> str:
-    """Identity of a stage's inputs: the resolved case text and the defining command arguments."""
+#: version of :func:`input_sha256` stored with each stage (``input_identity``); stages without it
+#: were written before the model files were part of the identity (text and arguments only)
+INPUT_IDENTITY = 2
+
+
+def input_sha256(case_text: str | None, command_line, model_sha256=None) -> str:
+    """Identity of a stage's inputs: the resolved case text, the defining command arguments and
+    the sha256 of every model file the case loads (``model_sha256``; None gives the identity of
+    version 1, text and arguments only, for stages written before version 2)."""
     import json
 
-    text = json.dumps([case_text or "", run_inputs(command_line)], separators=(",", ":"))
+    items = [case_text or "", run_inputs(command_line)]
+    if model_sha256 is not None:
+        items.append(sorted(model_sha256))
+    text = json.dumps(items, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _check_replace(path: Path, stages, case_text, command_line, overwrite: bool) -> None:
-    """Refuse to replace a stage that another run (other case text or arguments) wrote."""
+def stage_inputs(case_text: str | None, case=None) -> dict:
+    """The files a stage depends on (:meth:`pilotsim.case.load.Case.input_files`) for the case
+    object given, else for the case of this process whose resolved text is ``case_text``; ``{}``
+    when unknown (e.g. a stage written without a case, or from a case text read from a file)."""
+    if case is None and case_text:
+        from pilotsim.case.load import case_for_text
+
+        case = case_for_text(case_text)
+    if case is None:
+        return {}
+    return case.input_files()
+
+
+def _check_replace(path: Path, stages, case_text, command_line, overwrite: bool, model_sha) -> None:
+    """Refuse to replace a stage that another run (other case text, arguments or model files)
+    wrote."""
     if overwrite or ALLOW_REPLACE or not path.exists():
         return
-    new = input_sha256(case_text, command_line)
     with h5py.File(path, "r") as f:
         sg = f.get("provenance/stages")
         for stage in stages:
             if sg is None or stage not in sg or stage not in f:
                 continue
-            old = _attr_to_py(sg[stage].attrs.get("input_sha256", ""))
+            a = sg[stage].attrs
+            old = _attr_to_py(a.get("input_sha256", ""))
+            version = int(_attr_to_py(a.get("input_identity", 1)))
+            new = input_sha256(case_text, command_line, model_sha if version >= 2 else None)
             if old and old != new:
-                cmd = " ".join(_attr_to_py(sg[stage].attrs.get("command_line", [])) or ["?"])
-                raise DataError(f"{path}: /{stage} holds the result of another run ('{cmd}', other case "
-                                f"or arguments); not replaced: pass --overwrite to replace it, or --out "
-                                f"another file")
+                cmd = " ".join(_attr_to_py(a.get("command_line", [])) or ["?"])
+                why = "other case or arguments"
+                if version >= 2 and sorted(_attr_to_py(a.get("model_sha256", [])) or []) != sorted(model_sha):
+                    if input_sha256(case_text, command_line) == input_sha256(
+                            _attr_to_py(sg[stage]["case_text"][()]) if "case_text" in sg[stage] else None,
+                            _attr_to_py(a.get("command_line", []))):
+                        why = "same case and arguments, but a model file changed since"
+                raise DataError(f"{path}: /{stage} holds the result of another run ('{cmd}', {why}); "
+                                f"not replaced: pass --overwrite to replace it, or --out another file")
 
 
 def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
                  case_text: str | None = None, command_line: list[str] | None = None,
-                 overwrite: bool = False) -> Path:
+                 overwrite: bool = False, case=None) -> Path:
     """Write several stage groups at once (one atomic replace); see :func:`write_stage`.
 
-    A stage that exists in the file and was written from other inputs (resolved case text or
-    defining command arguments, :func:`input_sha256`) is not replaced unless ``overwrite`` (or the
-    CLI's ``--overwrite``): DataError, the file stays as it was."""
+    A stage that exists in the file and was written from other inputs (resolved case text,
+    defining command arguments or model files, :func:`input_sha256`) is not replaced unless
+    ``overwrite`` (or the CLI's ``--overwrite``): DataError, the file stays as it was.
+
+    ``case`` (a :class:`pilotsim.case.load.Case`) names the case whose files (case path, model
+    files and their sha256) are recorded; by default the case loaded in this process whose
+    resolved text is ``case_text`` (:func:`stage_inputs`). The running CLI command and its
+    parameters come from :func:`pilotsim.runinfo.command_chain`."""
     path = Path(path)
     for stage, spec in stages.items():
         _check_name(stage, str(path))
@@ -514,60 +556,36 @@ def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
     if path.exists():
         _check_file(path)
     cmd = list(command_line) if command_line is not None else list(sys.argv)
+    if case is not None and case_text is None:
+        case_text = case.resolved_text
     if case_text is None and path.exists():  # the stage inherits the file's case text
         with h5py.File(path, "r") as f:
             if "provenance/case_text" in f:
                 case_text = _read_dataset(f["provenance/case_text"], False)
-    _check_replace(path, stages, case_text, cmd, overwrite)
+    from pilotsim import runinfo
+
+    inputs = stage_inputs(case_text, case)
+    chain = runinfo.command_chain()
+    _check_replace(path, stages, case_text, cmd, overwrite, inputs.get("model_sha256", []))
     command_line = cmd
-    folder = path.resolve().parent
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
-    # mkstemp makes the file 0600: give it the existing file's mode, else the usual 0666 - umask
-    if path.exists():
-        os.chmod(tmp, path.stat().st_mode & 0o7777)
-    else:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-    try:
-        if path.exists():
-            shutil.copyfile(path, tmp)
-            mode = "r+"
-        else:
-            mode = "w"
-        with h5py.File(tmp, mode, libver=_LIBVER) as f:
-            f.attrs["format"] = FORMAT_NAME
-            f.attrs["layout_version"] = LAYOUT_VERSION
-            for stage, (data, attrs) in stages.items():
-                if stage in f:
-                    del f[stage]
-                g = f.create_group(stage)
-                for ak, av in (attrs or {}).items():
-                    g.attrs[ak] = _attr_value(av, f"{path}:/{stage}/@{ak}")
-                _write_group(g, data, f"{path}:/{stage}")
-            _write_provenance(f, list(stages), case_text, command_line)
-            f.flush()
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        try:
-            dfd = os.open(folder, os.O_RDONLY)
-            try:
-                os.fsync(dfd)
-            finally:
-                os.close(dfd)
-        except OSError:  # pragma: no cover - directories cannot be fsync'ed on some systems
-            pass
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+
+    def edit(f):
+        for stage, (data, attrs) in stages.items():
+            if stage in f:
+                del f[stage]
+            g = f.create_group(stage)
+            for ak, av in (attrs or {}).items():
+                g.attrs[ak] = _attr_value(av, f"{path}:/{stage}/@{ak}")
+            _write_group(g, data, f"{path}:/{stage}")
+        _write_provenance(f, list(stages), case_text, command_line, inputs, chain)
+    return _atomic_update(path, edit)
 
 
-def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) -> None:
+def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line, inputs=None,
+                      chain=None) -> None:
+    import json
+
+    inputs, chain = dict(inputs or {}), list(chain or [])
     p = f.require_group("provenance")
     now = _utc_now()
     cmd = list(command_line) if command_line is not None else list(sys.argv)
@@ -585,6 +603,7 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
         "hdf5_version": h5py.version.hdf5_version,
         "python_version": platform.python_version(),
         "git_commit": commit,
+        "host": platform.node(),
         "pilotsim_source": _source_kind(),
         "modified_utc": now,
         "command_line": cmd,
@@ -609,9 +628,18 @@ def _write_provenance(f: h5py.File, stages: list[str], case_text, command_line) 
         s.attrs["written_utc"] = now
         s.attrs["command_line"] = _attr_value(cmd, "/provenance/stages/@command_line")
         s.attrs["case_sha256"] = p.attrs["case_sha256"]
-        s.attrs["input_sha256"] = input_sha256(text, cmd)
-        s.attrs["git_commit"] = commit
-        s.attrs["pilotsim_version"] = info["pilotsim_version"]
+        model_sha = list(inputs.get("model_sha256", []))
+        s.attrs["input_sha256"] = input_sha256(text, cmd, model_sha)
+        s.attrs["input_identity"] = INPUT_IDENTITY
+        s.attrs["command"] = chain[-1]["command"] if chain else ""
+        s.attrs["parameters_json"] = json.dumps(chain, sort_keys=True, allow_nan=True)
+        for k in ("case_path", "case_file_sha256", "recording_file", "recording_sha256"):
+            s.attrs[k] = str(inputs.get(k, ""))
+        s.attrs["model_files"] = np.array([str(x) for x in inputs.get("model_files", [])], dtype=_STR_DT)
+        s.attrs["model_sha256"] = np.array(model_sha, dtype=_STR_DT)
+        for k in ("git_commit", "host", "pilotsim_version", "exudyn_version", "numpy_version",
+                  "scipy_version", "control_version", "h5py_version", "python_version"):
+            s.attrs[k] = _attr_value(info[k], f"/provenance/stages/{stage}/@{k}")
         if text is not None:  # each stage carries the case it was computed from
             ds = s.create_dataset("case_text", data=np.array(text, dtype=_STR_DT))
             ds.attrs["description"] = "resolved case text of this stage (after overrides)"
@@ -646,8 +674,12 @@ def list_stages(path) -> list[str]:
 
 def read_provenance(path) -> dict:
     """``/provenance`` as a dict: its attributes, ``case_text`` (str or None) and ``stages``
-    (``stage -> {written_utc, command_line, case_sha256, input_sha256, git_commit,
-    pilotsim_version, case_text}``: the case each stage was computed from)."""
+    (``stage -> {written_utc, command_line, command, parameters (the decoded parameters_json:
+    list of {command, params}), case_sha256, case_path, case_file_sha256, model_files,
+    model_sha256, input_sha256, versions, git_commit, host, case_text}``: the case and inputs
+    each stage was computed from)."""
+    import json
+
     with _open_read(path) as f:
         if "provenance" not in f:
             raise DataError(f"{path}: no group '/provenance'")
@@ -658,8 +690,241 @@ def read_provenance(path) -> dict:
         for s in p.get("stages", {}):
             g = p["stages"][s]
             out["stages"][s] = {k: _attr_to_py(v) for k, v in g.attrs.items()}
-            out["stages"][s]["case_text"] = _read_dataset(g["case_text"], False) if "case_text" in g else None
+            st = out["stages"][s]
+            st["case_text"] = _read_dataset(g["case_text"], False) if "case_text" in g else None
+            for k in ("model_files", "model_sha256"):
+                if isinstance(st.get(k), str):
+                    st[k] = [st[k]]
+                st[k] = list(st.get(k) or [])
+            try:
+                st["parameters"] = json.loads(st.get("parameters_json") or "[]")
+            except ValueError:
+                st["parameters"] = []
         return out
+
+
+def _memory_file(image: bytes | None) -> h5py.File:
+    """An HDF5 file held in memory (core driver, no backing store): empty, or opened from the
+    bytes ``image`` of a file; objects within HDF5 1.8 bounds (:data:`_LIBVER`)."""
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_fapl_core(block_size=1 << 20, backing_store=False)
+    fapl.set_libver_bounds(h5py.h5f.LIBVER_EARLIEST, h5py.h5f.LIBVER_V18)
+    if image is None:
+        fid = h5py.h5f.create(b"pilotsim-in-memory.h5", h5py.h5f.ACC_TRUNC, fapl=fapl)
+    else:
+        fapl.set_file_image(image)
+        fid = h5py.h5f.open(b"pilotsim-in-memory.h5", h5py.h5f.ACC_RDWR, fapl=fapl)
+    return h5py.File(fid)
+
+
+#: longest wait [s] for another process writing the same result file
+LOCK_TIMEOUT_S = 300.0
+
+
+class _ResultLock:
+    """Exclusive lock of one result file for a read-modify-write: ``flock`` on ``.<name>.lock``
+    next to it (released by the kernel if the process dies). The lock file is removed on release;
+    a waiter that then holds a lock on the removed file notices (other inode) and locks again.
+    A second writer waits (up to :data:`LOCK_TIMEOUT_S`, then one-line DataError), so two
+    writers of one file cannot lose a stage. Local-file locks: not across NFS hosts."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.lock = path.parent / f".{path.name}.lock"
+        self.fd = -1
+
+    def __enter__(self):
+        import fcntl
+
+        deadline = time.monotonic() + LOCK_TIMEOUT_S
+        while True:
+            fd = os.open(self.lock, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                while True:
+                    try:
+                        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                        break
+                    except BlockingIOError:
+                        if time.monotonic() > deadline:
+                            raise DataError(f"{self.path}: another process has been writing this result file for "
+                                            f"more than {LOCK_TIMEOUT_S:g} s (lock {self.lock}); try again later") from None
+                        time.sleep(0.05)
+                mine = os.fstat(fd)
+                try:
+                    now = os.stat(self.lock)
+                except FileNotFoundError:
+                    now = None
+            except BaseException:
+                os.close(fd)
+                raise
+            if now is not None and (now.st_ino, now.st_dev) == (mine.st_ino, mine.st_dev):
+                self.fd = fd
+                return self
+            os.close(fd)   # the previous holder removed the file while we waited: lock the new one
+
+    def __exit__(self, *exc):
+        try:
+            self.lock.unlink()
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = -1
+        return False
+
+
+def _atomic_update(path: Path, edit) -> Path:
+    """Apply ``edit(h5py.File)`` to the result file ``path`` (or a new one) and replace it atomically.
+
+    The file is edited in memory (HDF5 core driver, from the bytes of the old file) and its new
+    image written to a temporary file in the same folder with plain writes, fsync'ed and
+    ``os.replace``'d over ``path``. So a full disk or a read-only folder is a plain ``OSError``
+    naming the file (HDF5 itself, writing to a full disk, fails while closing and leaves its
+    objects half-open: "Can't destroy cache (slist already enabled?)"), and the old file is
+    untouched whatever happens. The read-modify-write holds the file's lock (:class:`_ResultLock`):
+    a second writer of the same file waits for the first, so neither loses the other's stage."""
+    path = Path(path)
+    folder = path.resolve().parent
+    folder.mkdir(parents=True, exist_ok=True)
+    with _ResultLock(path):
+        return _update_locked(path, folder, edit)
+
+
+def _update_locked(path: Path, folder: Path, edit) -> Path:
+    image = path.read_bytes() if path.exists() else None
+    with _memory_file(image) as f:
+        f.attrs["format"] = FORMAT_NAME
+        f.attrs["layout_version"] = LAYOUT_VERSION
+        edit(f)
+        f.flush()
+        image = f.id.get_file_image()
+    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = Path(tmp_name)
+    try:
+        # mkstemp makes the file 0600: give it the existing file's mode, else the usual 0666 - umask
+        if path.exists():
+            os.chmod(tmp, path.stat().st_mode & 0o7777)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fd = -1
+                fh.write(image)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            if exc.filename is None:   # a failed write() does not name the file
+                raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+            raise
+        os.replace(tmp, path)
+        try:
+            dfd = os.open(folder, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
+        except OSError:  # pragma: no cover - directories cannot be fsync'ed on some systems
+            pass
+    except BaseException:
+        if fd >= 0:
+            os.close(fd)
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def copy_stages(src, dst, stages) -> Path:
+    """Copy the groups ``stages`` of the result file ``src`` with their provenance
+    (``/provenance/stages/<stage>``) into ``dst`` (created when missing; other groups of ``dst``
+    stay), atomically like :func:`write_stages`. ``dst``'s root provenance is taken from ``src``
+    when ``dst`` is new."""
+    src, dst = Path(src), Path(dst)
+    _check_file(src)
+    if dst.exists():
+        _check_file(dst)
+
+    def edit(f):
+        with h5py.File(src, "r") as s:
+            new = "provenance" not in f
+            p = f.require_group("provenance")
+            if new:
+                for k, v in s["provenance"].attrs.items():
+                    p.attrs[k] = v
+                if "case_text" in s["provenance"]:
+                    s.copy(s["provenance/case_text"], p, name="case_text")
+            p.attrs["modified_utc"] = _utc_now()
+            sg = p.require_group("stages")
+            for stage in stages:
+                # the stage is rebuilt from what read_stage gives (H5Ocopy between files would keep
+                # dimension-scale references into the source file); its provenance has none
+                data = _read_group(s[stage], True)
+                attrs = data.pop("_attrs")
+                if stage in f:
+                    del f[stage]
+                g = f.create_group(stage)
+                for ak, av in attrs.items():
+                    g.attrs[ak] = _attr_value(av, f"{dst}:/{stage}/@{ak}")
+                _write_group(g, data, f"{dst}:/{stage}")
+                if stage in sg:
+                    del sg[stage]
+                s.copy(s["provenance/stages"][stage], sg, name=stage)
+    return _atomic_update(dst, edit)
+
+
+#: datasets that are timings of the run, not results (left out when a rerun is compared)
+TIMING_DATASETS = frozenset({"wall_time_s"})
+
+
+def stage_differences(old: Mapping, new: Mapping, *, skip=TIMING_DATASETS) -> list[dict]:
+    """Compare two stages read by :func:`read_stage`: for every dataset, ``{'name', 'shape',
+    'max_rel_diff', 'note'}``, where ``max_rel_diff`` is ``max|new - old| / max|old|`` over the
+    elements (NaN in the same places and equal infinities count as equal; ``max|new - old|`` when
+    ``old`` is all zeros; ``inf`` for a different shape, a missing dataset, NaN or infinity in
+    other places, or different strings; 0 for equal strings). Datasets named in ``skip`` (the
+    last path component) are reported with ``note='timing, not compared'`` and
+    ``max_rel_diff`` None."""
+    a, b = dict(iter_datasets(old)), dict(iter_datasets(new))
+    out = []
+    for name in sorted(set(a) | set(b)):
+        row = {"name": name, "shape": None, "max_rel_diff": 0.0, "note": ""}
+        out.append(row)
+        if name.split("/")[-1] in skip:
+            row.update(max_rel_diff=None, note="timing, not compared")
+            continue
+        if name not in a or name not in b:
+            row.update(max_rel_diff=float("inf"), note="only in the " + ("rerun" if name in b else "stored stage"))
+            continue
+        x, y = a[name], b[name]
+        if isinstance(x, (str, list)) or isinstance(y, (str, list)):
+            if x != y:
+                row.update(max_rel_diff=float("inf"), note="strings differ")
+            continue
+        x, y = np.asarray(x), np.asarray(y)
+        row["shape"] = tuple(x.shape)
+        if x.shape != y.shape:
+            row.update(max_rel_diff=float("inf"), note=f"shape {x.shape} -> {y.shape}")
+            continue
+        if x.size == 0:
+            continue
+        if x.dtype.kind == "b" or y.dtype.kind == "b":
+            x, y = x.astype(np.uint8), y.astype(np.uint8)
+        x, y = x.astype(complex if "c" in (x.dtype.kind, y.dtype.kind) else float), \
+            y.astype(complex if "c" in (x.dtype.kind, y.dtype.kind) else float)
+        fx, fy = np.isfinite(x), np.isfinite(y)
+        same_special = (~fx & ~fy) & ((np.isnan(x) & np.isnan(y)) | (x == y))
+        if np.any((~fx | ~fy) & ~same_special):
+            row.update(max_rel_diff=float("inf"), note="NaN/inf in other places")
+            continue
+        both = fx & fy
+        if not both.any():
+            continue
+        d = float(np.max(np.abs(y[both] - x[both])))
+        scale = float(np.max(np.abs(x[both])))
+        row["max_rel_diff"] = d / scale if scale > 0 else d
+        if scale == 0:
+            row["note"] = "stored values all 0: absolute difference"
+    return out
 
 
 def iter_datasets(data: Mapping, prefix: str = ""):
@@ -675,4 +940,5 @@ def iter_datasets(data: Mapping, prefix: str = ""):
 
 
 __all__ = ["Dataset", "LAYOUT_VERSION", "STAGES", "write_stage", "write_stages", "read_stage",
-           "list_stages", "read_provenance", "iter_datasets", "input_sha256"]
+           "list_stages", "read_provenance", "iter_datasets", "input_sha256", "stage_inputs", "copy_stages",
+           "stage_differences", "TIMING_DATASETS"]

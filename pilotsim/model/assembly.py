@@ -86,7 +86,8 @@ class Angle:
 
 @dataclass
 class Wrap:
-    """A cylinder a muscle path wraps over (seat frame, reference posture; pilotsim.model.wrapping)."""
+    """A surface a muscle path wraps over (seat frame, reference posture; pilotsim.model.wrapping):
+    ``kind`` cylinder / sphere (``radius``) or ellipsoid (``radii`` along the wrap frame's x, y, z)."""
 
     name: str
     body: str
@@ -96,6 +97,17 @@ class Wrap:
     radius: float
     quadrant: str = "all"
     range: tuple | None = None   # 1-based path-point range (OpenSim), None: all
+    kind: str = "cylinder"
+    radii: np.ndarray | None = None
+    length: float | None = None   # cylinder length (None: infinite)
+
+    def shape(self) -> tuple:
+        """(kind, dimensions) for pilotsim.model.wrapping.surface_wrap."""
+        if self.kind == "ellipsoid":
+            return (self.kind, np.asarray(self.radii, float))
+        if self.kind == "cylinder" and self.length is not None:
+            return (self.kind, (float(self.radius), float(self.length)))
+        return (self.kind, float(self.radius))
 
     def frame(self) -> np.ndarray:
         """Columns x, y, z of the wrap frame (right-handed)."""
@@ -111,6 +123,7 @@ class Muscle:
     V0: float
     group: str = ""
     reflex_scale: tuple = (1.0, 1.0)   # factors on the system's (kp, kd) for this muscle (case reflex.scale)
+    reflex_delay_s: float | None = None  # this muscle's reflex delay [s] (case reflex.delays_s); None: the system's
     wraps: list = field(default_factory=list)   # Wrap surfaces, applied in order
 
 
@@ -249,6 +262,22 @@ def load_model_file(name_or_path, relative_to: Path | None = None) -> tuple[Mode
         _MODEL_CACHE.clear()
     _MODEL_CACHE[str(path)] = (mf, [_stamp(p) for p in parts])
     return mf, path
+
+
+def model_sources(name_or_path, relative_to: Path | None = None) -> list[Path]:
+    """Every file a model reference loads: the model file itself and, for a composition
+    (``compose:``), the torso and limb files it names (the composition file first). Read from
+    the loader cache when it is current, else resolved and read like :func:`load_model_file`.
+    Used for the provenance of result files (their sha256)."""
+    path = paths.resolve(name_or_path, "models", relative_to=relative_to)
+    if path is None:
+        raise ModelError(f"{name_or_path}: model file not found (shipped: "
+                         f"{', '.join(paths.list_shipped('models')) or 'none'})")
+    hit = _MODEL_CACHE.get(str(path))
+    if hit is not None and all(_stamp(Path(p[0])) == p for p in hit[1]):
+        return [Path(p[0]) for p in hit[1]]
+    load_model_file(name_or_path, relative_to)
+    return [Path(p[0]) for p in _MODEL_CACHE[str(path)][1]]
 
 
 def _inertia_matrix(v) -> np.ndarray:
@@ -421,7 +450,10 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
             if side != mf.side and quad[1:] == "y":  # y = z x x flips in a mirror
                 quad = ("-" if quad[0] == "+" else "+") + "y"
             rng = None if w.range is None or w.range[0] < 1 else (int(w.range[0]), int(w.range[1]))
-            wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, w.radius_m * kL, quad, rng))
+            radii = None if w.radii_m is None else np.asarray(w.radii_m, float) * kL
+            radius = float(np.mean(radii)) if w.radius_m is None else w.radius_m * kL
+            wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, radius, quad, rng, w.kind, radii,
+                              None if w.length_m is None else w.length_m * kL))
         muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, m.L0_m * kL, m.V0_m_s, m.group, wraps=wraps))
 
     markers = {mk.name: (mk.body, point(mk.body, mk.point_m, f"markers.{mk.name}")) for mk in mf.markers}
@@ -550,6 +582,9 @@ def build_from_case(case) -> PilotModel:
                         pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
                         extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
     apply_reflex_scale(model, c.reflex.scale, where=f"{case.path}: reflex.scale")
+    # names are checked also with the reflex off; the delays only apply with it on (as reflex.delay_s,
+    # :func:`pilotsim.stages.equilibrium.reflex_delay`)
+    apply_reflex_delays(model, c.reflex.delays_s, where=f"{case.path}: reflex.delays_s", apply=c.reflex.enabled)
     check_case_against_model(case, model)
     return model
 
@@ -587,17 +622,40 @@ def check_case_against_model(case, model: PilotModel) -> None:
                         f"joints); postural control needs a torso/spine model, or remove 'posture:'")
 
 
+def _check_muscle_keys(model: PilotModel, table: dict, where: str) -> None:
+    """One-line :class:`CaseError` (``where`` names the file and key) for a key of ``table`` that
+    is neither a muscle nor a muscle group of ``model``."""
+    names = {m.name for m in model.muscles}
+    groups = {m.group for m in model.muscles if m.group}
+    unknown = sorted(set(table) - names - groups)
+    if unknown:
+        raise CaseError(f"{where}: unknown muscle or group {unknown[0]!r} (groups: "
+                        f"{', '.join(sorted(groups)) or 'none'}; muscles: {', '.join(sorted(names)[:8])}, ...)")
+
+
+def apply_reflex_delays(model: PilotModel, delays: dict, where: str = "reflex.delays_s", *,
+                        apply: bool = True) -> None:
+    """Per-muscle reflex delays [s] from a case's ``reflex.delays_s`` (keys: a muscle name or a
+    muscle group; a muscle's own entry wins over its group's) into ``Muscle.reflex_delay_s``; the
+    muscles not named keep None (the system's default delay, the case's ``reflex.delay_s``).
+    ``apply=False`` only checks the names (the reflex is off)."""
+    if not delays:
+        return
+    _check_muscle_keys(model, delays, where)
+    if not apply:
+        return
+    for m in model.muscles:
+        d = delays.get(m.name, delays.get(m.group) if m.group else None)
+        if d is not None:
+            m.reflex_delay_s = float(d)
+
+
 def apply_reflex_scale(model: PilotModel, scale: dict, where: str = "reflex.scale") -> None:
     """Per-muscle reflex factors [on kp, on kd] from a case's ``reflex.scale`` (keys: a muscle
     name or a muscle group; a muscle's own entry wins over its group's)."""
     if not scale:
         return
-    names = {m.name for m in model.muscles}
-    groups = {m.group for m in model.muscles if m.group}
-    unknown = sorted(set(scale) - names - groups)
-    if unknown:
-        raise CaseError(f"{where}: unknown muscle or group {unknown[0]!r} (groups: "
-                        f"{', '.join(sorted(groups)) or 'none'}; muscles: {', '.join(sorted(names)[:8])}, ...)")
+    _check_muscle_keys(model, scale, where)
     for m in model.muscles:
         f = scale.get(m.name) or (scale.get(m.group) if m.group else None)
         if f is not None:
