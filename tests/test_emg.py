@@ -254,6 +254,13 @@ def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
     r = _cli("emg-compare", str(case_file), "--out", str(out), "--plot", str(tmp_path / "cmp.png"))
     assert r.exit_code == 0, r.output
     assert "M0" in r.output and out.exists() and (tmp_path / "cmp.png").exists()
+    # the report's section (pilotsim report on a case with a recording) from the stage read back
+    from pilotsim.io.hdf5 import read_stage
+    from pilotsim.orchestration.report import emg_markdown
+
+    md = "\n".join(emg_markdown(read_stage(out, "emg_compare")))
+    for ch, a in tr.agreement.items():
+        assert f"| {ch} | min_norm | {a.r:.3f} | {a.rms:.3f} |" in md, md
     out2 = tmp_path / "bad.h5"
     r = _cli("emg-compare", str(case_file), "--set", "recording.emg={M0: [NoSuchMuscle]}", "--out", str(out2))
     assert r.exit_code == 2 and "recording.emg" in r.output and "NoSuchMuscle" in r.output, r.output
@@ -276,3 +283,19 @@ def test_emg_compare_tlam_variant_and_tau_in_hdf5(tmp_path):
     assert "min_norm+cc" in r.output and "min_norm__cc" in d and np.isfinite(d["tau"]).any()
     # the variant's torque-less co-contraction changes the channel activations
     assert np.abs(np.asarray(d["min_norm__cc"]["activation"]) - np.asarray(d["min_norm"]["activation"])).max() > 1e-4
+
+
+@pytest.mark.slow
+def test_report_of_a_case_with_a_recording(tmp_path):
+    """`pilotsim report` on a case with a recording adds the model-vs-EMG step: stage emg_compare,
+    emg.png and its section in report.md (issue 17's report section)."""
+    from pilotsim.io.hdf5 import list_stages
+
+    case_file, _, _ = _synthetic_collective_recording(tmp_path)
+    out = tmp_path / "report"
+    r = _cli("report", str(case_file), "--quick", "--out", str(out), "--workers", "1")
+    assert r.exit_code == 0, r.output
+    assert "emg_compare" in list_stages(out / "results.h5")
+    assert (out / "emg.png").exists()
+    md = (out / "report.md").read_text()
+    assert "## Model vs EMG on the recording" in md and "| M0 | min_norm |" in md

@@ -63,24 +63,10 @@ def command(case, objectives, plot, out, overrides):
         save_figure(emg_compare_figure(runs, f"{c.name}: model activation vs EMG (each normalised to its peak)"), plot)
         click.echo(f"figure: {plot}")
     if out is not None:
-        from pilotsim.io.hdf5 import Dataset, write_stage
+        from pilotsim.io.hdf5 import write_stage
+        from pilotsim.orchestration.chains import emg_compare_stage
 
-        data = {"time": Dataset(tr0.t, "s", ("time",)), "lever_angle": Dataset(tr0.lever_angle, "rad", ("time",)),
-                "channel": list(tr0.agreement)}
-        if tau is not None:
-            data.update({"tau": Dataset(tau.tau_s, "s", ("time",), "time to closure of the lever motion"),
-                         "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
-                         "gap": Dataset(tau.gap, "rad", ("time",), "lever angle still to go")})
-        for tr in runs:
-            data[tr.objective.replace("+", "__")] = {
-                "onset_s": Dataset(np.array([a.onset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
-                "offset_s": Dataset(np.array([a.offset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
-                "activation": Dataset(np.array([tr.activation[ch] for ch in tr.agreement]), "1", ()),
-                "envelope": Dataset(np.array([tr.envelope[ch] for ch in tr.agreement]), "1", ()),
-                "r": Dataset(np.array([a.r for a in tr.agreement.values()]), "1"),
-                "rms": Dataset(np.array([a.rms for a in tr.agreement.values()]), "1"),
-                "lag_s": Dataset(np.array([a.lag_s for a in tr.agreement.values()]), "s")}
-        write_stage(out, "emg_compare", data, {"source": tr0.info["source"], "normalisation": tr0.normalisation},
-                    case_text=c.resolved_text,
+        data, attrs = emg_compare_stage(runs)
+        write_stage(out, "emg_compare", data, attrs, case_text=c.resolved_text,
                     command_line=command_line())
         click.echo(f"results: {out}")

@@ -110,6 +110,33 @@ def impedance_run(c, *, positions=None, kps=None, kds=None, tls=None, intrinsic=
     return rows, freqs, stages
 
 
+def emg_compare_stage(runs) -> tuple[dict, dict]:
+    """(data, attrs) of the HDF5 stage ``emg_compare`` from :func:`pilotsim.stages.emg.track_collective`
+    runs (one per objective / TLAM variant; the first one's time base, lever and tau): per run the
+    model activation and EMG envelope per mapped channel, r, RMS, lag, onset/offset."""
+    from pilotsim.io.hdf5 import Dataset
+
+    tr0 = runs[0]
+    data = {"time": Dataset(tr0.t, "s", ("time",)), "lever_angle": Dataset(tr0.lever_angle, "rad", ("time",)),
+            "channel": list(tr0.agreement)}
+    tau = tr0.tau
+    if tau is not None:
+        data.update({"tau": Dataset(tau.tau_s, "s", ("time",), "time to closure of the lever motion"),
+                     "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
+                     "gap": Dataset(tau.gap, "rad", ("time",), "lever angle still to go")})
+    for tr in runs:
+        data[tr.objective.replace("+", "__")] = {
+            "onset_s": Dataset(np.array([a.onset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
+            "offset_s": Dataset(np.array([a.offset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
+            "activation": Dataset(np.array([tr.activation[ch] for ch in tr.agreement]), "1", ()),
+            "envelope": Dataset(np.array([tr.envelope[ch] for ch in tr.agreement]), "1", ()),
+            "r": Dataset(np.array([a.r for a in tr.agreement.values()]), "1"),
+            "rms": Dataset(np.array([a.rms for a in tr.agreement.values()]), "1"),
+            "lag_s": Dataset(np.array([a.lag_s for a in tr.agreement.values()]), "s")}
+    return data, {"source": tr0.info["source"], "normalisation": tr0.normalisation,
+                  "runs": [tr.objective for tr in runs]}
+
+
 def _coordinate_names(model, n: int) -> list[str]:
     """Names of the ODE2 coordinates of the free arm: ``<body>.x|y|z`` (CoM position) and
     ``<body>.ep0..ep3`` (Euler parameters), 7 per body in the order of the Exudyn system."""

@@ -9,7 +9,9 @@ Steps (each a pilotsim stage, all written into ``DIR/results.h5``):
 3. impedance with and without reflex (stages impedance, bdft_linear);
 4. a sine sweep of the seat at the case position (stage sweep; ``--quick``: 3 frequencies,
    shorter runs);
-5. comparison with the case's references (stage comparison).
+5. comparison with the case's references (stage comparison);
+6. with a ``recording:`` in the case (issue 17): the inverse chain along the recorded lever motion
+   against the recorded EMG (stage emg_compare, ``emg.png``), as ``pilotsim emg-compare CASE``.
 
 Figures: ``bode.png/.svg`` (linear BDFT, sweep points, references), ``activation.png/.svg``,
 ``impedance.png/.svg``; and ``report.md`` with the tables (numbers read back from the result
@@ -83,6 +85,27 @@ def _sweep_pos(sw, case):
     if not np.isfinite(p) and case.spec.inceptor is not None:
         p = float(getattr(case.spec.inceptor, "position_pct", np.nan))  # the cyclic has no % position
     return p
+
+
+def emg_markdown(d: dict) -> list[str]:
+    """Lines of the report section of the stage ``emg_compare`` (read back from the result)."""
+    at = d.get("_attrs", {})
+    t = np.asarray(d["time"], float)
+    L = ["## Model vs EMG on the recording", "",
+         f"Recording `{at.get('source', '?')}`, {_num(t[0], '.2f')}-{_num(t[-1], '.2f')} s; model activation of the "
+         f"mapped muscle(s) against the EMG envelope normalised to "
+         f"{'the MVC trial' if at.get('normalisation') == 'mvc' else 'its peak'} (pilotsim.stages.emg).", ""]
+    runs = at.get("runs") or [k for k, v in d.items() if isinstance(v, dict) and "r" in v]
+    runs = [runs] if isinstance(runs, str) else list(runs)
+    rows = []
+    for run in runs:
+        g = d.get(str(run).replace("+", "__"))
+        if not isinstance(g, dict):
+            continue
+        for k, ch in enumerate(d["channel"]):
+            rows.append([ch, run, _num(np.ravel(g["r"])[k], ".3f"), _num(np.ravel(g["rms"])[k], ".3f"),
+                         _num(np.ravel(g["lag_s"])[k], ".3f")])
+    return L + _md_table(["channel", "objective", "r", "RMS", "lag s"], rows) + [""]
 
 
 def write_markdown(result, out_dir: Path, *, case, figures: dict, wall_s: float) -> Path:
@@ -169,6 +192,8 @@ def write_markdown(result, out_dir: Path, *, case, figures: dict, wall_s: float)
                          f"{_num(m['zeta_model'], '.3f')} / {_num(m['zeta_ref'], '.3f')}"])
         L += _md_table(["setting", "reference", "peak Hz model / ref", "peak ratio", "RMS dB error",
                         "mean phase error deg", "f_n Hz model / ref", "zeta model / ref"], rows) + [""]
+    if "emg_compare" in stages:
+        L += emg_markdown(read_stage(result, "emg_compare"))
     L += ["## Figures", ""]
     for label, p in figures.items():
         p = Path(p)
@@ -208,9 +233,10 @@ def run_report(c, out: Path, *, quick: bool = False, workers: int | None = None,
         return full_pilot_report(c, out, quick=quick, con=con, command_line=command_line)
     model = model_at(c, None)
     has_grip = model.inceptor is not None and model.grip_body is not None and c.spec.muscle_activation is None
+    has_rec = has_grip and c.spec.recording is not None and c.spec.recording.lever is not None
     steps = (["inverse chain at the case positions", "inverse chain along the path (animation)"] if has_grip else []) \
-        + ["impedance with and without reflex", "sine sweep (direct runs)", "comparison with references",
-           "figures and report"]
+        + ["impedance with and without reflex", "sine sweep (direct runs)", "comparison with references"] \
+        + (["model vs EMG on the recording"] if has_rec else []) + ["figures and report"]
     t_all = time.perf_counter()
     figures: dict[str, Path] = {}
     step = 0
@@ -266,6 +292,19 @@ def run_report(c, out: Path, *, quick: bool = False, workers: int | None = None,
     t0 = begin("comparison with references")
     run_compare(str(result), echo=con.print, command_line=command_line)
     done(t0)
+    if has_rec:
+        from pilotsim.orchestration.chains import emg_compare_stage
+        from pilotsim.stages.emg import track_collective
+        from pilotsim.viz.recordings import emg_compare_figure
+
+        t0 = begin("model vs EMG on the recording")
+        runs = [track_collective(c)] + [track_collective(c, tlam_variant=v) for v in c.spec.recording.tlam_variants]
+        data, attrs = emg_compare_stage(runs)
+        write_stage(result, "emg_compare", data, attrs, case_text=c.resolved_text, command_line=command_line)
+        for p in save_figure(emg_compare_figure(runs, f"{c.name}: model activation vs EMG"), out / "emg.png",
+                             both=True):
+            figures[f"model vs EMG ({p.suffix[1:]})"] = p
+        done(t0)
     t0 = begin("figures and report")
     for p in _bode(result, out / "bode.png", f"{c.name}: lever rotation per seat acceleration"):
         figures[f"Bode ({p.suffix[1:]})"] = p
