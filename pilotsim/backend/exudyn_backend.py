@@ -592,11 +592,22 @@ class _ReflexGains:
 
 @dataclass
 class Excitation:
-    """Seat translational acceleration a(t) [m/s^2] along unit ``direction`` (seat frame).
+    """Seat acceleration along (translation) or about (rotation) unit ``direction`` (seat frame).
 
-    ``kind`` 'sine': A sin(2 pi f t) (the textbook law; in the seat frame only the acceleration
-    matters, so no initial velocity is needed: d'Alembert loads); 'samples': linear interpolation
-    of (t, a) samples (multisine or measured signals)."""
+    Translation (``rotational`` False): a(t) [m/s^2] applied as d'Alembert loads -m a on every
+    body in the seat frame. Rotation (``rotational`` True): angular acceleration alpha(t)
+    [rad/s^2] about the axis ``direction`` through the seat point ``point`` [m, seat frame]; the
+    backend then drives the cockpit (the body every ``base`` attachment sits on) through the seat
+    angle theta(t) in the inertial frame, so gravity keeps its inertial direction and turns in the
+    seat frame, and Euler, centrifugal and Coriolis effects are those of the true motion (see
+    :class:`ExudynSystem`).
+
+    ``kind`` 'sine': A sin(2 pi f t) (translations need no initial velocity in the seat frame;
+    a rotation is driven with the periodic angle theta = -A/w^2 sin(w t), whose rate at t = 0,
+    -A/w, is the initial rigid rotation rate of the whole system); 'samples': linear interpolation
+    of (t, a) samples (multisine or measured signals); a rotation also needs the seat angle
+    ``theta_samples`` [rad] on the same times (a double integral of the samples; for a periodic
+    signal :func:`periodic_double_integral`) and its rate at t = 0 ``omega0`` [rad/s]."""
 
     kind: str
     direction: np.ndarray
@@ -604,11 +615,45 @@ class Excitation:
     freq_hz: float = 0.0
     t_samples: np.ndarray | None = None
     a_samples: np.ndarray | None = None
+    rotational: bool = False
+    point: np.ndarray | None = None
+    theta_samples: np.ndarray | None = None
+    omega0: float = 0.0
 
     def value(self, t):
         if self.kind == "sine":
             return self.amplitude * np.sin(2 * math.pi * self.freq_hz * t)
         return np.interp(t, self.t_samples, self.a_samples)
+
+    def angle(self, t):
+        """Seat rotation angle theta(t) [rad] of a rotational excitation."""
+        if self.kind == "sine":
+            w = 2 * math.pi * self.freq_hz
+            return -self.amplitude / w ** 2 * np.sin(w * t)
+        return np.interp(t, self.t_samples, self.theta_samples)
+
+    def rate0(self) -> float:
+        """Seat rotation rate at t = 0 [rad/s] of a rotational excitation."""
+        if self.kind == "sine":
+            return -self.amplitude / (2 * math.pi * self.freq_hz)
+        return float(self.omega0)
+
+
+def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, float]:
+    """Zero-mean periodic double integral theta of one period of samples ``a`` (spacing ``dt``):
+    theta'' = a exactly on every Fourier line (theta_k = -a_k / w_k^2, the mean of ``a`` must be 0);
+    returns (theta samples, theta'(0)). The rotational multisine's seat angle."""
+    a = np.asarray(a, float)
+    n = a.size
+    A = np.fft.rfft(a)
+    w = 2 * math.pi * np.fft.rfftfreq(n, dt)
+    if abs(A[0]) > 1e-9 * max(1.0, np.abs(A).max()):
+        raise ValueError("periodic_double_integral: the signal has a non-zero mean (no periodic angle)")
+    Th = np.zeros_like(A)
+    Th[1:] = -A[1:] / w[1:] ** 2
+    theta = np.fft.irfft(Th, n)
+    omega0 = float(np.real(np.fft.irfft(1j * w * Th, n)[0]))
+    return theta, omega0
 
 
 class ExudynSystem:
@@ -676,9 +721,19 @@ class ExudynSystem:
                 # massless-like gimbal ring between the roll and pitch hinges
                 self._add_body(ic.gimbal_name, 1e-3, ic.pivot, 1e-7 * np.eye(3), np.eye(3))
 
-        # gravity + seat acceleration (d'Alembert, seat frame) as mass-proportional loads
+        # rotational seat motion: every base attachment sits on a driven cockpit body
+        self.cockpit = None
+        self.base_origin = np.zeros(3)
+        self._base_item = self.ground
+        if excitation is not None and excitation.rotational:
+            if reflex_delay_s > 0:
+                raise ModelError("rotational seat motion with a delayed reflex (reflex.delay_s > 0) is not "
+                                 "supported: the delay's muscle kinematics are evaluated in the seat frame "
+                                 "from the coordinates, which a rotating cockpit makes inertial")
+            self._add_cockpit(excitation)
+        # gravity + seat translation (d'Alembert, seat frame) as mass-proportional loads
         self.loads = {}
-        self._add_loads(g, excitation, gravity_ramp_s)
+        self._add_loads(g, None if self.cockpit is not None else excitation, gravity_ramp_s)
 
         self.joint_items: dict[str, object] = {}
         for j in model.joints:
@@ -736,6 +791,53 @@ class ExudynSystem:
         self.nodes[name] = d["nodeNumber"]
         self.com[name] = np.asarray(c, float)
         self.R_ref[name] = np.asarray(R, float)
+
+    def _add_cockpit(self, exc):
+        """The cockpit of a rotational run: a rigid body with Tait-Bryan (Rxyz) coordinates at the
+        seat point, every coordinate tied to the ground by an ``ObjectConnectorCoordinate``; the one
+        of the rotation axis follows the seat angle theta(t) (symbolic sine, or a symbolic variable
+        the pre-step sets from the samples), the other five stay 0. With one non-zero Tait-Bryan
+        angle the rotation is exactly theta about that axis. Its mass does not matter (driven)."""
+        from exudyn.utilities import MarkerNodeCoordinate, NodePointGround, ObjectConnectorCoordinate
+
+        e = np.asarray(exc.direction, float)
+        k = int(np.argmax(np.abs(e)))
+        if not (np.isclose(abs(e[k]), 1.0) and np.allclose(np.delete(e, k), 0.0)):
+            raise ModelError(f"rotational seat motion: the axis must be a seat axis (roll x, pitch y, yaw z), "
+                             f"got {e.tolist()}")
+        sign = float(np.sign(e[k]))
+        P = np.zeros(3) if exc.point is None else np.asarray(exc.point, float)
+        mbs = self.mbs
+        with contextlib.redirect_stdout(io.StringIO()):
+            inr = RigidBodyInertia(mass=1.0, inertiaTensor=np.eye(3) * 1e-2, com=[0.0, 0.0, 0.0])
+        d = mbs.CreateRigidBody(name="cockpit", inertia=inr, referencePosition=list(map(float, P)),
+                                referenceRotationMatrix=np.eye(3), gravity=[0.0, 0.0, 0.0],
+                                nodeType=exu.NodeType.RotationRxyz, returnDict=True)
+        ng = mbs.AddNode(NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
+        mg = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ng, coordinate=0))
+        dyn = self._seat["dyn"]
+        self._seat["theta"] = esym.Real("theta", 0.0)
+        th = self._seat["theta"]
+        if exc.kind == "sine":
+            A, w = float(exc.amplitude), 2 * math.pi * float(exc.freq_hz)
+
+            def off(mbs_, t, itemNumber, lOffset):
+                return dyn * (-sign * A / w ** 2) * esym.sin(w * t)
+        else:
+            def off(mbs_, t, itemNumber, lOffset):
+                return dyn * sign * th
+        self.cockpit_constraints = []
+        for c in range(6):
+            mc = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=d["nodeNumber"], coordinate=c))
+            co = mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[mg, mc], offset=0.0))
+            if c == 3 + k:
+                sf = CreateSymbolicUserFunction(mbs, off, "offsetUserFunction", co)
+                mbs.SetObjectParameter(co, "offsetUserFunction", sf)
+                self._keep.append(sf)
+            self.cockpit_constraints.append(co)
+        self.cockpit = {"body": d["bodyNumber"], "node": d["nodeNumber"], "axis": k, "sign": sign}
+        self.base_origin = P
+        self._base_item = d["bodyNumber"]
 
     def local(self, body: str, p_model) -> np.ndarray:
         """Body-fixed coordinates of a point given in the model frame (reference posture)."""
@@ -804,12 +906,13 @@ class ExudynSystem:
             self.loads[name] = ld
 
     def item(self, body: str) -> int:
-        return self.ground if body == "base" else self.bodies[body]
+        return self._base_item if body == "base" else self.bodies[body]
 
     def _marker_pos(self, body: str, p) -> int:
         p = np.asarray(p, float)
         if body == "base":
-            return self.mbs.AddMarker(MarkerBodyPosition(bodyNumber=self.ground, localPosition=list(p)))
+            return self.mbs.AddMarker(MarkerBodyPosition(bodyNumber=self._base_item,
+                                                         localPosition=list(p - self.base_origin)))
         local = self.local(body, p)
         return self.mbs.AddMarker(MarkerBodyPosition(bodyNumber=self.bodies[body], localPosition=list(local)))
 
@@ -859,10 +962,11 @@ class ExudynSystem:
         its orientation relative to the body's model frame (default: the body axes)."""
         p = np.asarray(p, float)
         if body == "base":
+            pb = p - self.base_origin
             if axes is None:
-                return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self.ground, localPosition=list(p)))
-            return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self.ground,
-                                                      localHT=exu.HT(rotation=np.asarray(axes, float), translation=p)))
+                return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self._base_item, localPosition=list(pb)))
+            return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self._base_item,
+                                                      localHT=exu.HT(rotation=np.asarray(axes, float), translation=pb)))
         local = self.local(body, p)
         if axes is None:
             return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self.bodies[body], localPosition=list(local)))
@@ -885,18 +989,18 @@ class ExudynSystem:
         if inc.kind == "collective":
             ax = inc.axes[0]
             self.joint_items["inceptor_hinge" + sfx] = mbs.CreateRevoluteJoint(
-                itemNumbers=[self.ground, ib], position=p, axis=list(ax), useGlobalFrame=True, show=False)
+                itemNumbers=[self._base_item, ib], position=p, axis=list(ax), useGlobalFrame=True, show=False)
             offs = [inc.angles0[0] + dev[0] - inc.spring_neutral[0]]
             self.joint_items["inceptor_spring" + sfx] = mbs.CreateTorsionalSpringDamper(
-                itemNumbers=[self.ground, ib], position=p, axis=list(ax), stiffness=float(inc.stiffness[0]),
+                itemNumbers=[self._base_item, ib], position=p, axis=list(ax), stiffness=float(inc.stiffness[0]),
                 damping=float(inc.damping[0]), offset=-offs[0], show=False)
         else:
             gb = self.bodies[inc.gimbal_name]
             self.joint_items["inceptor_roll" + sfx] = mbs.CreateRevoluteJoint(
-                itemNumbers=[self.ground, gb], position=p, axis=list(inc.axes[0]), useGlobalFrame=True, show=False)
+                itemNumbers=[self._base_item, gb], position=p, axis=list(inc.axes[0]), useGlobalFrame=True, show=False)
             self.joint_items["inceptor_pitch" + sfx] = mbs.CreateRevoluteJoint(
                 itemNumbers=[gb, ib], position=p, axis=list(inc.axes[1]), useGlobalFrame=True, show=False)
-            for k, (name, pair) in enumerate((("roll", [self.ground, gb]), ("pitch", [gb, ib]))):
+            for k, (name, pair) in enumerate((("roll", [self._base_item, gb]), ("pitch", [gb, ib]))):
                 self.joint_items[f"inceptor_spring_{name}" + sfx] = mbs.CreateTorsionalSpringDamper(
                     itemNumbers=pair, position=p, axis=list(inc.axes[k]), stiffness=float(inc.stiffness[k]),
                     damping=float(inc.damping[k]), offset=-(inc.angles0[k] + dev[k] - inc.spring_neutral[k]),
@@ -979,6 +1083,14 @@ class ExudynSystem:
         segment (measured in tests/test_via_paths.py's timing note and docs/osim_import.md). One
         object per system evaluates all paths in a single Python call per residual."""
         via = self._via
+        if self.cockpit is not None:
+            on_base = [self.model.muscles[i].name for i in via
+                       if any(b == "base" for b, _ in self._muscle_geo[i][0])
+                       or any(w[0] == "base" for w in self._muscle_geo[i][4])]
+            if on_base:
+                raise ModelError(f"rotational seat motion: multi-point/wrapped muscle path(s) with points or "
+                                 f"surfaces on the base are not supported yet ({', '.join(on_base[:5])}); "
+                                 f"their numpy path kinematics hold base points fixed in the inertial frame")
         bodies = []
         for i in via:
             for b in [b for b, _ in self._muscle_geo[i][0]] + [w[0] for w in self._muscle_geo[i][4]]:
@@ -1468,8 +1580,19 @@ class ExudynSystem:
         lam = np.array(self.mbs.systemData.GetAECoordinates(INI))
         return q, lam
 
-    def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto"):
-        """Fixed-step generalized-alpha run from the initial state; returns stored channels.
+    def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
+                 integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
+                 jacobian_updates=None, max_newton_iterations=None):
+        """Fixed-step implicit run from the initial state; returns stored channels.
+
+        Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
+        (Exudyn's index-3 generalized-alpha with ``spectral_radius`` rho_inf in [0, 1]; 1 = no
+        numerical damping), 'newmark' (the same solver in its Newmark mode, beta = 1/4, gamma = 1/2:
+        the trapezoidal rule, index 3) or 'trapezoidal_index2' (Exudyn's TrapezoidalIndex2 solver:
+        Newmark with velocity-level constraints); Newton: ``rel_tol`` / ``abs_tol`` (Exudyn's
+        relative and absolute residual tolerances), ``modified_newton`` (Jacobian kept over steps and
+        updated only when the iteration stalls), ``jacobian_updates`` (Exudyn's
+        modifiedNewtonJacUpdatePerStep: a new Jacobian every step), ``max_newton_iterations``.
 
         ``linear_solver``: 'dense', 'sparse' (Exudyn's EigenSparse) or 'auto' (sparse above 80
         coordinates: the 134-coordinate full pilot runs 3.4x faster sparse with the same
@@ -1497,14 +1620,32 @@ class ExudynSystem:
         rot_s = [mbs.AddSensor(SensorBody(bodyNumber=b, storeInternal=True, writeToFile=False,
                                           outputVariableType=exu.OutputVariableType.RotationMatrix))
                  for b in self.bodies.values()]
+        cockpit_s = (mbs.AddSensor(SensorBody(bodyNumber=self.cockpit["body"], storeInternal=True, writeToFile=False,
+                                              outputVariableType=exu.OutputVariableType.RotationMatrix))
+                     if self.cockpit is not None else None)
         mbs.Assemble()
+        if self.cockpit is not None:
+            self._set_rigid_rotation_rate(self.excitation.rate0())
         s = exu.SimulationSettings()
         s.timeIntegration.endTime = t_end
         s.timeIntegration.numberOfSteps = int(round(t_end / dt))
         s.timeIntegration.verboseMode = 0
-        s.timeIntegration.generalizedAlpha.spectralRadius = 0.8
-        s.timeIntegration.newton.useModifiedNewton = True
+        if integrator not in ("generalized_alpha", "newmark", "trapezoidal_index2"):
+            raise ModelError(f"direct.integrator: unknown integrator {integrator!r} (expected generalized_alpha, "
+                             f"newmark or trapezoidal_index2)")
+        s.timeIntegration.generalizedAlpha.spectralRadius = float(spectral_radius)
+        if integrator == "newmark":
+            s.timeIntegration.generalizedAlpha.useNewmark = True
+            s.timeIntegration.generalizedAlpha.newmarkBeta = 0.25
+            s.timeIntegration.generalizedAlpha.newmarkGamma = 0.5
+        s.timeIntegration.newton.useModifiedNewton = bool(modified_newton)
         s.timeIntegration.newton.relativeTolerance = rel_tol
+        if abs_tol is not None:
+            s.timeIntegration.newton.absoluteTolerance = float(abs_tol)
+        if jacobian_updates is not None:
+            s.timeIntegration.newton.modifiedNewtonJacUpdatePerStep = bool(jacobian_updates)
+        if max_newton_iterations is not None:
+            s.timeIntegration.newton.maxIterations = int(max_newton_iterations)
         s.timeIntegration.adaptiveStep = False
         s.solution.file.write = False
         s.solution.sensors.writePeriod = dt * sensors_every
@@ -1515,7 +1656,13 @@ class ExudynSystem:
         exc = self.excitation
         self._seat["dyn"].SetValue(1.0)
         hooks = []
-        if exc is not None and exc.kind != "sine":
+        if self.cockpit is not None and exc.kind != "sine":
+            th_var = self._seat["theta"]
+
+            def seat_angle(t):  # the pre-step gets the step's end time: the constraint holds there
+                th_var.SetValue(float(exc.angle(t)))
+            hooks.append(seat_angle)
+        elif exc is not None and exc.kind != "sine":
             d = np.asarray(exc.direction, float)
 
             def seat(t):
@@ -1541,7 +1688,9 @@ class ExudynSystem:
                 return float("nan")
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # failures are reported as SolveError
-                ok = mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+                ok = mbs.SolveDynamic(s, solverType=(exu.DynamicSolverType.TrapezoidalIndex2
+                                                     if integrator == "trapezoidal_index2"
+                                                     else exu.DynamicSolverType.GeneralizedAlpha))
         except Exception as exc_:  # noqa: BLE001 - Exudyn raises generic errors
             raise SolveError(f"direct run: Exudyn failed at t = {t_now():.4f} s "
                              f"({str(exc_).splitlines()[0][:120]}); try a smaller dt_s") from None
@@ -1563,9 +1712,39 @@ class ExudynSystem:
         out["body_rot"] = np.stack([mbs.GetSensorStoredData(x)[:, 1:].reshape(-1, 3, 3) for x in rot_s], axis=1)
         if "t" not in out:
             out["t"] = mbs.GetSensorStoredData(pose_s[0])[:, 0]
+        if cockpit_s is not None:  # inertial -> seat frame (the cockpit's frame, origin at the seat point)
+            Rc = mbs.GetSensorStoredData(cockpit_s)[:, 1:].reshape(-1, 3, 3)
+            RcT = np.transpose(Rc, (0, 2, 1))
+            P = self.base_origin
+            out["cockpit_R"] = Rc
+            out["body_pos"] = P + np.einsum("tij,tbj->tbi", RcT, out["body_pos"] - P)
+            out["body_rot"] = np.einsum("tij,tbjk->tbik", RcT, out["body_rot"])
+            if "inceptor_R" in out:
+                out["inceptor_R"] = RcT @ out["inceptor_R"]
         if self._via and out["muscle_length"] is not None:  # their connector spans only the end points
             out["muscle_length"][:, self._via] = self.lengths_from_poses(out["body_pos"], out["body_rot"], self._via)
         return out
+
+    def _set_rigid_rotation_rate(self, omega: float) -> None:
+        """Initial velocities of a rotational run: the whole system (cockpit and every body) turns
+        rigidly at ``omega`` [rad/s] about the seat axis through the seat point, i.e. it starts at
+        rest relative to the seat. Body: v = w x (c - P), Euler parameters edot = 1/2 (0, w) * e
+        (quaternion product, w in global axes)."""
+        sd = self.mbs.systemData
+        qd = np.array(sd.GetODE2Coordinates_t(INI))
+        q = np.array(sd.GetODE2Coordinates(INI))
+        k = self.cockpit["axis"]
+        w = np.zeros(3)
+        w[k] = self.cockpit["sign"] * float(omega)
+        P = self.base_origin
+        for b, idx in self.ltg.items():
+            c = self.ref[b] + q[idx]
+            e = c[3:7]
+            qd[idx[:3]] = np.cross(w, c[:3] - P)
+            qd[idx[3:7]] = 0.5 * np.array([-w @ e[1:], *(e[0] * w + np.cross(w, e[1:]))])
+        ic = np.array(sd.GetNodeLTGODE2(self.cockpit["node"]))
+        qd[ic[3 + k]] = float(omega) * self.cockpit["sign"]
+        sd.SetODE2Coordinates_t(list(map(float, qd)), INI)
 
     def _delayed_reflex_hook(self, dt: float):
         """Pre-step hook of a delayed-reflex run (module docstring): before each step (t_n -> t_n + dt)

@@ -44,9 +44,14 @@ from pilotsim.errors import CaseError, DataError, SolveError
 from pilotsim.stages.identify import (design_multisine, fit_second_order, h1_estimate, harmonic_fit,
                                       periodic_identification, transient_check)
 
-#: seat translation axes the direct runs support (the backend's d'Alembert loads are
-#: translational; rotations of the cockpit are linear-stage only)
-DIRECT_AXES = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
+#: seat axes of the direct runs: translations x, y, z (d'Alembert loads in the seat frame, input in
+#: m/s^2) and rotations roll, pitch, yaw about the seat x, y, z axes through the seat point
+#: (``direct.rotation_point_m``; a driven cockpit body, input the angular acceleration in rad/s^2,
+#: output per rad/s^2 as the linear stage's ``acc_roll``... inputs)
+DIRECT_AXES = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0]),
+               "roll": np.array([1.0, 0.0, 0.0]), "pitch": np.array([0.0, 1.0, 0.0]),
+               "yaw": np.array([0.0, 0.0, 1.0])}
+ROTATIONAL_AXES = ("roll", "pitch", "yaw")
 
 #: default sample rate of the stored (decimated) time histories [Hz]
 DEFAULT_OUTPUT_RATE_HZ = 200.0
@@ -62,18 +67,46 @@ SEGMENT_PERIODS = 2
 
 def _check_axis(axis: str, where: str = "sweep.axis") -> np.ndarray:
     if axis not in DIRECT_AXES:
-        raise CaseError(f"{where}: {axis!r} is not supported by direct runs (the Exudyn backend "
-                        f"applies seat translations only); expected one of x, y, z (rotational "
-                        f"inputs: use the linear stage)")
+        raise CaseError(f"{where}: {axis!r} is not a seat axis; expected one of {', '.join(DIRECT_AXES)}")
     return DIRECT_AXES[axis]
 
 
-def sweep_amplitude(spec) -> float:
-    """Seat acceleration amplitude A [m/s^2] of a sweep spec: ``amplitude_m_s2`` or
-    d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m`` (docs/methods.md 5: 0.0101 m -> 0.399)."""
+def is_rotational(axis: str) -> bool:
+    return axis in ROTATIONAL_AXES
+
+
+def input_unit(axis: str) -> str:
+    """Unit of the seat input along/about ``axis``: m/s^2 (translation) or rad/s^2 (rotation)."""
+    return "rad/s^2" if is_rotational(axis) else "m/s^2"
+
+
+def response_unit(axis: str) -> str:
+    return f"rad/({input_unit(axis)})"
+
+
+def sweep_amplitude(spec, axis: str | None = None) -> float:
+    """Seat input amplitude of a sweep spec along ``axis`` (default ``spec.axis``): translation
+    A [m/s^2] = ``amplitude_m_s2`` or d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m``
+    (docs/methods.md 5: 0.0101 m -> 0.399); rotation alpha [rad/s^2] = ``rotation_amplitude_rad_s2``
+    (no default: there is no published rotational test amplitude in docs/methods.md)."""
+    axis = spec.axis if axis is None else axis
+    if is_rotational(axis):
+        amp = getattr(spec, "rotation_amplitude_rad_s2", None)
+        if amp is None:
+            raise CaseError(f"sweep.rotation_amplitude_rad_s2: required for the rotational axis {axis!r} "
+                            f"(angular acceleration amplitude [rad/s^2]; no default); set it in the case or "
+                            f"with --set sweep.rotation_amplitude_rad_s2=VALUE or --amplitude")
+        return float(amp)
     if spec.amplitude_m_s2 is not None:
         return float(spec.amplitude_m_s2)
     return float(spec.displacement_amplitude_at_1hz_m) * (2 * math.pi) ** 2
+
+
+def _excitation(axis: str, d, *, rotation_point=None, **kw) -> Excitation:
+    if is_rotational(axis):
+        P = np.zeros(3) if rotation_point is None else np.asarray(rotation_point, float)
+        return Excitation(direction=d, rotational=True, point=P, **kw)
+    return Excitation(direction=d, **kw)
 
 
 # ----------------------------------------------------------------------------- lever angles
@@ -201,6 +234,38 @@ def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
     return F
 
 
+# ----------------------------------------------------------------------------- integrator settings
+#: integrators of the direct runs (case ``direct.integrator``) -> Exudyn's dynamic solver and mode
+INTEGRATORS = ("generalized_alpha", "newmark", "trapezoidal_index2")
+
+
+def solver_kwargs(solver) -> dict:
+    """Keyword arguments of :meth:`ExudynSystem.simulate` from a ``DirectSpec`` (or a dict with its
+    fields, or None = the defaults): integrator, spectral radius, Newton tolerances and mode."""
+    if solver is None:
+        return {}
+    d = solver.model_dump() if hasattr(solver, "model_dump") else dict(solver)
+    keys = ("integrator", "spectral_radius", "newton_rel_tol", "newton_abs_tol", "modified_newton",
+            "jacobian_updates", "max_newton_iterations")
+    out = {k: d[k] for k in keys if k in d and d[k] is not None}
+    if "newton_rel_tol" in out:
+        out["rel_tol"] = out.pop("newton_rel_tol")
+    if "newton_abs_tol" in out:
+        out["abs_tol"] = out.pop("newton_abs_tol")
+    return out
+
+
+def settings_attrs(solver, axis=None, rotation_point=None) -> dict:
+    """Integrator settings (and the rotation point of a rotational run) as result attributes."""
+    out = {}
+    for k, v in solver_kwargs(solver).items():
+        out[f"solver_{k}"] = v if isinstance(v, str) else float(v)
+    if axis is not None and is_rotational(axis):
+        P = np.zeros(3) if rotation_point is None else np.asarray(rotation_point, float)
+        out.update(rotation_point_x_m=float(P[0]), rotation_point_y_m=float(P[1]), rotation_point_z_m=float(P[2]))
+    return out
+
+
 # ----------------------------------------------------------------------------- one run
 @dataclass
 class RunHistory:
@@ -219,7 +284,7 @@ class RunHistory:
 
 
 def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=None, t_transient=-1.0,
-         ramps=(), progress=None, output_rate_hz=DEFAULT_OUTPUT_RATE_HZ, keep_poses=False):
+         ramps=(), progress=None, output_rate_hz=DEFAULT_OUTPUT_RATE_HZ, keep_poses=False, solver=None):
     """Build, simulate, and return (full-rate t, lever angle, seat acc, decimated RunHistory, system)."""
     system = op.build(excitation=excitation, gravity_ramp_s=gravity_ramp_s, kd_transient=kd_transient,
                       t_transient=t_transient)
@@ -230,7 +295,7 @@ def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=N
         for r in ramps:  # the value at t = 0 (the first pre-step comes before the first step)
             system.mbs.SetObjectParameter(system.muscle_items[_ramp_index(system, r)], "force",
                                           float(r.value(0.0)))
-    out = system.simulate(duration_s, dt_s, progress=hook)
+    out = system.simulate(duration_s, dt_s, progress=hook, **solver_kwargs(solver))
     t = out["t"]
     theta = lever_angle_history(out, system)
     acc = np.asarray(excitation.value(t), float) if excitation is not None else np.zeros_like(t)
@@ -293,9 +358,13 @@ class SineResult:
 def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: float = 10.0,
              settle_s: float = 4.0, dt_s: float = 1e-3, gravity_ramp_s: float = 0.0,
              kd_transient: float | None = None, t_transient: float = -1.0, progress=None,
-             output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False) -> SineResult:
-    """One sine run a(t) = ``amplitude`` sin(2 pi ``freq_hz`` t) along ``axis`` (x|y|z).
+             output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False,
+             solver=None, rotation_point=None) -> SineResult:
+    """One sine run a(t) = ``amplitude`` sin(2 pi ``freq_hz`` t) along ``axis`` (x|y|z [m/s^2]) or
+    about it (roll|pitch|yaw [rad/s^2], about the seat axis through ``rotation_point`` [m], default
+    the seat-frame origin, the linear stage's rotation centre).
     ``keep_poses``: the history also keeps the body poses (for :func:`run_animation`).
+    ``solver``: integrator settings (a ``DirectSpec`` or dict, :func:`solver_kwargs`).
 
     The response H = theta/a is the ratio of the harmonic fits of the lever angle and of the seat
     acceleration over t >= ``settle_s``; ``kd_transient``/``t_transient`` are the reflex's start
@@ -307,13 +376,14 @@ def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: flo
     if duration_s - settle_s < 2.0 / freq_hz:
         raise CaseError(f"sweep: duration_s - settle_s = {duration_s - settle_s:g} s must span two periods "
                         f"at {freq_hz:g} Hz ({2.0 / freq_hz:g} s) for the transient check")
-    exc = Excitation(kind="sine", direction=d, amplitude=float(amplitude), freq_hz=float(freq_hz))
+    exc = _excitation(axis, d, rotation_point=rotation_point, kind="sine", amplitude=float(amplitude),
+                      freq_hz=float(freq_hz))
     t0 = time.perf_counter()
     try:
         t, theta, acc, hist, system = _run(op, exc, duration_s=duration_s, dt_s=dt_s,
                                            gravity_ramp_s=gravity_ramp_s, kd_transient=kd_transient,
                                            t_transient=t_transient, progress=progress,
-                                           output_rate_hz=output_rate_hz, keep_poses=keep_poses)
+                                           output_rate_hz=output_rate_hz, keep_poses=keep_poses, solver=solver)
     except SolveError as e:
         raise SolveError(f"sine run {axis} {freq_hz:g} Hz: {e}") from None
     wall = time.perf_counter() - t0
@@ -330,7 +400,8 @@ def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: flo
         res.append(fy.residual_rms)
         off.append(fy.offset)
     settings = dict(duration_s=duration_s, settle_s=settle_s, dt_s=dt_s, gravity_ramp_s=gravity_ramp_s,
-                    kd_transient=op.kd if kd_transient is None else kd_transient, t_transient_s=t_transient)
+                    kd_transient=op.kd if kd_transient is None else kd_transient, t_transient_s=t_transient,
+                    **settings_attrs(solver, axis, rotation_point))
     return SineResult(axis, float(freq_hz), float(amplitude), np.array(H), np.array(st, bool), np.array(rel),
                       np.array(dph), np.array(res), np.array(off), hist, angle_names(system),
                       list(system.model.muscle_names), settings, wall)
