@@ -69,9 +69,9 @@ def test_sine_3hz_matches_linear(op, lm):
     assert r.muscle_names == ["upper", "lower"]
 
 
-def test_rotational_axis_is_a_case_error(op):
-    with pytest.raises(CaseError, match="roll"):
-        direct.sine_run(op, "roll", 3.0, 0.4, duration_s=3.0, settle_s=1.0)
+def test_unknown_axis_is_a_case_error(op):
+    with pytest.raises(CaseError, match="'spin' is not a seat axis"):
+        direct.sine_run(op, "spin", 3.0, 0.4, duration_s=3.0, settle_s=1.0)
 
 
 def test_reflex_activation_and_muscle_force_balance_the_lever(op):
@@ -205,8 +205,8 @@ def test_cli_sweep_default_out_and_errors(tmp_path, monkeypatch):
                                   "--set", "sweep.duration_s=4", "--set", "sweep.settle_s=2"])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "results" / "lever_antagonist" / "results.h5").is_file()
-    r = CliRunner().invoke(main, ["sweep", str(CASE), "--axis", "roll", "--no-progress"])
-    assert r.exit_code == 2 and "Error: sweep.axis: 'roll'" in r.output and "Traceback" not in r.output
+    r = CliRunner().invoke(main, ["sweep", str(CASE), "--axis", "spin", "--no-progress"])
+    assert r.exit_code == 2 and "Error: --axis: 'spin' is not a seat axis" in r.output and "Traceback" not in r.output
     r = CliRunner().invoke(main, ["sweep", str(CASE), "--freqs", "8:1:1"])
     assert r.exit_code == 2 and "START:STOP:STEP" in r.output
 

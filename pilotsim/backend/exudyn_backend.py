@@ -65,6 +65,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -639,10 +640,12 @@ class Excitation:
         return float(self.omega0)
 
 
-def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, float]:
-    """Zero-mean periodic double integral theta of one period of samples ``a`` (spacing ``dt``):
-    theta'' = a exactly on every Fourier line (theta_k = -a_k / w_k^2, the mean of ``a`` must be 0);
-    returns (theta samples, theta'(0)). The rotational multisine's seat angle."""
+def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Periodic seat angle of one period of angular-acceleration samples ``a`` (spacing ``dt``, zero
+    mean): theta_k = -a_k / w_k^2 on every Fourier line (theta'' = a exactly for the band-limited
+    signal), with the period shifted in time (exactly, by a Fourier phase shift) so that theta(0) = 0:
+    the run then starts from the built posture with the periodic motion's own rate. Returns the
+    shifted acceleration samples, the angle samples and theta'(0) [rad/s]."""
     a = np.asarray(a, float)
     n = a.size
     A = np.fft.rfft(a)
@@ -651,9 +654,18 @@ def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, float]:
         raise ValueError("periodic_double_integral: the signal has a non-zero mean (no periodic angle)")
     Th = np.zeros_like(A)
     Th[1:] = -A[1:] / w[1:] ** 2
-    theta = np.fft.irfft(Th, n)
-    omega0 = float(np.real(np.fft.irfft(1j * w * Th, n)[0]))
-    return theta, omega0
+
+    def theta_at(tau):  # the Fourier series at time tau
+        return float(np.fft.irfft(Th * np.exp(1j * w * tau), n)[0])
+    th = np.fft.irfft(Th, n)
+    k = int(np.argmax((th[:-1] <= 0) & (th[1:] > 0)))  # an upward zero crossing (zero mean: one exists)
+    tau = k * dt + dt * th[k] / (th[k] - th[k + 1])
+    for _ in range(4):  # Newton on the series (the linear guess is already within dt^2 curvature)
+        rate = float(np.fft.irfft(1j * w * Th * np.exp(1j * w * tau), n)[0])
+        tau -= theta_at(tau) / rate
+    sh = np.exp(1j * w * tau)
+    return (np.fft.irfft(A * sh, n), np.fft.irfft(Th * sh, n),
+            float(np.fft.irfft(1j * w * Th * sh, n)[0]))
 
 
 class ExudynSystem:
@@ -1582,7 +1594,7 @@ class ExudynSystem:
 
     def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
                  integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
-                 jacobian_updates=None, max_newton_iterations=None):
+                 jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None):
         """Fixed-step implicit run from the initial state; returns stored channels.
 
         Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
@@ -1593,6 +1605,8 @@ class ExudynSystem:
         relative and absolute residual tolerances), ``modified_newton`` (Jacobian kept over steps and
         updated only when the iteration stalls), ``jacobian_updates`` (Exudyn's
         modifiedNewtonJacUpdatePerStep: a new Jacobian every step), ``max_newton_iterations``.
+        ``stats``: a dict filled with Exudyn's solver counters and its timer breakdown [s]
+        (Newton iterations, Jacobians, residual evaluations, factorisations, sensors; for profiling).
 
         ``linear_solver``: 'dense', 'sparse' (Exudyn's EigenSparse) or 'auto' (sparse above 80
         coordinates: the 134-coordinate full pilot runs 3.4x faster sparse with the same
@@ -1646,8 +1660,16 @@ class ExudynSystem:
             s.timeIntegration.newton.modifiedNewtonJacUpdatePerStep = bool(jacobian_updates)
         if max_newton_iterations is not None:
             s.timeIntegration.newton.maxIterations = int(max_newton_iterations)
+        for path, value in (exudyn_settings or {}).items():  # expert/benchmark use: 'a.b.c' -> value
+            obj = s
+            *parents, leaf = path.split(".")
+            for p_ in parents:
+                obj = getattr(obj, p_)
+            setattr(obj, leaf, value)
         s.timeIntegration.adaptiveStep = False
         s.solution.file.write = False
+        if stats is not None:
+            s.displayComputationTime = True  # switches Exudyn's solver timer on (printed: stdout is captured)
         s.solution.sensors.writePeriod = dt * sensors_every
         s.solution.sensors.active = True
         use_sparse = linear_solver == "sparse" or (linear_solver == "auto" and self.n > 80)
@@ -1686,6 +1708,7 @@ class ExudynSystem:
                 return float(mbs.systemData.GetTime(exu.ConfigurationType.Current))
             except Exception:  # noqa: BLE001
                 return float("nan")
+        t_start = time.perf_counter()
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # failures are reported as SolveError
                 ok = mbs.SolveDynamic(s, solverType=(exu.DynamicSolverType.TrapezoidalIndex2
@@ -1696,10 +1719,22 @@ class ExudynSystem:
                              f"({str(exc_).splitlines()[0][:120]}); try a smaller dt_s") from None
         finally:
             self._seat["dyn"].SetValue(0.0)
+        counters = {"wall_s": time.perf_counter() - t_start}
+        dsol = mbs.sys.get("dynamicSolver")
+        if dsol is not None:
+            it = dsol.it
+            counters.update(steps=int(it.currentStepIndex), newton_iterations=int(it.newtonStepsCount),
+                            jacobians=int(it.newtonJacobiCount))
+            if stats is not None:
+                tm = dsol.timer
+                counters["timer_s"] = {k: float(getattr(tm, k)) for k in dir(tm)
+                                       if not k.startswith("_") and isinstance(getattr(tm, k), float)}
+        if stats is not None:
+            stats.update(counters)
         if not ok:
             raise SolveError(f"direct run: time integration did not converge at t = {t_now():.4f} s; try a "
                              f"smaller dt_s, a smaller amplitude or a longer gravity ramp")
-        out = {}
+        out = {"solver_stats": counters}
         if lever_sensors:
             data = mbs.GetSensorStoredData(lever_sensors[0])
             out["t"] = data[:, 0]

@@ -269,6 +269,9 @@ class SweepSpec(Strict):
                                max_length=10000)
     displacement_amplitude_at_1hz_m: float = Field(0.0101, gt=0, description="sets A = d (2 pi 1 Hz)^2")
     amplitude_m_s2: float | None = Field(None, gt=0, description="overrides the above")
+    rotation_amplitude_rad_s2: float | None = Field(
+        None, gt=0, description="angular acceleration amplitude [rad/s^2] of the rotational axes (roll, pitch, "
+        "yaw); required for them, no default")
     duration_s: float = Field(10.0, gt=1)
     settle_s: float = Field(4.0, ge=0)
     gravity_ramp_s: float = Field(0.0, ge=0, description="cosine ramp of gravity at the start [s]; 0: the "
@@ -288,7 +291,10 @@ class SweepSpec(Strict):
 class MultisineSpec(Strict):
     band_hz: Band = [1.0, 7.5]
     rms_m_s2: dict[Literal["x", "y", "z"], NonNeg] = Field(default_factory=lambda: {"z": 1.0, "y": 0.5, "x": 1.5})
-    axis: Literal["x", "y", "z"] = "z"
+    rms_rad_s2: dict[Literal["roll", "pitch", "yaw"], Annotated[float, Field(gt=0)]] = Field(
+        default_factory=dict, description="RMS angular acceleration [rad/s^2] per rotational axis; required for "
+        "the axis of a rotational multisine, no default")
+    axis: Literal["x", "y", "z", "roll", "pitch", "yaw"] = "z"
     duration_s: float = Field(40.0, gt=2)
     settle_s: float = Field(4.0, ge=0)
     dt_s: float = Field(1e-3, gt=0, le=0.01)
@@ -301,6 +307,26 @@ class MultisineSpec(Strict):
         if not self.settle_s < self.duration_s:
             raise ValueError(f"settle_s {self.settle_s} must be < duration_s {self.duration_s}")
         return self
+
+
+class DirectSpec(Strict):
+    """Settings of the direct (time-domain) runs common to sweeps and multisines: the integrator
+    (docs/methods.md 5, with the accuracy each gives on the default arm) and the seat point of
+    rotational runs. The step size is ``sweep.dt_s`` / ``multisine.dt_s``."""
+
+    integrator: Literal["generalized_alpha", "newmark", "trapezoidal_index2"] = Field(
+        "generalized_alpha", description="Exudyn's implicit solver: generalized-alpha (index 3, numerical damping "
+        "by spectral_radius), newmark (the same solver with beta 1/4, gamma 1/2: trapezoidal rule, index 3) or "
+        "trapezoidal_index2 (Exudyn's TrapezoidalIndex2: velocity-level constraints)")
+    spectral_radius: float = Field(0.8, ge=0, le=1, description="generalized-alpha rho_inf (1: no numerical "
+                                   "damping; 0: the most)")
+    newton_rel_tol: float = Field(1e-6, gt=0, le=1e-1, description="Exudyn's relative Newton tolerance")
+    newton_abs_tol: float | None = Field(None, gt=0, le=1.0, description="Exudyn's absolute Newton tolerance "
+                                         "(None: Exudyn's default)")
+    modified_newton: bool = Field(True, description="keep the Jacobian over steps (updated when Newton stalls)")
+    rotation_point_m: Vec3 = Field([0.0, 0.0, 0.0], description="seat point [m, seat frame] the rotational axes "
+                                   "(roll, pitch, yaw) turn about; default the seat-frame origin, the point the "
+                                   "linear stage's rotational inputs use")
 
 
 class ReferenceSpec(Strict):
@@ -408,6 +434,7 @@ class CaseFile(Strict):
     impedance: ImpedanceSpec = ImpedanceSpec()
     sweep: SweepSpec = SweepSpec()
     multisine: MultisineSpec = MultisineSpec()
+    direct: DirectSpec = DirectSpec()
     compare: CompareSpec = CompareSpec()
     output: OutputSpec = OutputSpec()
     recording: RecordingSpec | None = Field(None, description="a recording (lever position, EMG, markers) "

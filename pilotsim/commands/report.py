@@ -266,7 +266,8 @@ def command(ctx, case, out_dir, quick, workers, overrides):
         sspec = sspec.model_copy(update=QUICK_SWEEP)
         freqs = list(QUICK_FREQS_HZ)
     op = operating_point_for(c, None)
-    res = sweep(op, sspec, freqs_hz=freqs, workers=workers, progress=True, reflex=c.spec.reflex)
+    res = sweep(op, sspec, freqs_hz=freqs, workers=workers, progress=True, reflex=c.spec.reflex,
+                direct=c.spec.direct)
     write_sweep(result, res, op, case_text=c.resolved_text, command_line=command_line())
     done(t0)
     t0 = begin("comparison with references")

@@ -48,12 +48,12 @@ def load(case_name, overrides):
     return load_case(case_name, list(overrides))
 
 
-def print_table(freqs, H, settled, names, title):
+def print_table(freqs, H, settled, names, title, unit="m/s^2"):
     click.echo(title)
     for j, name in enumerate(names):
         if len(names) > 1:
             click.echo(f"  {name}:")
-        click.echo(f"  {'f [Hz]':>8} {'|theta/a| [mrad/(m/s^2)]':>26} {'phase [deg]':>12}"
+        click.echo(f"  {'f [Hz]':>8} {f'|theta/a| [mrad/({unit})]':>26} {'phase [deg]':>12}"
                    + ("" if settled is None else f" {'settled':>8}"))
         for i, f in enumerate(freqs):
             st = "" if settled is None else f" {'yes' if settled[j][i] else 'NO':>8}"
@@ -63,11 +63,13 @@ def print_table(freqs, H, settled, names, title):
 @click.command("sweep")
 @overwrite_option
 @click.argument("case")
-@click.option("--axis", default=None, help="seat axis x|y|z, or several comma-separated (default: case sweep.axis)")
+@click.option("--axis", default=None, help="seat axis x|y|z (translation, m/s^2) or roll|pitch|yaw (rotation about "
+              "direct.rotation_point_m, rad/s^2), or several comma-separated (default: case sweep.axis)")
 @click.option("--freqs", default=None, callback=parse_freqs,
               help="frequencies START:STOP:STEP or F1,F2,... [Hz] (default: case sweep.freqs_hz)")
 @click.option("--amplitude", type=FiniteFloat(lo=0, lo_open=True), default=None,
-              help="seat acceleration amplitude [m/s^2] (default: case sweep, 0.0101 m at 1 Hz -> 0.399)")
+              help="seat acceleration amplitude [m/s^2; rad/s^2 for roll/pitch/yaw] for every axis (default: case "
+              "sweep: 0.0101 m at 1 Hz -> 0.399 m/s^2; sweep.rotation_amplitude_rad_s2 for rotations)")
 @click.option("--position", type=FiniteFloat(lo=0, hi=100), default=None, help="collective position [%] (default: the case's)")
 @click.option("--workers", type=click.IntRange(min=0), default=None, help="worker processes (0 = all cores, 1 = serial; "
               "default: case sweep.workers)")
@@ -80,7 +82,7 @@ def print_table(freqs, H, settled, names, title):
               "(default: the first of the sweep)")
 def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_progress, animate, animate_freq):
     """Sine sweep of CASE: lever rotation per seat acceleration by direct time-domain runs."""
-    from pilotsim.stages.direct import sweep, sweep_amplitude, write_sweep
+    from pilotsim.stages.direct import _check_axis, input_unit, sweep, sweep_amplitude, write_sweep
 
     c = load(case, overrides)
     check_output(default_out(c, out))
@@ -88,15 +90,22 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
     if amplitude is not None and not amplitude > 0:
         raise click.BadParameter(f"expected > 0 [m/s^2], got {amplitude!r}", param_hint="--amplitude")
     axes = [a.strip() for a in (axis or spec.axis).split(",") if a.strip()]
+    for a in axes:  # bad axes and missing amplitudes before the (long) operating point
+        _check_axis(a, "--axis")
+        if amplitude is None:
+            try:
+                sweep_amplitude(spec, a)
+            except CaseError as e:
+                raise CaseError(f"{c.path}: {e}") from None
     op = operating_point_for(c, position)
-    A = sweep_amplitude(spec) if amplitude is None else amplitude
-    res = sweep(op, spec, axes=axes if len(axes) > 1 else axes[0], freqs_hz=freqs, amplitude=A,
-                workers=workers, progress=not no_progress, reflex=c.spec.reflex, keep_poses=bool(animate))
+    res = sweep(op, spec, axes=axes if len(axes) > 1 else axes[0], freqs_hz=freqs, amplitude=amplitude,
+                workers=workers, progress=not no_progress, reflex=c.spec.reflex, keep_poses=bool(animate),
+                direct=c.spec.direct)
     results = res if isinstance(res, dict) else {axes[0]: res}
     for a, r in results.items():
         print_table(r.freqs_hz, r.H, r.settled, r.angle_names,
-                    f"{c.name}: sweep {a}, A = {A:.4g} m/s^2, {len(r.freqs_hz)} frequencies, "
-                    f"{r.workers} worker(s), {r.wall_s:.1f} s")
+                    f"{c.name}: sweep {a}, A = {r.amplitude_m_s2:.4g} {input_unit(a)}, {len(r.freqs_hz)} frequencies, "
+                    f"{r.workers} worker(s), {r.wall_s:.1f} s", unit=input_unit(a))
         if not r.settled.all():
             click.echo(f"  warning: {int((~r.settled).sum())} run(s) not settled after settle_s = "
                        f"{spec.settle_s:g} s (increase sweep.duration_s / settle_s)")
@@ -112,4 +121,5 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
                                      param_hint="--animate-freq")
         run = r.runs[int(np.argmin(np.abs(r.freqs_hz - fa)))]
         write_run_animation(op, run.history, animate,
-                            f"pilotsim sweep: {c.name}, seat {axes[0]} {A:.3g} m/s^2 at {fa:g} Hz")
+                            f"pilotsim sweep: {c.name}, seat {axes[0]} {r.amplitude_m_s2:.3g} {input_unit(axes[0])} "
+                            f"at {fa:g} Hz")

@@ -39,10 +39,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pilotsim.backend.exudyn_backend import Excitation
+from pilotsim.backend.exudyn_backend import Excitation, periodic_double_integral
 from pilotsim.errors import CaseError, DataError, SolveError
-from pilotsim.stages.identify import (design_multisine, fit_second_order, h1_estimate, harmonic_fit,
-                                      periodic_identification, transient_check)
+from pilotsim.stages.identify import (SecondOrderFit, design_multisine, fit_second_order, h1_estimate,
+                                      harmonic_fit, periodic_identification, transient_check)
 
 #: seat axes of the direct runs: translations x, y, z (d'Alembert loads in the seat frame, input in
 #: m/s^2) and rotations roll, pitch, yaw about the seat x, y, z axes through the seat point
@@ -266,6 +266,13 @@ def settings_attrs(solver, axis=None, rotation_point=None) -> dict:
     return out
 
 
+def _direct_kw(direct) -> dict:
+    """sine_run keywords (solver settings, rotation point) of a ``DirectSpec`` (None: defaults)."""
+    if direct is None:
+        return {}
+    return {"solver": direct, "rotation_point": np.asarray(direct.rotation_point_m, float)}
+
+
 # ----------------------------------------------------------------------------- one run
 @dataclass
 class RunHistory:
@@ -281,6 +288,8 @@ class RunHistory:
     body_names: list = field(default_factory=list)   # (nb) the order of system.bodies
     body_pos: np.ndarray | None = None               # (T, nb, 3) m, body frame origins (CoM)
     body_rot: np.ndarray | None = None               # (T, nb, 3, 3) body -> seat frame
+    #: Exudyn's counters of the run: steps, newton_iterations, jacobians, wall_s (of the integration)
+    solver_stats: dict = field(default_factory=dict)
 
 
 def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=None, t_transient=-1.0,
@@ -323,7 +332,19 @@ def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=N
         hist.body_names = list(system.bodies)
         hist.body_pos = np.asarray(out["body_pos"])[sl].copy()
         hist.body_rot = np.asarray(out["body_rot"])[sl].copy()
+    hist.solver_stats = dict(out.get("solver_stats") or {})
     return t, theta, acc, hist, system
+
+
+def _stats_attrs(hist) -> dict:
+    """Newton iterations per step and the Exudyn run's wall time of a run (result attributes)."""
+    st = getattr(hist, "solver_stats", {}) or {}
+    out = {}
+    if st.get("steps"):
+        out["newton_per_step"] = st["newton_iterations"] / st["steps"]
+    if "wall_s" in st:
+        out["sim_wall_s"] = float(st["wall_s"])
+    return out
 
 
 @dataclass
@@ -401,7 +422,7 @@ def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: flo
         off.append(fy.offset)
     settings = dict(duration_s=duration_s, settle_s=settle_s, dt_s=dt_s, gravity_ramp_s=gravity_ramp_s,
                     kd_transient=op.kd if kd_transient is None else kd_transient, t_transient_s=t_transient,
-                    **settings_attrs(solver, axis, rotation_point))
+                    **settings_attrs(solver, axis, rotation_point), **_stats_attrs(hist))
     return SineResult(axis, float(freq_hz), float(amplitude), np.array(H), np.array(st, bool), np.array(rel),
                       np.array(dph), np.array(res), np.array(off), hist, angle_names(system),
                       list(system.model.muscle_names), settings, wall)
@@ -493,7 +514,7 @@ def _progress_bar(enabled: bool):
 
 def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None = None, workers=None,
           progress: bool = True, reflex=None, output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ,
-          keep_poses: bool = False):
+          keep_poses: bool = False, direct=None):
     """Sine runs over ``freqs_hz`` (default ``sweep_spec.freqs_hz``) along ``axes`` (default
     ``[sweep_spec.axis]``), in ``workers`` processes (default ``sweep_spec.workers``; 0 = all
     cores; 1 = in this process).
@@ -502,7 +523,9 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     when enabled). Returns a :class:`SweepResult` for one axis, or a dict axis -> SweepResult
     when ``axes`` is a list of several. Ctrl-C cancels pending runs, stops the workers and
     re-raises ``KeyboardInterrupt``. ``keep_poses``: every run keeps its body poses
-    (:func:`run_animation`).
+    (:func:`run_animation`). ``amplitude``: one amplitude for every axis (m/s^2 or rad/s^2);
+    default each axis's from the spec (:func:`sweep_amplitude`). ``direct``: the case's
+    ``DirectSpec`` (integrator settings, rotation point; default its defaults).
     """
     single = axes is None or isinstance(axes, str)
     axes = [sweep_spec.axis] if axes is None else ([axes] if isinstance(axes, str) else list(axes))
@@ -511,10 +534,10 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     freqs = np.asarray(sweep_spec.freqs_hz if freqs_hz is None else freqs_hz, float)
     if freqs.size == 0 or np.any(freqs <= 0):
         raise CaseError(f"sweep.freqs_hz: expected positive frequencies, got {freqs.tolist()}")
-    A = sweep_amplitude(sweep_spec) if amplitude is None else float(amplitude)
+    amps = {a: (sweep_amplitude(sweep_spec, a) if amplitude is None else float(amplitude)) for a in axes}
     kw = dict(duration_s=float(sweep_spec.duration_s), settle_s=float(sweep_spec.settle_s),
               dt_s=float(sweep_spec.dt_s), gravity_ramp_s=float(sweep_spec.gravity_ramp_s),
-              output_rate_hz=output_rate_hz, keep_poses=bool(keep_poses))
+              output_rate_hz=output_rate_hz, keep_poses=bool(keep_poses), **_direct_kw(direct))
     if reflex is not None and reflex.enabled:
         kw.update(kd_transient=float(reflex.transient_kd), t_transient=float(reflex.transient_s))
     jobs = [(a, float(f)) for a in axes for f in freqs]
@@ -531,26 +554,26 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
             for i, (a, f) in enumerate(jobs):
                 def prog(t, i=i):
                     bar.update(task, completed=i + min(t / T, 1.0))
-                results[(a, f)] = sine_run(op, a, f, A, progress=prog if progress else None, **kw)
+                results[(a, f)] = sine_run(op, a, f, amps[a], progress=prog if progress else None, **kw)
                 bar.update(task, completed=i + 1)
         else:
             check_picklable(op)
-            results = _run_pool(op, jobs, A, kw, n_workers, bar, task)
+            results = _run_pool(op, jobs, amps, kw, n_workers, bar, task)
     wall = time.perf_counter() - t0
     out = {}
     for a in axes:
         runs = [results[(a, float(f))] for f in freqs]
-        out[a] = SweepResult(a, freqs.copy(), A, runs, settings=dict(runs[0].settings), wall_s=wall,
+        out[a] = SweepResult(a, freqs.copy(), amps[a], runs, settings=dict(runs[0].settings), wall_s=wall,
                              workers=n_workers)
     return out[axes[0]] if single else out
 
 
-def _run_pool(op, jobs, A, kw, n_workers, bar, task):
+def _run_pool(op, jobs, amps, kw, n_workers, bar, task):
     ctx = mp.get_context("spawn")
     ex = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_worker_init)
     results = {}
     try:
-        futs = {ex.submit(_sine_job, op, a, f, A, kw): (a, f) for a, f in jobs}
+        futs = {ex.submit(_sine_job, op, a, f, amps[a], kw): (a, f) for a, f in jobs}
         pending = set(futs)
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -594,18 +617,24 @@ class MultisineResult:
 
 
 def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progress=None,
-                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False) -> MultisineResult:
+                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False,
+                  direct=None) -> MultisineResult:
     """Periodic multisine on ``spec.band_hz`` with RMS ``spec.rms_m_s2[spec.axis]`` along
-    ``spec.axis`` (docs/methods.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
+    ``spec.axis`` (docs/methods.md 9), or ``spec.rms_rad_s2[axis]`` [rad/s^2] about a rotational
+    axis (the seat angle is the periodic double integral of one period,
+    :func:`~pilotsim.backend.exudyn_backend.periodic_double_integral`), H1 estimate + coherence over
+    t >= settle_s, second-order fit. ``direct``: the case's ``DirectSpec`` (integrator, rotation point).
 
     The period is (duration_s - settle_s)/8 (rounded down to whole samples): the analysis window
     is the last 8 periods; Welch segments of two periods (see :data:`SEGMENT_PERIODS`); the
     estimate is kept on the excited lines only.
     """
     d = _check_axis(spec.axis, "multisine.axis")
-    if spec.axis not in spec.rms_m_s2:
-        raise CaseError(f"multisine.rms_m_s2: no RMS for axis {spec.axis!r} (given: {sorted(spec.rms_m_s2)})")
-    rms = float(spec.rms_m_s2[spec.axis])
+    rot = is_rotational(spec.axis)
+    table, key = (spec.rms_rad_s2, "rms_rad_s2") if rot else (spec.rms_m_s2, "rms_m_s2")
+    if spec.axis not in table:
+        raise CaseError(f"multisine.{key}: no RMS for axis {spec.axis!r} (given: {sorted(table)})")
+    rms = float(table[spec.axis])
     dt = float(spec.dt_s)
     n_per = int(math.floor((spec.duration_s - spec.settle_s) / MULTISINE_PERIODS / dt + 1e-9))
     period = n_per * dt
@@ -618,7 +647,13 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     reps = int(math.ceil(n_tot / n_per)) + 1
     ts = np.arange(reps * n_per) * dt
     us = np.tile(up, reps)
-    exc = Excitation(kind="samples", direction=d, t_samples=ts, a_samples=us)
+    dkw = _direct_kw(direct)
+    if rot:
+        up, th, w0 = periodic_double_integral(up, dt)  # the period shifted so that theta(0) = 0
+        exc = _excitation(spec.axis, d, rotation_point=dkw.get("rotation_point"), kind="samples", t_samples=ts,
+                          a_samples=np.tile(up, reps), theta_samples=np.tile(th, reps), omega0=w0)
+    else:
+        exc = Excitation(kind="samples", direction=d, t_samples=ts, a_samples=us)
     kd_t, t_t = None, -1.0
     if reflex is not None and reflex.enabled:
         kd_t, t_t = float(reflex.transient_kd), float(reflex.transient_s)
@@ -626,7 +661,8 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     try:
         t, theta, acc, hist, system = _run(op, exc, duration_s=float(spec.duration_s), dt_s=dt,
                                            gravity_ramp_s=gravity_ramp_s, kd_transient=kd_t, t_transient=t_t,
-                                           progress=progress, output_rate_hz=output_rate_hz, keep_poses=keep_poses)
+                                           progress=progress, output_rate_hz=output_rate_hz, keep_poses=keep_poses,
+                                           solver=dkw.get("solver"))
     except SolveError as e:
         raise SolveError(f"multisine run: {e}") from None
     wall = time.perf_counter() - t0
@@ -638,23 +674,41 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     band = tuple(float(b) for b in spec.band_hz)
     Hs, cohs, fits = [], [], []
     for j in range(theta.shape[1]):
-        est, fit = periodic_identification(tw, uw, theta[i0:, j], period_s=period, lines_hz=lines, band=band,
-                                           segment_periods=SEGMENT_PERIODS)
+        kw_id = dict(period_s=period, lines_hz=lines, band=band, segment_periods=SEGMENT_PERIODS)
+        try:
+            est, fit = periodic_identification(tw, uw, theta[i0:, j], **kw_id)
+        except SolveError:
+            if not rot:
+                raise
+            # a seat rotation's response includes the gravity tilt (theta = alpha/s^2): not a
+            # second-order response per angular acceleration; the estimate stands, the fit is NaN
+            est, _ = periodic_identification(tw, uw, theta[i0:, j], fit=False, **kw_id)
+            fit = NO_FIT
         f_est = est.freq_hz
         Hs.append(est.H)
         cohs.append(est.coherence)
         fits.append(fit)
     settings = dict(duration_s=float(spec.duration_s), settle_s=float(spec.settle_s), dt_s=dt, seed=int(spec.seed),
                     period_s=period, n_periods=MULTISINE_PERIODS, segment_periods=SEGMENT_PERIODS,
-                    analysis_start_s=float(t[i0]), gravity_ramp_s=gravity_ramp_s)
+                    analysis_start_s=float(t[i0]), gravity_ramp_s=gravity_ramp_s,
+                    **settings_attrs(dkw.get("solver"), spec.axis, dkw.get("rotation_point")), **_stats_attrs(hist))
     return MultisineResult(spec.axis, rms, band, lines, f_est, np.array(Hs), np.array(cohs),
                            np.array([f.f_n_hz for f in fits]), np.array([f.zeta for f in fits]), fits, hist,
                            angle_names(system), list(system.model.muscle_names), settings, wall,
                            analysis=(np.asarray(tw), np.asarray(uw), np.asarray(theta[i0:])))
 
 
+#: the second-order fit of a rotational multisine whose response is not second-order-like (NaN)
+NO_FIT = SecondOrderFit(*([float("nan")] * 7))
+
+
 # ----------------------------------------------------------------------------- HDF5
-def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names) -> dict:
+def _attr_values(settings: dict) -> dict:
+    """Settings as HDF5 attributes: numbers as floats, strings (the integrator) as they are."""
+    return {k: (v if isinstance(v, str) else float(v)) for k, v in settings.items()}
+
+
+def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names, axis: str = "z") -> dict:
     """Datasets of stacked histories; ``lead`` are the dims of the stacking axes."""
     from pilotsim.io.hdf5 import Dataset
 
@@ -664,8 +718,10 @@ def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names) -> dict:
         "time_s": Dataset(h0.t, "s", description="time of the decimated histories"),
         "lever_angle_rad": Dataset(stack("lever_angle"), "rad", lead + ("time_s", "inceptor_axis"),
                                    "inceptor rotation relative to the operating position"),
-        "seat_acc_m_s2": Dataset(stack("seat_acc"), "m/s^2", lead + ("time_s",),
-                                 "seat acceleration along the input axis"),
+        "seat_acc_m_s2": Dataset(stack("seat_acc"), input_unit(axis), lead + ("time_s",),
+                                 "seat angular acceleration about the input axis [rad/s^2] (the name keeps the "
+                                 "translational runs' layout)" if is_rotational(axis)
+                                 else "seat acceleration along the input axis"),
         "muscle_force_n": Dataset(stack("muscle_force"), "N", lead + ("time_s", "muscle")),
         "muscle_length_m": Dataset(stack("muscle_length"), "m", lead + ("time_s", "muscle")),
         "activation": Dataset(stack("activation"), "1", lead + ("time_s", "muscle"),
@@ -697,9 +753,10 @@ def sweep_data(res: SweepResult) -> tuple[dict, dict]:
     runs = res.runs
     data = {
         "frequency_hz": Dataset(res.freqs_hz, "Hz"),
-        "lever_rotation": Dataset(H, "rad/(m/s^2)", ("inceptor_axis", "frequency_hz"),
-                                  f"steady lever rotation per seat acceleration ({res.axis})"),
-        "amplitude": Dataset(np.abs(H), "rad/(m/s^2)", ("inceptor_axis", "frequency_hz")),
+        "lever_rotation": Dataset(H, response_unit(res.axis), ("inceptor_axis", "frequency_hz"),
+                                  f"steady lever rotation per seat {'angular ' * is_rotational(res.axis)}"
+                                  f"acceleration ({res.axis})"),
+        "amplitude": Dataset(np.abs(H), response_unit(res.axis), ("inceptor_axis", "frequency_hz")),
         "phase_deg": Dataset(np.rad2deg(np.angle(H)), "deg", ("inceptor_axis", "frequency_hz")),
         "settled": Dataset(res.settled, "1", ("inceptor_axis", "frequency_hz"),
                            "transient_check: amplitude change <= 2 %, phase change <= 2 deg"),
@@ -712,9 +769,11 @@ def sweep_data(res: SweepResult) -> tuple[dict, dict]:
         "wall_time_s": Dataset(np.array([r.wall_s for r in runs]), "s", ("frequency_hz",)),
         "labels": [f"sweep {res.axis} {n}" for n in res.angle_names],
     }
-    data.update(_history_data([r.history for r in runs], ("frequency_hz",), res.angle_names, res.muscle_names))
-    attrs = {"axis": res.axis, "amplitude_m_s2": res.amplitude_m_s2, "workers": res.workers,
-             "wall_s": res.wall_s, **{k: float(v) for k, v in res.settings.items()}}
+    data.update(_history_data([r.history for r in runs], ("frequency_hz",), res.angle_names, res.muscle_names,
+                              res.axis))
+    amp_key = "amplitude_rad_s2" if is_rotational(res.axis) else "amplitude_m_s2"
+    attrs = {"axis": res.axis, amp_key: res.amplitude_m_s2, "workers": res.workers,
+             "wall_s": res.wall_s, **_attr_values(res.settings)}
     return data, attrs
 
 
@@ -742,7 +801,8 @@ def write_multisine(path, res: MultisineResult, op=None, *, case_text=None, comm
     data = {
         "frequency_hz": Dataset(res.freq_hz, "Hz", description="H1 estimate frequencies in the band"),
         "excited_hz": Dataset(res.excited_hz, "Hz", description="multisine lines"),
-        "lever_rotation": Dataset(res.H, "rad/(m/s^2)", dims, f"H1 estimate per seat acceleration ({res.axis})"),
+        "lever_rotation": Dataset(res.H, response_unit(res.axis), dims,
+                                  f"H1 estimate per seat acceleration ({res.axis})"),
         "coherence": Dataset(res.coherence, "1", dims),
         "f_n_hz": Dataset(res.f_n_hz, "Hz", ("inceptor_axis",), "second-order fit"),
         "zeta": Dataset(res.zeta, "1", ("inceptor_axis",), "second-order fit"),
@@ -755,13 +815,14 @@ def write_multisine(path, res: MultisineResult, op=None, *, case_text=None, comm
         ta, ua, ya = res.analysis
         data.update({
             "analysis_time_s": Dataset(ta, "s", description="analysed window (last periods) at the solver rate"),
-            "analysis_seat_acc_m_s2": Dataset(ua, "m/s^2", ("analysis_time_s",), "seat acceleration, analysed"),
+            "analysis_seat_acc_m_s2": Dataset(ua, input_unit(res.axis), ("analysis_time_s",),
+                                              "seat acceleration, analysed"),
             "analysis_lever_angle_rad": Dataset(ya, "rad", ("analysis_time_s", "inceptor_axis"),
                                                 "inceptor rotation relative to the operating position, analysed"),
         })
-    data.update(_history_data([res.history], (), res.angle_names, res.muscle_names))
-    attrs = {"axis": res.axis, "rms_m_s2": res.rms_m_s2, "band_hz": list(res.band_hz), "wall_s": res.wall_s,
-             **{k: float(v) for k, v in res.settings.items()}}
+    data.update(_history_data([res.history], (), res.angle_names, res.muscle_names, res.axis))
+    attrs = {"axis": res.axis, ("rms_rad_s2" if is_rotational(res.axis) else "rms_m_s2"): res.rms_m_s2,
+             "band_hz": list(res.band_hz), "wall_s": res.wall_s, **_attr_values(res.settings)}
     if op is not None:
         attrs.update(_op_attrs(op))
     return write_stage(path, "multisine", data, attrs, case_text=case_text, command_line=command_line)

@@ -333,11 +333,12 @@ def fit_second_order(freq_hz, H, *, weights=None, band=None, known=None) -> Seco
 
 
 def periodic_identification(t, u, y, *, period_s: float, lines_hz, band, segment_periods: int = 2,
-                            basis: str = "acceleration") -> tuple[FRFEstimate, SecondOrderFit]:
+                            basis: str = "acceleration", fit: bool = True) -> tuple[FRFEstimate, SecondOrderFit]:
     """The multisine analysis of :func:`pilotsim.stages.direct.multisine_run` (docs/methods.md 9) on
     given signals: H1 estimate with Welch segments of ``segment_periods`` periods, kept on the
     excited ``lines_hz`` inside ``band``, then the coherence-weighted second-order fit over the band
-    (of the response per seat ``basis``). The estimate is returned as measured (per acceleration)."""
+    (of the response per seat ``basis``; ``fit=False``: no fit, None). The estimate is returned as
+    measured (per acceleration)."""
     fs = _sample_rate(t, "periodic_identification")
     n_per = int(round(period_s * fs))
     est = h1_estimate(t, u, y, nperseg=segment_periods * n_per, band=band)
@@ -345,6 +346,8 @@ def periodic_identification(t, u, y, *, period_s: float, lines_hz, band, segment
     on_line = np.isin(np.round(k_est).astype(int), np.round(np.asarray(lines_hz) * period_s).astype(int)) & \
         (np.abs(k_est - np.round(k_est)) < 1e-6)
     frf = FRFEstimate(est.freq_hz[on_line], est.H[on_line], est.coherence[on_line])
+    if not fit:
+        return frf, None
     fit = fit_second_order(frf.freq_hz, apply_basis(frf.freq_hz, frf.H, basis), weights=frf.coherence, band=band)
     return frf, fit
 

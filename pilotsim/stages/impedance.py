@@ -43,14 +43,16 @@ class ImpedanceRow:
     stable: bool = True     # equivalent stiffness K positive definite (Impedance.stable)
 
 
-def impedance_at(op, *, freqs_hz, axis="z", kp=None, kd=None, displacement=False):
+def impedance_at(op, *, freqs_hz, axis="z", kp=None, kd=None, displacement=False, rotation_point=None):
+    """Linear model, equivalent impedance and BDFT (inceptor angle per seat input along/about
+    ``axis``; rotations about ``rotation_point``, default the seat origin) of an operating point."""
     s = op.build(kp=kp, kd=kd)
     q = s.get_q()
     # overflow of absurd inputs (e.g. a stiffness of 1e308) is detected below, as one error line,
     # instead of numpy's floating-point warnings
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         lam = equilibrium_multipliers(s, q)
-        lm = linearize(s, q, lam)
+        lm = linearize(s, q, lam, rotation_point=rotation_point)
         imp = equivalent_impedance(lm)
         H = frequency_response(lm, freqs_hz, input_axis=axis, displacement=displacement)
     bad = [k for k, v in (("J", imp.J), ("K", imp.K), ("R", imp.R), ("BDFT", H)) if not np.all(np.isfinite(v))]

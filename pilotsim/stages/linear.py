@@ -34,7 +34,9 @@ spring and damper.
 
 Seat inputs (d'Alembert, seat frame): a translational acceleration a along axis e loads every
 body with -m e a, i.e. f = -M r_e a with r_e the rigid translation of all coordinates; an angular
-acceleration about an axis through the seat origin loads with -M r_w alpha (r_w: rigid rotation).
+acceleration about an axis through the seat point (default the seat origin; case
+``direct.rotation_point_m``) loads with -M r_w alpha (r_w: rigid rotation); the direct runs drive
+the same rotation exactly (a cockpit body turned by theta(t), pilotsim.stages.direct).
 For rotational inputs the gravity tilt is included: a seat rotation theta about e turns gravity in
 the seat frame, adding the load -theta m (e x g) on every body; with the angular acceleration as
 input, theta = alpha / s^2 (two integrator states per rotational input in the state space;
@@ -133,9 +135,11 @@ def inceptor_angles(system, q, *, all_inceptors: bool = False) -> np.ndarray:
     return np.concatenate([_angles_of(system, q, inc) for inc in incs])
 
 
-def _rigid_motion_vectors(system, q):
-    """Generalised displacement of all coordinates per unit rigid seat translation / rotation."""
+def _rigid_motion_vectors(system, q, rotation_point=None):
+    """Generalised displacement of all coordinates per unit rigid seat translation / rotation (the
+    rotations about the seat axes through ``rotation_point`` [m], default the seat-frame origin)."""
     n = system.n
+    P = np.zeros(3) if rotation_point is None else np.asarray(rotation_point, float)
     out = {}
     for name, e in AXES.items():
         r = np.zeros(n)
@@ -149,7 +153,7 @@ def _rigid_motion_vectors(system, q):
         for b, idx in system.ltg.items():
             c, R = system.pose(q, b)
             ref = system.ref[b]
-            pos_new = Rd @ c
+            pos_new = P + Rd @ (c - P)
             ep_cur = ref[3:7] + q[idx[3:7]]
             from pilotsim.backend.exudyn_backend import matrix_to_quat
             ep_new = matrix_to_quat(Rd @ R)
@@ -188,8 +192,11 @@ def _hinge_dirs(system, q, inc=None) -> np.ndarray:
     return out
 
 
-def linearize(system, q, lam, *, bound_rule: str | None = None) -> LinearModel:
+def linearize(system, q, lam, *, bound_rule: str | None = None, rotation_point=None) -> LinearModel:
     """Full linearisation of ``system`` at the equilibrium (q, lambda_static).
+
+    ``rotation_point``: the seat point [m] the rotational inputs turn about (case
+    ``direct.rotation_point_m``; default the seat-frame origin). The gravity tilt does not depend on it.
 
     ``bound_rule``: reflex gain of muscles on an activation bound ('half', 'stretch', 'zero'; default
     the backend's BOUND_RULE, see its docstring). The reflex delay is the system's ``reflex_delay_s``."""
@@ -218,7 +225,7 @@ def linearize(system, q, lam, *, bound_rule: str | None = None) -> LinearModel:
         qm[j] -= h
         rows[:, j] = (inceptor_angles(system, qp, all_inceptors=True)
                       - inceptor_angles(system, qm, all_inceptors=True)) / (2 * h)
-    rig = _rigid_motion_vectors(system, q)
+    rig = _rigid_motion_vectors(system, q, rotation_point)
     inputs = {k: -M @ v for k, v in rig.items()}
     # gravity tilt: a seat rotation theta about e turns gravity in the seat frame by -theta, i.e.
     # every body gets -theta m (e x g) at its CoM: the load of a rigid translation along e x g

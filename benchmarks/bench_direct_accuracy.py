@@ -1,0 +1,100 @@
+"""Accuracy and speed of the direct runs' integrator settings (run on demand; issue 15):
+``python benchmarks/bench_direct_accuracy.py [--quick] [--axis z] [--freq 3]``.
+
+The default arm (``cases/collective_left_p50.yaml``, inverse-chain operating point, reflex on) is
+run 10 s with a 3 Hz seat sine (z: the docs/methods.md 5 amplitude 0.399 m/s^2; roll/pitch/yaw:
+1 rad/s^2), settle 4 s, for each integrator setting of :data:`SETTINGS`; the response H (lever
+rotation per seat acceleration, harmonic fit over 4-10 s) is compared with a converged reference
+(generalized-alpha, rho_inf 1, dt 0.125 ms, Newton relative tolerance 1e-10; its own convergence
+is printed: the difference to dt 0.25 ms). Prints per setting the error in dB and degrees, Newton
+iterations per step, the wall and CPU time of the Exudyn run and the real-time factor
+(simulated time / wall time; the CPU-time factor in brackets: on this shared 2-core machine the
+wall time depends on the other work, CPU time much less).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+warnings.filterwarnings("ignore", category=DeprecationWarning)
+
+#: (label, dt [s], solver settings)
+SETTINGS = [
+    ("GA rho 0.8, dt 1 ms (default before)", 1e-3, {}),
+    ("GA rho 0.8, dt 0.5 ms", 5e-4, {}),
+    ("GA rho 0.8, dt 2 ms", 2e-3, {}),
+    ("GA rho 0.8, dt 5 ms", 5e-3, {}),
+    ("GA rho 0.8, dt 10 ms", 1e-2, {}),
+    ("GA rho 1.0, dt 5 ms", 5e-3, {"spectral_radius": 1.0}),
+    ("GA rho 1.0, dt 10 ms", 1e-2, {"spectral_radius": 1.0}),
+    ("GA rho 0.5, dt 5 ms", 5e-3, {"spectral_radius": 0.5}),
+    ("GA rho 0, dt 5 ms", 5e-3, {"spectral_radius": 0.0}),
+    ("Newmark (trapezoidal), dt 5 ms", 5e-3, {"integrator": "newmark"}),
+    ("TrapezoidalIndex2, dt 5 ms", 5e-3, {"integrator": "trapezoidal_index2"}),
+    ("GA rho 0.8, dt 5 ms, Newton rtol 1e-4", 5e-3, {"newton_rel_tol": 1e-4}),
+    ("GA rho 0.8, dt 5 ms, Newton rtol 1e-3", 5e-3, {"newton_rel_tol": 1e-3}),
+    ("GA rho 0.8, dt 5 ms, Newton rtol 1e-8", 5e-3, {"newton_rel_tol": 1e-8}),
+    ("GA rho 0.8, dt 1 ms, Newton rtol 1e-4", 1e-3, {"newton_rel_tol": 1e-4}),
+    ("GA rho 0.8, dt 5 ms, full Newton", 5e-3, {"modified_newton": False}),
+]
+QUICK = [0, 3, 4, 11]
+
+
+def main(argv=None):
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.direct import sine_run, sweep_amplitude
+    from pilotsim.stages.inverse import operating_point
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="only a few settings")
+    ap.add_argument("--axis", default="z")
+    ap.add_argument("--freq", type=float, default=3.0)
+    ap.add_argument("--no-reference", action="store_true", help="reference = the first setting")
+    a = ap.parse_args(argv)
+    case = load_case(ROOT / "cases" / "collective_left_p50.yaml")
+    op = operating_point(case)
+    amp = 1.0 if a.axis in ("roll", "pitch", "yaw") else sweep_amplitude(case.spec.sweep)
+    r = case.spec.reflex
+    kw = dict(kd_transient=r.transient_kd, t_transient=r.transient_s) if r.enabled else {}
+
+    def run(dt, solver):
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        res = sine_run(op, a.axis, a.freq, amp, duration_s=10.0, settle_s=4.0, dt_s=dt, solver=solver, **kw)
+        return res, time.perf_counter() - t0, time.process_time() - c0
+
+    if a.no_reference:
+        ref, _, _ = run(1e-3, {})
+    else:
+        ref, w, _ = run(1.25e-4, {"spectral_radius": 1.0, "newton_rel_tol": 1e-10})
+        ref2, _, _ = run(2.5e-4, {"spectral_radius": 1.0, "newton_rel_tol": 1e-10})
+        d = ref2.H[0] / ref.H[0]
+        print(f"reference dt 0.125 ms (wall {w:.1f} s): |H| = {1e3 * abs(ref.H[0]):.5f} mrad/unit, "
+              f"phase {math.degrees(np.angle(ref.H[0])):.3f} deg; dt 0.25 ms differs by "
+              f"{20 * math.log10(abs(d)):+.4f} dB, {math.degrees(np.angle(d)):+.4f} deg", flush=True)
+    print(f"{'setting':44s} {'dB':>8} {'deg':>8} {'newton/step':>11} {'wall s':>7} {'cpu s':>6} {'RTF wall (cpu)':>15}")
+    for i, (label, dt, solver) in enumerate(SETTINGS):
+        if a.quick and i not in QUICK:
+            continue
+        try:
+            res, w, c = run(dt, solver)
+        except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
+            print(f"{label:44s} failed: {str(exc)[:100]}", flush=True)
+            continue
+        d = res.H[0] / ref.H[0]
+        print(f"{label:44s} {20 * math.log10(abs(d)):+8.4f} {math.degrees(np.angle(d)):+8.3f} "
+              f"{res.settings.get('newton_per_step', float('nan')):11.2f} {res.settings.get('sim_wall_s', w):7.2f} "
+              f"{c:6.2f} {10.0 / res.settings.get('sim_wall_s', w):7.1f} ({10.0 / c:5.1f})", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
