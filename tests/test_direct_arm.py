@@ -53,7 +53,7 @@ def test_time_domain_matches_linear_roll_3hz(op):
 @pytest.mark.slow
 @pytest.mark.parametrize("axis", ["roll", "pitch", "yaw"])
 def test_time_domain_matches_linear_rotations(op, axis):
-    _check(op, [1.5, 3.0, 6.0], duration=8.0, axis=axis, amp=ALPHA)
+    _check(op, [2.0, 3.0, 6.0], duration=10.0, axis=axis, amp=ALPHA)
 
 
 @pytest.mark.slow

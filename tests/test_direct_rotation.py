@@ -154,3 +154,18 @@ def test_cli_rotational_sweep(tmp_path):
     g = read_stage(out, "sweep")
     assert g["_attrs"]["axis"] == "pitch" and g["_attrs"]["amplitude_rad_s2"] == 1.0
     assert g["_attrs"]["solver_spectral_radius"] == 0.9
+
+
+@pytest.mark.parametrize("rotational", [False, True])
+def test_coordinate_channels_equal_exudyn_sensors(op, rotational):
+    """The default output path (one node-coordinate sensor per body; poses, lever rotation and muscle
+    lengths in numpy) gives Exudyn's own sensor values (Position, RotationMatrix, Distance)."""
+    kw = dict(rotational=True, point=np.array(POINT)) if rotational else {}
+    exc = Excitation(kind="sine", direction=np.array([0.0, 1.0, 0.0] if rotational else [0.0, 0.0, 1.0]),
+                     amplitude=2.0, freq_hz=3.0, **kw)
+    a = op.build(excitation=exc).simulate(0.5, 1e-3)
+    b = op.build(excitation=exc).simulate(0.5, 1e-3, channels="sensors")
+    np.testing.assert_allclose(a["t"], b["t"], atol=1e-12)
+    assert a["grip_force"] is None and b["grip_force"] is None  # the bare lever has no grip
+    for k in ("body_pos", "body_rot", "inceptor_R", "muscle_length"):
+        np.testing.assert_allclose(a[k], b[k], atol=1e-10, err_msg=k)

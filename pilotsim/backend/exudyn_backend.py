@@ -85,7 +85,8 @@ with contextlib.redirect_stdout(io.StringIO()):  # Exudyn announces the fast bui
 from exudyn.advancedUtilities import CreateSymbolicUserFunction  # noqa: E402
 from exudyn.utilities import (  # noqa: E402
     LoadMassProportional, LoadTorqueVector, MarkerBodyMass, MarkerBodyPosition, MarkerBodyRigid,
-    ObjectConnectorRigidBodySpringDamper, ObjectConnectorSpringDamper, ObjectGenericODE2, SensorBody, SensorObject,
+    ObjectConnectorRigidBodySpringDamper, ObjectConnectorSpringDamper, ObjectGenericODE2, SensorBody, SensorNode,
+    SensorObject,
     RigidBodyInertia,
 )
 
@@ -1594,7 +1595,8 @@ class ExudynSystem:
 
     def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
                  integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
-                 jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None):
+                 jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None,
+                 channels="coordinates"):
         """Fixed-step implicit run from the initial state; returns stored channels.
 
         Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
@@ -1613,11 +1615,16 @@ class ExudynSystem:
         trajectory to 1e-12 rad; the 35-coordinate arm is faster dense)."""
         mbs = self.mbs
         self.close_solver()
+        if channels not in ("coordinates", "sensors"):
+            raise ModelError(f"simulate: channels must be 'coordinates' or 'sensors', got {channels!r}")
+        by_coords = channels == "coordinates"
         lever_sensors = []
+        grip_sensor = None
         if self.inceptor is not None:
-            lever_sensors.append(mbs.AddSensor(SensorBody(bodyNumber=self.bodies["inceptor"], storeInternal=True,
-                                                          writeToFile=False,
-                                                          outputVariableType=exu.OutputVariableType.RotationMatrix)))
+            if not by_coords:
+                lever_sensors.append(mbs.AddSensor(SensorBody(bodyNumber=self.bodies["inceptor"], storeInternal=True,
+                                                              writeToFile=False,
+                                                              outputVariableType=exu.OutputVariableType.RotationMatrix)))
             grip_sensor = (mbs.AddSensor(SensorObject(objectNumber=self.joint_items["grip"], storeInternal=True,
                                                       writeToFile=False,
                                                       outputVariableType=exu.OutputVariableType.ForceLocal))
@@ -1625,15 +1632,25 @@ class ExudynSystem:
         # NOTE: the connector's Force output ignores the spring-force user function in Exudyn
         # 1.13.6 (reads ~0 N), so muscle forces are recomputed from lengths with the muscle law
         # by the stages (pilotsim.stages.direct.muscle_forces); only lengths are sensed here.
-        mus_L = [mbs.AddSensor(SensorObject(objectNumber=co, storeInternal=True, writeToFile=False,
-                                            outputVariableType=exu.OutputVariableType.Distance))
-                 for co in self.muscle_items]
-        pose_s = [mbs.AddSensor(SensorBody(bodyNumber=b, storeInternal=True, writeToFile=False,
-                                           outputVariableType=exu.OutputVariableType.Position))
-                  for b in self.bodies.values()]
-        rot_s = [mbs.AddSensor(SensorBody(bodyNumber=b, storeInternal=True, writeToFile=False,
-                                          outputVariableType=exu.OutputVariableType.RotationMatrix))
-                 for b in self.bodies.values()]
+        # channels 'coordinates' (default): one node sensor per body (its 7 coordinates) instead of
+        # 2 per body + 1 per muscle + 1 for the lever; poses, lever rotation and muscle lengths are
+        # then computed in numpy from them (same values: tests/test_direct_rotation.py); storing the
+        # sensors was ~15 % of a default-arm step (docs/methods.md 5)
+        node_s = ([mbs.AddSensor(SensorNode(nodeNumber=self.nodes[b], storeInternal=True, writeToFile=False,
+                                            outputVariableType=exu.OutputVariableType.Coordinates))
+                   for b in self.bodies] if by_coords else [])
+        mus_L = [] if by_coords else [
+            mbs.AddSensor(SensorObject(objectNumber=co, storeInternal=True, writeToFile=False,
+                                       outputVariableType=exu.OutputVariableType.Distance))
+            for co in self.muscle_items]
+        pose_s = [] if by_coords else [
+            mbs.AddSensor(SensorBody(bodyNumber=b, storeInternal=True, writeToFile=False,
+                                     outputVariableType=exu.OutputVariableType.Position))
+            for b in self.bodies.values()]
+        rot_s = [] if by_coords else [
+            mbs.AddSensor(SensorBody(bodyNumber=b, storeInternal=True, writeToFile=False,
+                                     outputVariableType=exu.OutputVariableType.RotationMatrix))
+            for b in self.bodies.values()]
         cockpit_s = (mbs.AddSensor(SensorBody(bodyNumber=self.cockpit["body"], storeInternal=True, writeToFile=False,
                                               outputVariableType=exu.OutputVariableType.RotationMatrix))
                      if self.cockpit is not None else None)
@@ -1735,16 +1752,26 @@ class ExudynSystem:
             raise SolveError(f"direct run: time integration did not converge at t = {t_now():.4f} s; try a "
                              f"smaller dt_s, a smaller amplitude or a longer gravity ramp")
         out = {"solver_stats": counters}
-        if lever_sensors:
-            data = mbs.GetSensorStoredData(lever_sensors[0])
-            out["t"] = data[:, 0]
-            Rs = data[:, 1:].reshape(-1, 3, 3)
-            out["inceptor_R"] = Rs
+        names = list(self.bodies)
+        if by_coords:
+            data = [mbs.GetSensorStoredData(x) for x in node_s]
+            out["t"] = data[0][:, 0]
+            c = np.stack([d[:, 1:] + self.ref[b] for d, b in zip(data, names)], axis=1)  # (T, nb, 7)
+            out["body_pos"] = c[..., :3].copy()
+            out["body_rot"] = _ep_A(c[..., 3:7])  # Exudyn's own (unnormalised) rotation matrix A(e)
+        else:
+            out["body_pos"] = np.stack([mbs.GetSensorStoredData(x)[:, 1:] for x in pose_s], axis=1)
+            out["body_rot"] = np.stack([mbs.GetSensorStoredData(x)[:, 1:].reshape(-1, 3, 3) for x in rot_s], axis=1)
+        if self.inceptor is not None:
+            if lever_sensors:
+                data = mbs.GetSensorStoredData(lever_sensors[0])
+                out["t"] = data[:, 0]
+                out["inceptor_R"] = data[:, 1:].reshape(-1, 3, 3)
+            else:
+                out["inceptor_R"] = out["body_rot"][:, names.index("inceptor")].copy()
             out["grip_force"] = mbs.GetSensorStoredData(grip_sensor)[:, 1:] if grip_sensor is not None else None
         out["muscle_force"] = None
         out["muscle_length"] = np.column_stack([mbs.GetSensorStoredData(x)[:, 1] for x in mus_L]) if mus_L else None
-        out["body_pos"] = np.stack([mbs.GetSensorStoredData(x)[:, 1:] for x in pose_s], axis=1)
-        out["body_rot"] = np.stack([mbs.GetSensorStoredData(x)[:, 1:].reshape(-1, 3, 3) for x in rot_s], axis=1)
         if "t" not in out:
             out["t"] = mbs.GetSensorStoredData(pose_s[0])[:, 0]
         if cockpit_s is not None:  # inertial -> seat frame (the cockpit's frame, origin at the seat point)
@@ -1756,7 +1783,9 @@ class ExudynSystem:
             out["body_rot"] = np.einsum("tij,tbjk->tbik", RcT, out["body_rot"])
             if "inceptor_R" in out:
                 out["inceptor_R"] = RcT @ out["inceptor_R"]
-        if self._via and out["muscle_length"] is not None:  # their connector spans only the end points
+        if by_coords and self.muscle_items:  # from the seat-frame poses (numpy, every muscle)
+            out["muscle_length"] = self.lengths_from_poses(out["body_pos"], out["body_rot"])
+        elif self._via and out["muscle_length"] is not None:  # their connector spans only the end points
             out["muscle_length"][:, self._via] = self.lengths_from_poses(out["body_pos"], out["body_rot"], self._via)
         return out
 
