@@ -1,11 +1,13 @@
 """Benchmark of the direct stage (run on demand): ``python benchmarks/bench_direct.py``.
 
 * one 10 s sine run (3 Hz vertical, dt 1 ms) of ``cases/lever_antagonist.yaml``;
-* one 10 s run of ``cases/collective_left_p50.yaml`` when that case and the inverse chain's
-  operating point are available;
+* 10 s runs of ``cases/collective_left_p50.yaml`` (3 Hz vertical) with the integrator settings of
+  :data:`ARM_SETTINGS` (best of :data:`REPEAT`), incl. the output path before 2026-12-17 (Exudyn
+  sensors per body and muscle) for comparison;
 * a 15-frequency sweep (1-8 Hz, 10 s runs) of the lever_antagonist with 2 worker processes.
 
-Prints wall times and real-time factors (simulated time / wall time).
+Prints wall and CPU times, Newton iterations per step and real-time factors (simulated time / wall
+time; also of the integration alone and per CPU second).
 """
 from __future__ import annotations
 
@@ -28,18 +30,41 @@ def _op(case_path):
     return case, op, time.perf_counter() - t0
 
 
-def single(case_path, label):
+#: (label, dt [s], case ``direct:`` settings, backend output channels) of the default-arm runs;
+#: the accuracy of each against a converged reference: benchmarks/bench_direct_accuracy.py
+ARM_SETTINGS = [
+    ("dt 1 ms, rtol 1e-6, Exudyn sensors (before)", 1e-3, {}, "sensors"),
+    ("dt 1 ms, rtol 1e-6 (default)", 1e-3, {}, "coordinates"),
+    ("dt 5 ms, rtol 1e-4", 5e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
+    ("dt 4 ms, rtol 1e-4", 4e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
+]
+
+
+def single(case_path, label, dt=1e-3, solver=None, channels="coordinates", repeat=1):
+    """One 10 s sine run at 3 Hz (z); the best of ``repeat`` runs (wall and CPU time of the Exudyn
+    integration, ``sim_wall_s``, and of the whole run incl. build and post-processing)."""
     from pilotsim.stages.direct import sine_run, sweep_amplitude
 
     case, op, t_op = _op(case_path)
     A = sweep_amplitude(case.spec.sweep)
     r = case.spec.reflex
     kw = dict(kd_transient=r.transient_kd, t_transient=r.transient_s) if r.enabled else {}
-    res = sine_run(op, "z", 3.0, A, duration_s=10.0, settle_s=4.0, dt_s=1e-3,
-                   gravity_ramp_s=case.spec.sweep.gravity_ramp_s, **kw)
-    print(f"{label}: operating point {t_op:.2f} s; 10 s run at 3 Hz: wall {res.wall_s:.2f} s, "
-          f"real-time factor {10.0 / res.wall_s:.1f}; |theta/a| = {1e3 * abs(res.H[0]):.5f} mrad/(m/s^2), "
-          f"settled {bool(res.settled.all())}")
+    best = None
+    for _ in range(repeat):
+        c0 = time.process_time()
+        res = sine_run(op, "z", 3.0, A, duration_s=10.0, settle_s=4.0, dt_s=dt,
+                       gravity_ramp_s=case.spec.sweep.gravity_ramp_s, solver={**(solver or {}), "channels": channels},
+                       **kw)
+        cpu = time.process_time() - c0
+        if best is None or res.wall_s < best[0].wall_s:
+            best = (res, cpu)
+    res, cpu = best
+    sim = res.settings.get("sim_wall_s", res.wall_s)
+    print(f"{label}: operating point {t_op:.2f} s; 10 s run at 3 Hz: wall {res.wall_s:.2f} s (integration "
+          f"{sim:.2f} s), CPU {cpu:.2f} s, real-time factor {10.0 / res.wall_s:.1f} (integration {10.0 / sim:.1f}, "
+          f"CPU {10.0 / cpu:.1f}); Newton {res.settings.get('newton_per_step', float('nan')):.2f}/step; "
+          f"|theta/a| = {1e3 * abs(res.H[0]):.5f} mrad/(m/s^2), settled {bool(res.settled.all())}", flush=True)
+    return res
 
 
 def sweep15():
@@ -56,16 +81,23 @@ def sweep15():
           f"sum of per-run wall times {busy:.2f} s")
 
 
+REPEAT = 2
+
+
 def main():
+    import os
+
+    print(f"load average {os.getloadavg()[0]:.2f} (shared machine: wall times depend on it)", flush=True)
     single(ROOT / "cases" / "lever_antagonist.yaml", "lever_antagonist")
     arm = ROOT / "cases" / "collective_left_p50.yaml"
     if not arm.exists():
         print(f"collective_left_p50: skipped ({arm.name} not found)")
     else:
-        try:
-            single(arm, "collective_left_p50")
-        except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
-            print(f"collective_left_p50: skipped ({type(exc).__name__}: {exc})")
+        for label, dt, solver, channels in ARM_SETTINGS:
+            try:
+                single(arm, f"collective_left_p50, {label}", dt, solver, channels, repeat=REPEAT)
+            except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
+                print(f"collective_left_p50 {label}: skipped ({type(exc).__name__}: {exc})")
     sweep15()
     return 0
 

@@ -44,8 +44,10 @@ SETTINGS = [
     ("GA rho 0.8, dt 5 ms, Newton rtol 1e-8", 5e-3, {"newton_rel_tol": 1e-8}),
     ("GA rho 0.8, dt 1 ms, Newton rtol 1e-4", 1e-3, {"newton_rel_tol": 1e-4}),
     ("GA rho 0.8, dt 5 ms, full Newton", 5e-3, {"modified_newton": False}),
+    ("GA rho 0.8, dt 2 ms, Newton rtol 1e-4", 2e-3, {"newton_rel_tol": 1e-4}),
+    ("GA rho 0.8, dt 4 ms, Newton rtol 1e-4", 4e-3, {"newton_rel_tol": 1e-4}),
 ]
-QUICK = [0, 3, 4, 11]
+QUICK = [0, 3, 11, 16, 17]
 
 
 def main(argv=None):
@@ -58,6 +60,7 @@ def main(argv=None):
     ap.add_argument("--axis", default="z")
     ap.add_argument("--freq", type=float, default=3.0)
     ap.add_argument("--no-reference", action="store_true", help="reference = the first setting")
+    ap.add_argument("--reference-dt", type=float, default=1.25e-4, help="step of the reference run [s]")
     a = ap.parse_args(argv)
     case = load_case(ROOT / "cases" / "collective_left_p50.yaml")
     op = operating_point(case)
@@ -74,11 +77,12 @@ def main(argv=None):
     if a.no_reference:
         ref, _, _ = run(1e-3, {})
     else:
-        ref, w, _ = run(1.25e-4, {"spectral_radius": 1.0, "newton_rel_tol": 1e-10})
-        ref2, _, _ = run(2.5e-4, {"spectral_radius": 1.0, "newton_rel_tol": 1e-10})
+        ref, w, _ = run(a.reference_dt, {"spectral_radius": 1.0, "newton_rel_tol": 1e-10})
+        ref2, _, _ = run(2 * a.reference_dt, {"spectral_radius": 1.0, "newton_rel_tol": 1e-10})
         d = ref2.H[0] / ref.H[0]
-        print(f"reference dt 0.125 ms (wall {w:.1f} s): |H| = {1e3 * abs(ref.H[0]):.5f} mrad/unit, "
-              f"phase {math.degrees(np.angle(ref.H[0])):.3f} deg; dt 0.25 ms differs by "
+        print(f"{a.axis} {a.freq:g} Hz: reference dt {1e3 * a.reference_dt:g} ms (wall {w:.1f} s): |H| = "
+              f"{1e3 * abs(ref.H[0]):.5f} mrad/unit, "
+              f"phase {math.degrees(np.angle(ref.H[0])):.3f} deg; dt {2e3 * a.reference_dt:g} ms differs by "
               f"{20 * math.log10(abs(d)):+.4f} dB, {math.degrees(np.angle(d)):+.4f} deg", flush=True)
     print(f"{'setting':44s} {'dB':>8} {'deg':>8} {'newton/step':>11} {'wall s':>7} {'cpu s':>6} {'RTF wall (cpu)':>15}")
     for i, (label, dt, solver) in enumerate(SETTINGS):

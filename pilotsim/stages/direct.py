@@ -1,9 +1,16 @@
 """Direct (time-domain) analysis: sine runs, frequency sweeps and multisine identification.
 
 All runs start from an :class:`~pilotsim.stages.equilibrium.OperatingPoint` (``op.build`` gives
-the Exudyn system in the equilibrium posture with a0 and the reflex set; docs/methods.md 5). The seat
-acceleration is applied by the backend as d'Alembert loads in the seat frame (translations x, y,
-z only); the output is the inceptor rotation relative to the operating position.
+the Exudyn system in the equilibrium posture with a0 and the reflex set; docs/methods.md 5). A seat
+translation (x, y, z; input in m/s^2) is applied by the backend as d'Alembert loads in the seat
+frame; a seat rotation (roll, pitch, yaw about the seat x, y, z axes through the seat point
+``direct.rotation_point_m``, default the seat-frame origin; input the angular acceleration in
+rad/s^2) by driving a cockpit body, on which every base attachment sits, through the seat angle
+theta(t) in the inertial frame (gravity fixed there, so it turns in the seat frame; Euler,
+centrifugal and Coriolis effects are those of the true motion). The output is the inceptor rotation
+relative to the operating position (relative to the seat), per m/s^2 or per rad/s^2: the units of
+the linear stage's ``acc_x`` ... ``acc_yaw`` inputs. Integrator settings: case ``direct:``
+(:func:`solver_kwargs`).
 
 * :func:`sine_run`: a(t) = A sin(2 pi f t) along one axis; the steady response per seat
   acceleration is the ratio of the harmonic fits (:func:`~pilotsim.stages.identify.harmonic_fit`)
@@ -246,7 +253,7 @@ def solver_kwargs(solver) -> dict:
         return {}
     d = solver.model_dump() if hasattr(solver, "model_dump") else dict(solver)
     keys = ("integrator", "spectral_radius", "newton_rel_tol", "newton_abs_tol", "modified_newton",
-            "jacobian_updates", "max_newton_iterations")
+            "jacobian_updates", "max_newton_iterations", "channels")
     out = {k: d[k] for k in keys if k in d and d[k] is not None}
     if "newton_rel_tol" in out:
         out["rel_tol"] = out.pop("newton_rel_tol")
