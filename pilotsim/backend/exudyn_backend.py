@@ -738,7 +738,7 @@ class ExudynSystem:
         self.cockpit = None
         self.base_origin = np.zeros(3)
         self._base_item = self.ground
-        if excitation is not None and excitation.rotational:
+        if excitation is not None and getattr(excitation, "rotational", False):
             if reflex_delay_s > 0:
                 raise ModelError("rotational seat motion with a delayed reflex (reflex.delay_s > 0) is not "
                                  "supported: the delay's muscle kinematics are evaluated in the seat frame "
