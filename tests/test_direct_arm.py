@@ -72,3 +72,17 @@ def test_cyclic_rotations_match_linear(op_cyclic):
 @pytest.mark.slow
 def test_time_domain_matches_linear_2_to_8_hz(op):
     _check(op, [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], duration=10.0)
+
+
+def test_coordinate_channels_equal_exudyn_sensors_arm(op):
+    """The default output path (node coordinates -> poses, lever rotation, muscle lengths in numpy)
+    equals Exudyn's own sensors on the arm too (25 muscles, some on the base, a weld grip), for a
+    rotational run about a point off the origin."""
+    from pilotsim.backend.exudyn_backend import Excitation
+
+    exc = Excitation(kind="sine", direction=np.array([1.0, 0.0, 0.0]), amplitude=ALPHA, freq_hz=3.0,
+                     rotational=True, point=np.array([0.1, 0.2, 0.3]))
+    a = op.build(excitation=exc).simulate(0.3, 1e-3)
+    b = op.build(excitation=exc).simulate(0.3, 1e-3, channels="sensors")
+    for k in ("t", "body_pos", "body_rot", "inceptor_R", "muscle_length", "grip_force"):
+        np.testing.assert_allclose(a[k], b[k], atol=1e-9, err_msg=k)
