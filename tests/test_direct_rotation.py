@@ -112,13 +112,15 @@ def test_periodic_double_integral():
 
     dt = 1e-3
     _, u, _ = design_multisine((1.0, 7.5), 1.0, duration_s=4.0, dt_s=dt, seed=3)
-    a, th, w0 = periodic_double_integral(u, dt)
+    a, th, om = periodic_double_integral(u, dt)
+    w0 = om[0]
     assert abs(th[0]) < 1e-15 and abs(np.sqrt(np.mean(a ** 2)) - 1.0) < 1e-12
     # the same lines' magnitudes (a time shift), theta'' = a (second difference, O(dt^2))
     np.testing.assert_allclose(np.abs(np.fft.rfft(a)), np.abs(np.fft.rfft(u)), atol=1e-9)
     d2 = (np.roll(th, -1) - 2 * th + np.roll(th, 1)) / dt ** 2
     assert np.abs(d2 - a).max() < 1e-3 * np.abs(a).max()
     assert abs(w0 - (th[1] - th[-1]) / (2 * dt)) < 1e-4
+    np.testing.assert_allclose(om, (np.roll(th, -1) - np.roll(th, 1)) / (2 * dt), atol=1e-4)
     with pytest.raises(ValueError, match="mean"):
         periodic_double_integral(u + 1.0, dt)
 
@@ -169,3 +171,26 @@ def test_coordinate_channels_equal_exudyn_sensors(op, rotational):
     assert a["grip_force"] is None and b["grip_force"] is None  # the bare lever has no grip
     for k in ("body_pos", "body_rot", "inceptor_R", "muscle_length"):
         np.testing.assert_allclose(a[k], b[k], atol=1e-10, err_msg=k)
+
+
+def test_integrator_settings_reach_exudyn(op):
+    """Case ``direct:`` settings change the integration as documented: Newmark (beta 1/4, gamma 1/2)
+    and TrapezoidalIndex2 are the trapezoidal rule, i.e. generalized-alpha at rho_inf = 1 (about the
+    same response); rho_inf = 0 damps numerically (a different response at a coarse step); a looser
+    Newton tolerance needs fewer iterations. Bare lever, 3 Hz pitch, dt 10 ms."""
+    def H(**kw):
+        r = direct.sine_run(op, "pitch", 3.0, 1.0, duration_s=5.0, settle_s=3.0, dt_s=1e-2,
+                            solver=DirectSpec(**kw))
+        return r.H[0], r.settings["newton_per_step"]
+    h1, _ = H(spectral_radius=1.0)
+    hn, _ = H(integrator="newmark")
+    ht, _ = H(integrator="trapezoidal_index2")
+    h0, _ = H(spectral_radius=0.0)
+    h8, _ = H()
+    # measured: Newmark = rho_inf 1 to round-off; TrapezoidalIndex2 (velocity-level constraints, the
+    # seat angle's rate drives the cockpit) 0.3 % off at this coarse step; rho_inf 0 / 0.8 differ
+    assert abs(hn / h1 - 1) < 1e-6 and abs(ht / h1 - 1) < 1e-2
+    assert abs(h0 / h1 - 1) > 1e-3 and abs(h8 / h1 - 1) > 1e-5
+    _, n_tight = H(newton_rel_tol=1e-8)
+    _, n_loose = H(newton_rel_tol=1e-3)
+    assert n_loose < n_tight

@@ -608,8 +608,9 @@ class Excitation:
     a rotation is driven with the periodic angle theta = -A/w^2 sin(w t), whose rate at t = 0,
     -A/w, is the initial rigid rotation rate of the whole system); 'samples': linear interpolation
     of (t, a) samples (multisine or measured signals); a rotation also needs the seat angle
-    ``theta_samples`` [rad] on the same times (a double integral of the samples; for a periodic
-    signal :func:`periodic_double_integral`) and its rate at t = 0 ``omega0`` [rad/s]."""
+    ``theta_samples`` [rad] and its rate ``omega_samples`` [rad/s] on the same times (for a periodic
+    signal :func:`periodic_double_integral`; the rate drives velocity-level constraints, e.g. the
+    TrapezoidalIndex2 solver, and its first value is the initial rigid rotation rate)."""
 
     kind: str
     direction: np.ndarray
@@ -620,7 +621,7 @@ class Excitation:
     rotational: bool = False
     point: np.ndarray | None = None
     theta_samples: np.ndarray | None = None
-    omega0: float = 0.0
+    omega_samples: np.ndarray | None = None
 
     def value(self, t):
         if self.kind == "sine":
@@ -634,19 +635,24 @@ class Excitation:
             return -self.amplitude / w ** 2 * np.sin(w * t)
         return np.interp(t, self.t_samples, self.theta_samples)
 
+    def rate(self, t):
+        """Seat rotation rate theta'(t) [rad/s] of a rotational excitation."""
+        if self.kind == "sine":
+            w = 2 * math.pi * self.freq_hz
+            return -self.amplitude / w * np.cos(w * t)
+        return np.interp(t, self.t_samples, self.omega_samples)
+
     def rate0(self) -> float:
         """Seat rotation rate at t = 0 [rad/s] of a rotational excitation."""
-        if self.kind == "sine":
-            return -self.amplitude / (2 * math.pi * self.freq_hz)
-        return float(self.omega0)
+        return float(self.rate(0.0))
 
 
-def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Periodic seat angle of one period of angular-acceleration samples ``a`` (spacing ``dt``, zero
     mean): theta_k = -a_k / w_k^2 on every Fourier line (theta'' = a exactly for the band-limited
     signal), with the period shifted in time (exactly, by a Fourier phase shift) so that theta(0) = 0:
     the run then starts from the built posture with the periodic motion's own rate. Returns the
-    shifted acceleration samples, the angle samples and theta'(0) [rad/s]."""
+    shifted acceleration samples, the angle samples [rad] and the rate samples [rad/s]."""
     a = np.asarray(a, float)
     n = a.size
     A = np.fft.rfft(a)
@@ -665,8 +671,7 @@ def periodic_double_integral(a, dt: float) -> tuple[np.ndarray, np.ndarray, floa
         rate = float(np.fft.irfft(1j * w * Th * np.exp(1j * w * tau), n)[0])
         tau -= theta_at(tau) / rate
     sh = np.exp(1j * w * tau)
-    return (np.fft.irfft(A * sh, n), np.fft.irfft(Th * sh, n),
-            float(np.fft.irfft(1j * w * Th * sh, n)[0]))
+    return np.fft.irfft(A * sh, n), np.fft.irfft(Th * sh, n), np.fft.irfft(1j * w * Th * sh, n)
 
 
 class ExudynSystem:
@@ -830,23 +835,31 @@ class ExudynSystem:
         mg = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ng, coordinate=0))
         dyn = self._seat["dyn"]
         self._seat["theta"] = esym.Real("theta", 0.0)
-        th = self._seat["theta"]
+        self._seat["omega"] = esym.Real("omega", 0.0)
+        th, om = self._seat["theta"], self._seat["omega"]
         if exc.kind == "sine":
             A, w = float(exc.amplitude), 2 * math.pi * float(exc.freq_hz)
 
             def off(mbs_, t, itemNumber, lOffset):
                 return dyn * (-sign * A / w ** 2) * esym.sin(w * t)
+
+            def off_t(mbs_, t, itemNumber, lOffset):  # velocity-level constraints (TrapezoidalIndex2)
+                return dyn * (-sign * A / w) * esym.cos(w * t)
         else:
             def off(mbs_, t, itemNumber, lOffset):
                 return dyn * sign * th
+
+            def off_t(mbs_, t, itemNumber, lOffset):
+                return dyn * sign * om
         self.cockpit_constraints = []
         for c in range(6):
             mc = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=d["nodeNumber"], coordinate=c))
             co = mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[mg, mc], offset=0.0))
             if c == 3 + k:
-                sf = CreateSymbolicUserFunction(mbs, off, "offsetUserFunction", co)
-                mbs.SetObjectParameter(co, "offsetUserFunction", sf)
-                self._keep.append(sf)
+                for name, fn in (("offsetUserFunction", off), ("offsetUserFunction_t", off_t)):
+                    sf = CreateSymbolicUserFunction(mbs, fn, name, co)
+                    mbs.SetObjectParameter(co, name, sf)
+                    self._keep.append(sf)
             self.cockpit_constraints.append(co)
         self.cockpit = {"body": d["bodyNumber"], "node": d["nodeNumber"], "axis": k, "sign": sign}
         self.base_origin = P
@@ -1696,10 +1709,11 @@ class ExudynSystem:
         self._seat["dyn"].SetValue(1.0)
         hooks = []
         if self.cockpit is not None and exc.kind != "sine":
-            th_var = self._seat["theta"]
+            th_var, om_var = self._seat["theta"], self._seat["omega"]
 
             def seat_angle(t):  # the pre-step gets the step's end time: the constraint holds there
                 th_var.SetValue(float(exc.angle(t)))
+                om_var.SetValue(float(exc.rate(t)))
             hooks.append(seat_angle)
         elif exc is not None and exc.kind != "sine":
             d = np.asarray(exc.direction, float)

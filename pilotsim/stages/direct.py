@@ -656,9 +656,10 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     us = np.tile(up, reps)
     dkw = _direct_kw(direct)
     if rot:
-        up, th, w0 = periodic_double_integral(up, dt)  # the period shifted so that theta(0) = 0
+        up, th, om = periodic_double_integral(up, dt)  # the period shifted so that theta(0) = 0
         exc = _excitation(spec.axis, d, rotation_point=dkw.get("rotation_point"), kind="samples", t_samples=ts,
-                          a_samples=np.tile(up, reps), theta_samples=np.tile(th, reps), omega0=w0)
+                          a_samples=np.tile(up, reps), theta_samples=np.tile(th, reps),
+                          omega_samples=np.tile(om, reps))
     else:
         exc = Excitation(kind="samples", direction=d, t_samples=ts, a_samples=us)
     kd_t, t_t = None, -1.0
