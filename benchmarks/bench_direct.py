@@ -17,6 +17,7 @@ import warnings
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this checkout's pilotsim, also when another one is installed
 warnings.filterwarnings("ignore", category=DeprecationWarning)
 
 
