@@ -194,3 +194,18 @@ def test_integrator_settings_reach_exudyn(op):
     _, n_tight = H(newton_rel_tol=1e-8)
     _, n_loose = H(newton_rel_tol=1e-3)
     assert n_loose < n_tight
+
+
+@pytest.mark.parametrize("key, value", [("direct.spectral_radius", "2"), ("direct.integrator", "rk4"),
+                                        ("direct.newton_rel_tol", "0"), ("direct.rotation_point_m", "[0,0]"),
+                                        ("sweep.rotation_amplitude_rad_s2", "-1"),
+                                        ("multisine.rms_rad_s2", "{x: 1}")])
+def test_bad_direct_keys_are_one_line_errors(key, value, tmp_path):
+    from pilotsim.cli import main
+
+    out = tmp_path / "r.h5"
+    r = CliRunner().invoke(main, ["sweep", str(CASE), "--no-progress", "--out", str(out), "--set", f"{key}={value}"])
+    assert r.exit_code == 2, r.output
+    err = [ln for ln in r.output.splitlines() if ln.startswith("Error")]
+    assert len(err) == 1 and key.split(".")[0] in err[0] and "Traceback" not in r.output
+    assert not out.exists()
