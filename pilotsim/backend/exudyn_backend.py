@@ -51,6 +51,14 @@ rectifier (g = 1/2): the two-arm pilot's lever response at 2 Hz was 1.96 dB belo
 (kp dl/L0 of order 1e-3 for mm muscle excursions) and below the smallest non-zero a0 of the
 shipped arm-only cases (3.7e-4, collective at 90 %), whose linear models it leaves unchanged.
 
+Seat rotation (issue 15; docs/methods.md 5.1): an :class:`Excitation` with ``rotational`` set makes
+the system put every ``base`` attachment on a driven *cockpit* body (Tait-Bryan node at the seat
+point, its six coordinates tied to the ground by coordinate constraints, the rotation axis's one
+following theta(t) at position and velocity level) instead of the ground; gravity stays inertial.
+The run starts rigidly turning at theta'(0) (at rest relative to the seat); :meth:`ExudynSystem.simulate`
+returns poses and the lever rotation in the seat (cockpit) frame. Not with a delayed reflex or with
+multi-point/wrapped paths on the base (their numpy kinematics assume a fixed base; refused).
+
 Reflex delay (issue 14.5): with ``reflex_delay_s`` > 0 the muscle user function takes the reflex
 term from the connector's ``damping`` parameter (unused by a spring-damper with a force user
 function; stored shifted by :data:`DELAY_OFFSET` because Exudyn rejects negative values),
