@@ -286,7 +286,8 @@ def run_report(c, out: Path, *, quick: bool = False, workers: int | None = None,
         sspec = sspec.model_copy(update=QUICK_SWEEP)
         freqs = list(QUICK_FREQS_HZ)
     op = operating_point(c, None)
-    res = sweep(op, sspec, freqs_hz=freqs, workers=workers, progress=True, reflex=c.spec.reflex)
+    res = sweep(op, sspec, freqs_hz=freqs, workers=workers, progress=True, reflex=c.spec.reflex,
+                direct=c.spec.direct)
     write_sweep(result, res, op, case_text=c.resolved_text, command_line=command_line)
     done(t0)
     t0 = begin("comparison with references")

@@ -1,9 +1,16 @@
 """Direct (time-domain) analysis: sine runs, frequency sweeps and multisine identification.
 
 All runs start from an :class:`~pilotsim.stages.equilibrium.OperatingPoint` (``op.build`` gives
-the Exudyn system in the equilibrium posture with a0 and the reflex set; docs/methods.md 5). The seat
-acceleration is applied by the backend as d'Alembert loads in the seat frame (translations x, y,
-z only); the output is the inceptor rotation relative to the operating position.
+the Exudyn system in the equilibrium posture with a0 and the reflex set; docs/methods.md 5). A seat
+translation (x, y, z; input in m/s^2) is applied by the backend as d'Alembert loads in the seat
+frame; a seat rotation (roll, pitch, yaw about the seat x, y, z axes through the seat point
+``direct.rotation_point_m``, default the seat-frame origin; input the angular acceleration in
+rad/s^2) by driving a cockpit body, on which every base attachment sits, through the seat angle
+theta(t) in the inertial frame (gravity fixed there, so it turns in the seat frame; Euler,
+centrifugal and Coriolis effects are those of the true motion). The output is the inceptor rotation
+relative to the operating position (relative to the seat), per m/s^2 or per rad/s^2: the units of
+the linear stage's ``acc_x`` ... ``acc_yaw`` inputs. Integrator settings: case ``direct:``
+(:func:`solver_kwargs`).
 
 * :func:`sine_run`: a(t) = A sin(2 pi f t) along one axis; the steady response per seat
   acceleration is the ratio of the harmonic fits (:func:`~pilotsim.stages.identify.harmonic_fit`)
@@ -41,14 +48,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pilotsim.backend.exudyn_backend import Excitation
+from pilotsim.backend.exudyn_backend import Excitation, periodic_double_integral
 from pilotsim.errors import CaseError, DataError, SolveError
-from pilotsim.stages.identify import (design_multisine, fit_second_order, h1_estimate, harmonic_fit,
-                                      periodic_identification, transient_check)
+from pilotsim.stages.identify import (SecondOrderFit, design_multisine, fit_second_order, h1_estimate,
+                                      harmonic_fit, periodic_identification, transient_check)
 
-#: seat translation axes the direct runs support (the backend's d'Alembert loads are
-#: translational; rotations of the cockpit are linear-stage only)
-DIRECT_AXES = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
+#: seat axes of the direct runs: translations x, y, z (d'Alembert loads in the seat frame, input in
+#: m/s^2) and rotations roll, pitch, yaw about the seat x, y, z axes through the seat point
+#: (``direct.rotation_point_m``; a driven cockpit body, input the angular acceleration in rad/s^2,
+#: output per rad/s^2 as the linear stage's ``acc_roll``... inputs)
+DIRECT_AXES = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0]),
+               "roll": np.array([1.0, 0.0, 0.0]), "pitch": np.array([0.0, 1.0, 0.0]),
+               "yaw": np.array([0.0, 0.0, 1.0])}
+ROTATIONAL_AXES = ("roll", "pitch", "yaw")
 
 #: default sample rate of the stored (decimated) time histories [Hz]
 DEFAULT_OUTPUT_RATE_HZ = 200.0
@@ -64,18 +76,46 @@ SEGMENT_PERIODS = 2
 
 def _check_axis(axis: str, where: str = "sweep.axis") -> np.ndarray:
     if axis not in DIRECT_AXES:
-        raise CaseError(f"{where}: {axis!r} is not supported by direct runs (the Exudyn backend "
-                        f"applies seat translations only); expected one of x, y, z (rotational "
-                        f"inputs: use the linear stage)")
+        raise CaseError(f"{where}: {axis!r} is not a seat axis; expected one of {', '.join(DIRECT_AXES)}")
     return DIRECT_AXES[axis]
 
 
-def sweep_amplitude(spec) -> float:
-    """Seat acceleration amplitude A [m/s^2] of a sweep spec: ``amplitude_m_s2`` or
-    d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m`` (docs/methods.md 5: 0.0101 m -> 0.399)."""
+def is_rotational(axis: str) -> bool:
+    return axis in ROTATIONAL_AXES
+
+
+def input_unit(axis: str) -> str:
+    """Unit of the seat input along/about ``axis``: m/s^2 (translation) or rad/s^2 (rotation)."""
+    return "rad/s^2" if is_rotational(axis) else "m/s^2"
+
+
+def response_unit(axis: str) -> str:
+    return f"rad/({input_unit(axis)})"
+
+
+def sweep_amplitude(spec, axis: str | None = None) -> float:
+    """Seat input amplitude of a sweep spec along ``axis`` (default ``spec.axis``): translation
+    A [m/s^2] = ``amplitude_m_s2`` or d (2 pi 1 Hz)^2 from ``displacement_amplitude_at_1hz_m``
+    (docs/methods.md 5: 0.0101 m -> 0.399); rotation alpha [rad/s^2] = ``rotation_amplitude_rad_s2``
+    (no default: there is no published rotational test amplitude in docs/methods.md)."""
+    axis = spec.axis if axis is None else axis
+    if is_rotational(axis):
+        amp = getattr(spec, "rotation_amplitude_rad_s2", None)
+        if amp is None:
+            raise CaseError(f"sweep.rotation_amplitude_rad_s2: required for the rotational axis {axis!r} "
+                            f"(angular acceleration amplitude [rad/s^2]; no default); set it in the case or "
+                            f"with --set sweep.rotation_amplitude_rad_s2=VALUE or --amplitude")
+        return float(amp)
     if spec.amplitude_m_s2 is not None:
         return float(spec.amplitude_m_s2)
     return float(spec.displacement_amplitude_at_1hz_m) * (2 * math.pi) ** 2
+
+
+def _excitation(axis: str, d, *, rotation_point=None, **kw) -> Excitation:
+    if is_rotational(axis):
+        P = np.zeros(3) if rotation_point is None else np.asarray(rotation_point, float)
+        return Excitation(direction=d, rotational=True, point=P, **kw)
+    return Excitation(direction=d, **kw)
 
 
 # ----------------------------------------------------------------------------- lever angles
@@ -206,6 +246,45 @@ def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
     return F
 
 
+# ----------------------------------------------------------------------------- integrator settings
+#: integrators of the direct runs (case ``direct.integrator``) -> Exudyn's dynamic solver and mode
+INTEGRATORS = ("generalized_alpha", "newmark", "trapezoidal_index2")
+
+
+def solver_kwargs(solver) -> dict:
+    """Keyword arguments of :meth:`ExudynSystem.simulate` from a ``DirectSpec`` (or a dict with its
+    fields, or None = the defaults): integrator, spectral radius, Newton tolerances and mode."""
+    if solver is None:
+        return {}
+    d = solver.model_dump() if hasattr(solver, "model_dump") else dict(solver)
+    keys = ("integrator", "spectral_radius", "newton_rel_tol", "newton_abs_tol", "modified_newton",
+            "jacobian_updates", "max_newton_iterations", "channels")
+    out = {k: d[k] for k in keys if k in d and d[k] is not None}
+    if "newton_rel_tol" in out:
+        out["rel_tol"] = out.pop("newton_rel_tol")
+    if "newton_abs_tol" in out:
+        out["abs_tol"] = out.pop("newton_abs_tol")
+    return out
+
+
+def settings_attrs(solver, axis=None, rotation_point=None) -> dict:
+    """Integrator settings (and the rotation point of a rotational run) as result attributes."""
+    out = {}
+    for k, v in solver_kwargs(solver).items():
+        out[f"solver_{k}"] = v if isinstance(v, str) else float(v)
+    if axis is not None and is_rotational(axis):
+        P = np.zeros(3) if rotation_point is None else np.asarray(rotation_point, float)
+        out.update(rotation_point_x_m=float(P[0]), rotation_point_y_m=float(P[1]), rotation_point_z_m=float(P[2]))
+    return out
+
+
+def _direct_kw(direct) -> dict:
+    """sine_run keywords (solver settings, rotation point) of a ``DirectSpec`` (None: defaults)."""
+    if direct is None:
+        return {}
+    return {"solver": direct, "rotation_point": np.asarray(direct.rotation_point_m, float)}
+
+
 # ----------------------------------------------------------------------------- one run
 @dataclass
 class RunHistory:
@@ -221,10 +300,12 @@ class RunHistory:
     body_names: list = field(default_factory=list)   # (nb) the order of system.bodies
     body_pos: np.ndarray | None = None               # (T, nb, 3) m, body frame origins (CoM)
     body_rot: np.ndarray | None = None               # (T, nb, 3, 3) body -> seat frame
+    #: Exudyn's counters of the run: steps, newton_iterations, jacobians, wall_s (of the integration)
+    solver_stats: dict = field(default_factory=dict)
 
 
 def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=None, t_transient=-1.0,
-         ramps=(), progress=None, output_rate_hz=DEFAULT_OUTPUT_RATE_HZ, keep_poses=False):
+         ramps=(), progress=None, output_rate_hz=DEFAULT_OUTPUT_RATE_HZ, keep_poses=False, solver=None):
     """Build, simulate, and return (full-rate t, lever angle, seat acc, decimated RunHistory, system)."""
     system = op.build(excitation=excitation, gravity_ramp_s=gravity_ramp_s, kd_transient=kd_transient,
                       t_transient=t_transient)
@@ -235,7 +316,7 @@ def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=N
         for r in ramps:  # the value at t = 0 (the first pre-step comes before the first step)
             system.mbs.SetObjectParameter(system.muscle_items[_ramp_index(system, r)], "force",
                                           float(r.value(0.0)))
-    out = system.simulate(duration_s, dt_s, progress=hook)
+    out = system.simulate(duration_s, dt_s, progress=hook, **solver_kwargs(solver))
     t = out["t"]
     theta = lever_angle_history(out, system)
     acc = np.asarray(excitation.value(t), float) if excitation is not None else np.zeros_like(t)
@@ -264,7 +345,19 @@ def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=N
         hist.body_names = list(system.bodies)
         hist.body_pos = np.asarray(out["body_pos"])[sl].copy()
         hist.body_rot = np.asarray(out["body_rot"])[sl].copy()
+    hist.solver_stats = dict(out.get("solver_stats") or {})
     return t, theta, acc, hist, system
+
+
+def _stats_attrs(hist) -> dict:
+    """Newton iterations per step and the Exudyn run's wall time of a run (result attributes)."""
+    st = getattr(hist, "solver_stats", {}) or {}
+    out = {}
+    if st.get("steps"):
+        out["newton_per_step"] = st["newton_iterations"] / st["steps"]
+    if "wall_s" in st:
+        out["sim_wall_s"] = float(st["wall_s"])
+    return out
 
 
 @dataclass
@@ -299,9 +392,13 @@ class SineResult:
 def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: float = 10.0,
              settle_s: float = 4.0, dt_s: float = 1e-3, gravity_ramp_s: float = 0.0,
              kd_transient: float | None = None, t_transient: float = -1.0, progress=None,
-             output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False) -> SineResult:
-    """One sine run a(t) = ``amplitude`` sin(2 pi ``freq_hz`` t) along ``axis`` (x|y|z).
+             output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False,
+             solver=None, rotation_point=None) -> SineResult:
+    """One sine run a(t) = ``amplitude`` sin(2 pi ``freq_hz`` t) along ``axis`` (x|y|z [m/s^2]) or
+    about it (roll|pitch|yaw [rad/s^2], about the seat axis through ``rotation_point`` [m], default
+    the seat-frame origin, the linear stage's rotation centre).
     ``keep_poses``: the history also keeps the body poses (for :func:`run_animation`).
+    ``solver``: integrator settings (a ``DirectSpec`` or dict, :func:`solver_kwargs`).
 
     The response H = theta/a is the ratio of the harmonic fits of the lever angle and of the seat
     acceleration over t >= ``settle_s``; ``kd_transient``/``t_transient`` are the reflex's start
@@ -313,13 +410,14 @@ def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: flo
     if duration_s - settle_s < 2.0 / freq_hz:
         raise CaseError(f"sweep: duration_s - settle_s = {duration_s - settle_s:g} s must span two periods "
                         f"at {freq_hz:g} Hz ({2.0 / freq_hz:g} s) for the transient check")
-    exc = Excitation(kind="sine", direction=d, amplitude=float(amplitude), freq_hz=float(freq_hz))
+    exc = _excitation(axis, d, rotation_point=rotation_point, kind="sine", amplitude=float(amplitude),
+                      freq_hz=float(freq_hz))
     t0 = time.perf_counter()
     try:
         t, theta, acc, hist, system = _run(op, exc, duration_s=duration_s, dt_s=dt_s,
                                            gravity_ramp_s=gravity_ramp_s, kd_transient=kd_transient,
                                            t_transient=t_transient, progress=progress,
-                                           output_rate_hz=output_rate_hz, keep_poses=keep_poses)
+                                           output_rate_hz=output_rate_hz, keep_poses=keep_poses, solver=solver)
     except SolveError as e:
         raise SolveError(f"sine run {axis} {freq_hz:g} Hz: {e}") from None
     wall = time.perf_counter() - t0
@@ -336,7 +434,8 @@ def sine_run(op, axis: str, freq_hz: float, amplitude: float, *, duration_s: flo
         res.append(fy.residual_rms)
         off.append(fy.offset)
     settings = dict(duration_s=duration_s, settle_s=settle_s, dt_s=dt_s, gravity_ramp_s=gravity_ramp_s,
-                    kd_transient=op.kd if kd_transient is None else kd_transient, t_transient_s=t_transient)
+                    kd_transient=op.kd if kd_transient is None else kd_transient, t_transient_s=t_transient,
+                    **settings_attrs(solver, axis, rotation_point), **_stats_attrs(hist))
     return SineResult(axis, float(freq_hz), float(amplitude), np.array(H), np.array(st, bool), np.array(rel),
                       np.array(dph), np.array(res), np.array(off), hist, angle_names(system),
                       list(system.model.muscle_names), settings, wall)
@@ -428,7 +527,7 @@ def _progress_bar(enabled: bool):
 
 def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None = None, workers=None,
           progress: bool = True, reflex=None, output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ,
-          keep_poses: bool = False):
+          keep_poses: bool = False, direct=None):
     """Sine runs over ``freqs_hz`` (default ``sweep_spec.freqs_hz``) along ``axes`` (default
     ``[sweep_spec.axis]``), in ``workers`` processes (default ``sweep_spec.workers``; 0 = all
     cores; 1 = in this process).
@@ -437,7 +536,9 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     when enabled). Returns a :class:`SweepResult` for one axis, or a dict axis -> SweepResult
     when ``axes`` is a list of several. Ctrl-C cancels pending runs, stops the workers and
     re-raises ``KeyboardInterrupt``. ``keep_poses``: every run keeps its body poses
-    (:func:`run_animation`).
+    (:func:`run_animation`). ``amplitude``: one amplitude for every axis (m/s^2 or rad/s^2);
+    default each axis's from the spec (:func:`sweep_amplitude`). ``direct``: the case's
+    ``DirectSpec`` (integrator settings, rotation point; default its defaults).
     """
     single = axes is None or isinstance(axes, str)
     axes = [sweep_spec.axis] if axes is None else ([axes] if isinstance(axes, str) else list(axes))
@@ -446,10 +547,10 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
     freqs = np.asarray(sweep_spec.freqs_hz if freqs_hz is None else freqs_hz, float)
     if freqs.size == 0 or np.any(freqs <= 0):
         raise CaseError(f"sweep.freqs_hz: expected positive frequencies, got {freqs.tolist()}")
-    A = sweep_amplitude(sweep_spec) if amplitude is None else float(amplitude)
+    amps = {a: (sweep_amplitude(sweep_spec, a) if amplitude is None else float(amplitude)) for a in axes}
     kw = dict(duration_s=float(sweep_spec.duration_s), settle_s=float(sweep_spec.settle_s),
               dt_s=float(sweep_spec.dt_s), gravity_ramp_s=float(sweep_spec.gravity_ramp_s),
-              output_rate_hz=output_rate_hz, keep_poses=bool(keep_poses))
+              output_rate_hz=output_rate_hz, keep_poses=bool(keep_poses), **_direct_kw(direct))
     if reflex is not None and reflex.enabled:
         kw.update(kd_transient=float(reflex.transient_kd), t_transient=float(reflex.transient_s))
     jobs = [(a, float(f)) for a in axes for f in freqs]
@@ -466,26 +567,26 @@ def sweep(op, sweep_spec, *, axes=None, freqs_hz=None, amplitude: float | None =
             for i, (a, f) in enumerate(jobs):
                 def prog(t, i=i):
                     bar.update(task, completed=i + min(t / T, 1.0))
-                results[(a, f)] = sine_run(op, a, f, A, progress=prog if progress else None, **kw)
+                results[(a, f)] = sine_run(op, a, f, amps[a], progress=prog if progress else None, **kw)
                 bar.update(task, completed=i + 1)
         else:
             check_picklable(op)
-            results = _run_pool(op, jobs, A, kw, n_workers, bar, task)
+            results = _run_pool(op, jobs, amps, kw, n_workers, bar, task)
     wall = time.perf_counter() - t0
     out = {}
     for a in axes:
         runs = [results[(a, float(f))] for f in freqs]
-        out[a] = SweepResult(a, freqs.copy(), A, runs, settings=dict(runs[0].settings), wall_s=wall,
+        out[a] = SweepResult(a, freqs.copy(), amps[a], runs, settings=dict(runs[0].settings), wall_s=wall,
                              workers=n_workers)
     return out[axes[0]] if single else out
 
 
-def _run_pool(op, jobs, A, kw, n_workers, bar, task):
+def _run_pool(op, jobs, amps, kw, n_workers, bar, task):
     ctx = mp.get_context("spawn")
     ex = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_worker_init)
     results = {}
     try:
-        futs = {ex.submit(_sine_job, op, a, f, A, kw): (a, f) for a, f in jobs}
+        futs = {ex.submit(_sine_job, op, a, f, amps[a], kw): (a, f) for a, f in jobs}
         pending = set(futs)
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -529,18 +630,24 @@ class MultisineResult:
 
 
 def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progress=None,
-                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False) -> MultisineResult:
+                  output_rate_hz: float = DEFAULT_OUTPUT_RATE_HZ, keep_poses: bool = False,
+                  direct=None) -> MultisineResult:
     """Periodic multisine on ``spec.band_hz`` with RMS ``spec.rms_m_s2[spec.axis]`` along
-    ``spec.axis`` (docs/methods.md 9), H1 estimate + coherence over t >= settle_s, second-order fit.
+    ``spec.axis`` (docs/methods.md 9), or ``spec.rms_rad_s2[axis]`` [rad/s^2] about a rotational
+    axis (the seat angle is the periodic double integral of one period,
+    :func:`~pilotsim.backend.exudyn_backend.periodic_double_integral`), H1 estimate + coherence over
+    t >= settle_s, second-order fit. ``direct``: the case's ``DirectSpec`` (integrator, rotation point).
 
     The period is (duration_s - settle_s)/8 (rounded down to whole samples): the analysis window
     is the last 8 periods; Welch segments of two periods (see :data:`SEGMENT_PERIODS`); the
     estimate is kept on the excited lines only.
     """
     d = _check_axis(spec.axis, "multisine.axis")
-    if spec.axis not in spec.rms_m_s2:
-        raise CaseError(f"multisine.rms_m_s2: no RMS for axis {spec.axis!r} (given: {sorted(spec.rms_m_s2)})")
-    rms = float(spec.rms_m_s2[spec.axis])
+    rot = is_rotational(spec.axis)
+    table, key = (spec.rms_rad_s2, "rms_rad_s2") if rot else (spec.rms_m_s2, "rms_m_s2")
+    if spec.axis not in table:
+        raise CaseError(f"multisine.{key}: no RMS for axis {spec.axis!r} (given: {sorted(table)})")
+    rms = float(table[spec.axis])
     dt = float(spec.dt_s)
     n_per = int(math.floor((spec.duration_s - spec.settle_s) / MULTISINE_PERIODS / dt + 1e-9))
     period = n_per * dt
@@ -553,7 +660,14 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     reps = int(math.ceil(n_tot / n_per)) + 1
     ts = np.arange(reps * n_per) * dt
     us = np.tile(up, reps)
-    exc = Excitation(kind="samples", direction=d, t_samples=ts, a_samples=us)
+    dkw = _direct_kw(direct)
+    if rot:
+        up, th, om = periodic_double_integral(up, dt)  # the period shifted so that theta(0) = 0
+        exc = _excitation(spec.axis, d, rotation_point=dkw.get("rotation_point"), kind="samples", t_samples=ts,
+                          a_samples=np.tile(up, reps), theta_samples=np.tile(th, reps),
+                          omega_samples=np.tile(om, reps))
+    else:
+        exc = Excitation(kind="samples", direction=d, t_samples=ts, a_samples=us)
     kd_t, t_t = None, -1.0
     if reflex is not None and reflex.enabled:
         kd_t, t_t = float(reflex.transient_kd), float(reflex.transient_s)
@@ -561,7 +675,8 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     try:
         t, theta, acc, hist, system = _run(op, exc, duration_s=float(spec.duration_s), dt_s=dt,
                                            gravity_ramp_s=gravity_ramp_s, kd_transient=kd_t, t_transient=t_t,
-                                           progress=progress, output_rate_hz=output_rate_hz, keep_poses=keep_poses)
+                                           progress=progress, output_rate_hz=output_rate_hz, keep_poses=keep_poses,
+                                           solver=dkw.get("solver"))
     except SolveError as e:
         raise SolveError(f"multisine run: {e}") from None
     wall = time.perf_counter() - t0
@@ -573,23 +688,41 @@ def multisine_run(op, spec, *, reflex=None, gravity_ramp_s: float = 0.0, progres
     band = tuple(float(b) for b in spec.band_hz)
     Hs, cohs, fits = [], [], []
     for j in range(theta.shape[1]):
-        est, fit = periodic_identification(tw, uw, theta[i0:, j], period_s=period, lines_hz=lines, band=band,
-                                           segment_periods=SEGMENT_PERIODS)
+        kw_id = dict(period_s=period, lines_hz=lines, band=band, segment_periods=SEGMENT_PERIODS)
+        try:
+            est, fit = periodic_identification(tw, uw, theta[i0:, j], **kw_id)
+        except SolveError:
+            if not rot:
+                raise
+            # a seat rotation's response includes the gravity tilt (theta = alpha/s^2): not a
+            # second-order response per angular acceleration; the estimate stands, the fit is NaN
+            est, _ = periodic_identification(tw, uw, theta[i0:, j], fit=False, **kw_id)
+            fit = NO_FIT
         f_est = est.freq_hz
         Hs.append(est.H)
         cohs.append(est.coherence)
         fits.append(fit)
     settings = dict(duration_s=float(spec.duration_s), settle_s=float(spec.settle_s), dt_s=dt, seed=int(spec.seed),
                     period_s=period, n_periods=MULTISINE_PERIODS, segment_periods=SEGMENT_PERIODS,
-                    analysis_start_s=float(t[i0]), gravity_ramp_s=gravity_ramp_s)
+                    analysis_start_s=float(t[i0]), gravity_ramp_s=gravity_ramp_s,
+                    **settings_attrs(dkw.get("solver"), spec.axis, dkw.get("rotation_point")), **_stats_attrs(hist))
     return MultisineResult(spec.axis, rms, band, lines, f_est, np.array(Hs), np.array(cohs),
                            np.array([f.f_n_hz for f in fits]), np.array([f.zeta for f in fits]), fits, hist,
                            angle_names(system), list(system.model.muscle_names), settings, wall,
                            analysis=(np.asarray(tw), np.asarray(uw), np.asarray(theta[i0:])))
 
 
+#: the second-order fit of a rotational multisine whose response is not second-order-like (NaN)
+NO_FIT = SecondOrderFit(*([float("nan")] * 7))
+
+
 # ----------------------------------------------------------------------------- HDF5
-def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names) -> dict:
+def _attr_values(settings: dict) -> dict:
+    """Settings as HDF5 attributes: numbers as floats, strings (the integrator) as they are."""
+    return {k: (v if isinstance(v, str) else float(v)) for k, v in settings.items()}
+
+
+def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names, axis: str = "z") -> dict:
     """Datasets of stacked histories; ``lead`` are the dims of the stacking axes."""
     from pilotsim.io.hdf5 import Dataset
 
@@ -599,8 +732,10 @@ def _history_data(hists, lead: tuple[str, ...], names_k, muscle_names) -> dict:
         "time_s": Dataset(h0.t, "s", description="time of the decimated histories"),
         "lever_angle_rad": Dataset(stack("lever_angle"), "rad", lead + ("time_s", "inceptor_axis"),
                                    "inceptor rotation relative to the operating position"),
-        "seat_acc_m_s2": Dataset(stack("seat_acc"), "m/s^2", lead + ("time_s",),
-                                 "seat acceleration along the input axis"),
+        "seat_acc_m_s2": Dataset(stack("seat_acc"), input_unit(axis), lead + ("time_s",),
+                                 "seat angular acceleration about the input axis [rad/s^2] (the name keeps the "
+                                 "translational runs' layout)" if is_rotational(axis)
+                                 else "seat acceleration along the input axis"),
         "muscle_force_n": Dataset(stack("muscle_force"), "N", lead + ("time_s", "muscle")),
         "muscle_length_m": Dataset(stack("muscle_length"), "m", lead + ("time_s", "muscle")),
         "activation": Dataset(stack("activation"), "1", lead + ("time_s", "muscle"),
@@ -632,9 +767,10 @@ def sweep_data(res: SweepResult) -> tuple[dict, dict]:
     runs = res.runs
     data = {
         "frequency_hz": Dataset(res.freqs_hz, "Hz"),
-        "lever_rotation": Dataset(H, "rad/(m/s^2)", ("inceptor_axis", "frequency_hz"),
-                                  f"steady lever rotation per seat acceleration ({res.axis})"),
-        "amplitude": Dataset(np.abs(H), "rad/(m/s^2)", ("inceptor_axis", "frequency_hz")),
+        "lever_rotation": Dataset(H, response_unit(res.axis), ("inceptor_axis", "frequency_hz"),
+                                  f"steady lever rotation per seat {'angular ' * is_rotational(res.axis)}"
+                                  f"acceleration ({res.axis})"),
+        "amplitude": Dataset(np.abs(H), response_unit(res.axis), ("inceptor_axis", "frequency_hz")),
         "phase_deg": Dataset(np.rad2deg(np.angle(H)), "deg", ("inceptor_axis", "frequency_hz")),
         "settled": Dataset(res.settled, "1", ("inceptor_axis", "frequency_hz"),
                            "transient_check: amplitude change <= 2 %, phase change <= 2 deg"),
@@ -647,9 +783,11 @@ def sweep_data(res: SweepResult) -> tuple[dict, dict]:
         "wall_time_s": Dataset(np.array([r.wall_s for r in runs]), "s", ("frequency_hz",)),
         "labels": [f"sweep {res.axis} {n}" for n in res.angle_names],
     }
-    data.update(_history_data([r.history for r in runs], ("frequency_hz",), res.angle_names, res.muscle_names))
-    attrs = {"axis": res.axis, "amplitude_m_s2": res.amplitude_m_s2, "workers": res.workers,
-             "wall_s": res.wall_s, **{k: float(v) for k, v in res.settings.items()}}
+    data.update(_history_data([r.history for r in runs], ("frequency_hz",), res.angle_names, res.muscle_names,
+                              res.axis))
+    amp_key = "amplitude_rad_s2" if is_rotational(res.axis) else "amplitude_m_s2"
+    attrs = {"axis": res.axis, amp_key: res.amplitude_m_s2, "workers": res.workers,
+             "wall_s": res.wall_s, **_attr_values(res.settings)}
     return data, attrs
 
 
@@ -677,7 +815,8 @@ def write_multisine(path, res: MultisineResult, op=None, *, case_text=None, comm
     data = {
         "frequency_hz": Dataset(res.freq_hz, "Hz", description="H1 estimate frequencies in the band"),
         "excited_hz": Dataset(res.excited_hz, "Hz", description="multisine lines"),
-        "lever_rotation": Dataset(res.H, "rad/(m/s^2)", dims, f"H1 estimate per seat acceleration ({res.axis})"),
+        "lever_rotation": Dataset(res.H, response_unit(res.axis), dims,
+                                  f"H1 estimate per seat acceleration ({res.axis})"),
         "coherence": Dataset(res.coherence, "1", dims),
         "f_n_hz": Dataset(res.f_n_hz, "Hz", ("inceptor_axis",), "second-order fit"),
         "zeta": Dataset(res.zeta, "1", ("inceptor_axis",), "second-order fit"),
@@ -690,13 +829,14 @@ def write_multisine(path, res: MultisineResult, op=None, *, case_text=None, comm
         ta, ua, ya = res.analysis
         data.update({
             "analysis_time_s": Dataset(ta, "s", description="analysed window (last periods) at the solver rate"),
-            "analysis_seat_acc_m_s2": Dataset(ua, "m/s^2", ("analysis_time_s",), "seat acceleration, analysed"),
+            "analysis_seat_acc_m_s2": Dataset(ua, input_unit(res.axis), ("analysis_time_s",),
+                                              "seat acceleration, analysed"),
             "analysis_lever_angle_rad": Dataset(ya, "rad", ("analysis_time_s", "inceptor_axis"),
                                                 "inceptor rotation relative to the operating position, analysed"),
         })
-    data.update(_history_data([res.history], (), res.angle_names, res.muscle_names))
-    attrs = {"axis": res.axis, "rms_m_s2": res.rms_m_s2, "band_hz": list(res.band_hz), "wall_s": res.wall_s,
-             **{k: float(v) for k, v in res.settings.items()}}
+    data.update(_history_data([res.history], (), res.angle_names, res.muscle_names, res.axis))
+    attrs = {"axis": res.axis, ("rms_rad_s2" if is_rotational(res.axis) else "rms_m_s2"): res.rms_m_s2,
+             "band_hz": list(res.band_hz), "wall_s": res.wall_s, **_attr_values(res.settings)}
     if op is not None:
         attrs.update(_op_attrs(op))
     return write_stage(path, "multisine", data, attrs, case_text=case_text, command_line=command_line)
