@@ -1034,6 +1034,10 @@ class ExudynSystem:
             return pk.fast_force(cache, F)
 
         def jac_uf(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
+            if fODE2 == 0.0 and fODE2_t == 0.0:
+                # constraint_jacobian's call (scalar factors 0): the muscle Jacobian is not needed; with
+                # wrapped paths (finite-difference Hessians) computing it cost seconds per call
+                return np.zeros((n_loc, n_loc))
             F0, a0, r, _ = params()
             l, ld, B, bv, Hb = pk.full(q, q_t, hessian=True)
             a, pre, kp, kd = activation(t, l, ld, a0, r)

@@ -136,3 +136,23 @@ def free_arm_at_elbow(model, elbow_deg: float):
     sign = 1.0 if float(joint_angles(s, q)[ie]) > th0 else -1.0
     s, q = build(sign * (target - th0))
     return s, q
+
+
+def moment_arms_about(system, q, angles, h=1e-7) -> np.ndarray:
+    """Moment arms r = -dL/dtheta [m] (n_muscles x len(angles)) of the free limb about the named
+    motor angles only: the same quantity as :func:`pilotsim.stages.inverse.moment_arms` (the
+    columns of -dL/dq N (Theta N)^-1), as central differences of the muscle lengths along each
+    angle's direction N (Theta N)^-1 e_k on the manifold: two length evaluations per angle
+    instead of two per coordinate (a 65-muscle limb with wrapped paths: 8 instead of 84)."""
+    from scipy.linalg import null_space
+
+    from pilotsim.stages.inverse import angle_jacobian
+
+    names = list(system.model.angle_names)
+    N = null_space(system.C(q))
+    V = N @ np.linalg.inv(angle_jacobian(system, q) @ N)
+    out = np.empty((len(system.model.muscles), len(angles)))
+    for k, a in enumerate(angles):
+        v = V[:, names.index(a)]
+        out[:, k] = -(system.muscle_lengths(q + h * v) - system.muscle_lengths(q - h * v)) / (2 * h)
+    return out
