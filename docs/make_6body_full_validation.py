@@ -27,8 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 from pilotsim.case.load import load_case  # noqa: E402
 from pilotsim.model.assembly import build_model  # noqa: E402
-from pilotsim.stages.inverse import _free_arm, moment_arms, operating_point  # noqa: E402
-from pilotsim.stages.validation import free_arm_at_elbow, max_isometric_moments  # noqa: E402
+from pilotsim.stages.inverse import _free_arm, operating_point  # noqa: E402
+from pilotsim.stages.validation import free_arm_at_elbow, max_isometric_moments, moment_arms_about  # noqa: E402
 
 FULL = "upper_limb_6body_seth2019_full"
 BASE = "upper_limb_6body_seth2019"
@@ -47,8 +47,12 @@ def norms():
                                                                      "wrist_deviation")]
 
 
+DISTAL = ("elbow_flexion", "pro_sup", "wrist_flexion", "wrist_deviation")
+
+
 def strength_at(model, s, q):
-    st = max_isometric_moments(model, s.muscle_lengths(q), moment_arms(s, q))
+    st = max_isometric_moments(model, s.muscle_lengths(q), moment_arms_about(s, q, DISTAL))
+    st.angles = list(DISTAL)
     out = {}
     for r in norms():
         j = st.angles.index(ANGLE.get(r["angle"], r["angle"]))
@@ -105,7 +109,7 @@ def opensim_moment_arms(mobl: str | None, degs=(20, 60, 90, 120)):
     """(muscle, elbow deg, coordinate) -> (model mm, OpenSim mm)."""
     import opensim as osim
     model = build_model(FULL, side="right")
-    idx = {c: model.angle_names.index(c) for c in ("elbow_flexion", "pro_sup", "wrist_flexion", "wrist_deviation")}
+    idx = {c: i for i, c in enumerate(DISTAL)}
     sources = [(str(SHARED / "arm26.osim"), "r_elbow_flex", {"r_shoulder_elev": 0.0},
                 {"TRIlat": "TRIlat", "TRImed": "TRImed", "BRA": "BRA"}, {"elbow_flexion": "r_elbow_flex"})]
     if mobl:
@@ -116,7 +120,7 @@ def opensim_moment_arms(mobl: str | None, degs=(20, 60, 90, 120)):
     out = {}
     for deg in degs:
         s, q = free_arm_at_elbow(model, deg)
-        r = moment_arms(s, q)
+        r = moment_arms_about(s, q, DISTAL)
         for path, elbow, extra, pairs, coords in sources:
             m = osim.Model(path)
             st = m.initSystem()

@@ -1026,6 +1026,8 @@ class ExudynSystem:
             return np.clip(pre, 0.0, 1.0), pre, kp, kd
 
         def force_uf(mbs, t, itemNumber, q, q_t):
+            if self._constraints_only:  # phi(): only the algebraic residual is read
+                return np.zeros(n_loc)
             F0, a0, r, _ = params()
             l, ld, cache = pk.fast_state(q, q_t)
             a, _, _, _ = activation(t, l, ld, a0, r)
@@ -1295,8 +1297,16 @@ class ExudynSystem:
             self._rows = np.nonzero(np.linalg.norm(C, axis=1) > 1e-12)[0]
         return self._rows
 
+    #: set while phi() evaluates the residual: the via-point muscles' user function (which does not
+    #: enter the algebraic residual) returns zeros instead of evaluating every (wrapped) path
+    _constraints_only = False
+
     def phi(self, q) -> np.ndarray:
-        return self.residual(q)[1][self.active_rows()]
+        self._constraints_only = True
+        try:
+            return self.residual(q)[1][self.active_rows()]
+        finally:
+            self._constraints_only = False
 
     def C(self, q) -> np.ndarray:
         return self.constraint_jacobian(q)[self.active_rows()]
