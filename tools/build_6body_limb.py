@@ -1,6 +1,29 @@
-"""Write models/upper_limb_6body_seth2019.yaml: the 6-body right upper limb of docs/methods.md 1.2.
+"""Write models/upper_limb_6body_seth2019.yaml: the 6-body right upper limb of docs/methods.md 1.2;
+with ``--full --mobl MOBL_ARMS_41.osim``: models/upper_limb_6body_seth2019_full.yaml, the same limb
+with its full muscle set (issue 15; see ``add_full_muscles`` and docs/validation.md).
 
-Developer tool; needs ../shared/reference/opensim/{ThoracoscapularShoulderModel,arm26}.osim.
+Developer tool; needs ../shared/reference/opensim/{ThoracoscapularShoulderModel,arm26}.osim (and for
+``--full`` ../shared/reference/tables/{wrist_gonzalez_*,holzbaur2005_upper_limb_muscles}.csv and the
+MoBL-ARMS file of github aikkala/user-in-the-box @ edc205d UIB/envs/mobl_arms/models/MOBL_ARMS_41.osim).
+
+The full limb (``--full``), all approximations listed in the file's notes:
+- Seth 2019's 33 muscles with their via points and WrapCylinder surfaces (TeresMajor, Infraspinatus,
+  Subscapularis); its ellipsoid and sphere wraps are dropped (the backend has cylinders only);
+- arm26's TRIlat, TRImed, BRA with all their path points and the TRI cylinder (frames shared);
+- MoBL-ARMS paths for the forearm muscles Gonzalez 1997 lacks: ANC, SUP, BRD, PT, PQ (MoBL's humerus,
+  ulna, radius frames are Seth's: the elbow, radioulnar and radiocarpal offsets and axes are equal
+  to all printed digits), conditional points evaluated and moving points frozen at the reference
+  posture; their cylinders kept (SUP, PQ1, PQ2), ellipsoids dropped;
+- Gonzalez 1997 paths for the wrist and extrinsic hand muscles (ECRL, ECRB, ECU (pre-surgery), FCR,
+  FCU, PL, FDS x4, FDP x4, EDC x4, EDM, EIP, EPL, EPB, FPL, APL). Its frames are NOT Holzbaur's (in
+  the raw frames the elbow axes are 13.7 deg, the pronation axes 5.1 deg and the wrist centres, from
+  the elbow centre, 5.3 cm apart): one rigid map of the Gonzalez humerus frame onto Seth's, fitted
+  to the joint landmarks at elbow 0 / pro_sup 0 / neutral wrist
+  (``gonzalez_to_seth``); points on carpal, metacarpal, finger and thumb bodies are rigid with the
+  6-body hand at the neutral wrist and the zero finger posture; conditional points active at the
+  neutral wrist are fixed via points, the others are dropped;
+- every forearm/wrist muscle gets Holzbaur 2005's F0, optimal fibre length, tendon slack length and
+  pennation (Pennestri law as the importer maps it: L0 = Lopt cos(alpha) + Lts, V0 = 10 Lopt/s).
 Geometry, inertia and muscles are transcribed by pilotsim.model.osim_import from
   Seth A, Dong M, Matias R, Delp S (2019) Muscle contributions to upper-extremity movement and work
   from a musculoskeletal model of the human shoulder. Front Neurorobot 13:90
@@ -242,8 +265,9 @@ def build(coords: dict | None = None, full: bool = False, mobl: str | Path | Non
 # ------------------------------------------------------------------------------------------------
 TABLES = ROOT.parent / "shared" / "reference" / "tables"
 OUT_FULL = ROOT / "models" / "upper_limb_6body_seth2019_full.yaml"
-#: MoBL-ARMS (Saul et al. 2015), the OpenSim 4 file of github aikkala/user-in-the-box @ edc205d70577b3b3af832da2af494d71bf03bedc
-#: UIB/envs/mobl_arms/models/MOBL_ARMS_41.osim (not in ../shared/reference; pass its path with --mobl)
+#: MoBL-ARMS (Saul et al. 2015), the OpenSim 4 file of github aikkala/user-in-the-box
+#: @ edc205d70577b3b3af832da2af494d71bf03bedc UIB/envs/mobl_arms/models/MOBL_ARMS_41.osim
+#: (not in ../shared/reference; pass its path with --mobl)
 MOBL_SOURCE = ("Saul KR, Hu X, Goehler CM, Vidt ME, Daly M, Velisar A, Murray WM (2015) Benchmarking of dynamic "
                "simulation predictions in two software platforms using an upper limb musculoskeletal model. Comput "
                "Methods Biomech Biomed Engin 18:1445-1458 (MoBL-ARMS; MOBL_ARMS_41.osim of github "
@@ -345,7 +369,7 @@ def holzbaur_parameters():
     return {r["muscle"]: r for r in _csv_rows("holzbaur2005_upper_limb_muscles.csv")}
 
 
-def _holzbaur_law(name, hz, notes):
+def _holzbaur_law(name, hz):
     """F0, L0, V0 of a Holzbaur 2005 compartment (Pennestri law as the osim importer maps it:
     L0 = Lopt cos(pennation) + tendon slack, V0 = vmax Lopt)."""
     r = hz[name]
@@ -353,16 +377,6 @@ def _holzbaur_law(name, hz, notes):
                                                 "pennation_deg"))
     return {"F0_N": F0, "L0_m": round(lopt * math.cos(math.radians(pen)) + lts, 6),
             "V0_m_s": round(VMAX_LOPT_PER_S * lopt, 6)}
-
-
-def _wrap_spec(osim, poses, wname, bname, P, V):
-    wo = osim.wrap_objects[wname]
-    from pilotsim.model.osim_import import Frame, Xf
-    Xw = osim.frame_pose(poses, Frame(wname, wo["body"], Xf())) * wo["X"]
-    quad = wo["quadrant"].lower()
-    quad = "all" if quad in ("all", "") else (quad if quad[0] in "+-" else "+" + quad)
-    return {"name": wname, "body": bname, "kind": "cylinder", "center_m": _r(P(Xw.p)), "axis": _r(V(Xw.R[:, 2])),
-            "x_axis": _r(V(Xw.R[:, 0])), "radius_m": round(wo["radius"], 8), "quadrant": quad}
 
 
 def add_full_muscles(model, notes, seth, q, poses, P, V, mobl_path):
@@ -434,12 +448,13 @@ def add_full_muscles(model, notes, seth, q, poses, P, V, mobl_path):
                           "quadrant": quad})
         if wraps:
             md["wrap"] = wraps
-        md.update(_holzbaur_law(name, hz, notes), group="forearm")
+        md.update(_holzbaur_law(name, hz), group="forearm")
         md["source"] = f"path: MoBL-ARMS {name}; parameters: Holzbaur 2005 {name}"
         inactive = [p.name for p in mu.points if not any(pp is p for pp, _ in pts)]
         moving = [p.name for p in mu.points if p.funcs is not None]
-        notes.append(f"MoBL {name}: {len(pts)} points at the pose (inactive conditional: {', '.join(inactive) or 'none'}; "
-                     f"moving frozen: {', '.join(moving) or 'none'}); cylinders {', '.join(w['name'] for w in wraps) or 'none'}"
+        notes.append(f"MoBL {name}: {len(pts)} points at the pose (inactive conditional: "
+                     f"{', '.join(inactive) or 'none'}; moving frozen: {', '.join(moving) or 'none'}); cylinders "
+                     f"{', '.join(w['name'] for w in wraps) or 'none'}"
                      + (f"; APPROXIMATED: {', '.join(dropped_w)} dropped" if dropped_w else ""))
         muscles.append(md)
 
@@ -476,17 +491,19 @@ def add_full_muscles(model, notes, seth, q, poses, P, V, mobl_path):
             local = zposes[body].inv().apply(x_ground0)
             att.append(seth_point(body, local))
         md = {"name": name, "origin": att[0], "via": att[1:-1], "insertion": att[-1]}
-        md.update(_holzbaur_law(name, hz, notes), group="wrist" if name in ("ECRL", "ECRB", "ECU", "FCR", "FCU", "PL")
+        md.update(_holzbaur_law(name, hz), group="wrist" if name in ("ECRL", "ECRB", "ECU", "FCR", "FCU", "PL")
                   else "extrinsic hand")
         md["source"] = f"path: Gonzalez 1997 {gname}; parameters: Holzbaur 2005 {name}"
         if skipped:
-            notes.append(f"Gonzalez {gname}: conditional points inactive at the neutral wrist dropped: {', '.join(skipped)}")
+            notes.append(f"Gonzalez {gname}: conditional points inactive at the neutral wrist dropped: "
+                         f"{', '.join(skipped)}")
         muscles.append(md)
     for name, c in cond.items():
         notes.append(f"APPROXIMATED: Gonzalez {name}: conditional point(s) active at the neutral wrist kept as fixed "
                      f"via points: {', '.join(c)}")
-    notes.append("APPROXIMATED: Gonzalez's carpal, metacarpal, finger and thumb bodies are rigid with the 6-body hand at "
-                 "the neutral wrist and zero finger/thumb angles (the source moves each carpal row by half the wrist "
+    notes.append("APPROXIMATED: Gonzalez's carpal, metacarpal, finger and thumb bodies are rigid with the 6-body "
+                 "hand at the neutral wrist and zero finger/thumb angles (the source moves each carpal row by half the "
+                 "wrist "
                  "angle; fingers extended and fixed)")
     notes.append("APPROXIMATED: Gonzalez's wrist axes (rotaxis x, z) are not the 6-body model's radiocarpal axes "
                  "(the hand frame's z and x): only the paths are taken from Gonzalez")
@@ -506,9 +523,10 @@ def main(argv=None):
     model, notes = build(full=a.full, mobl=a.mobl)
     out = OUT_FULL if a.full else OUT
     if a.full:
-        head = ["# 6-body right upper limb with its forearm and wrist muscles (issue 15), Seth et al. 2019 + arm26 +",
-                "# MoBL-ARMS (ANC, SUP, BRD, PT, PQ) + Gonzalez et al. 1997 paths, forearm/wrist parameters Holzbaur 2005.",
-                "# GENERATED by tools/build_6body_limb.py --full --mobl MOBL_ARMS_41.osim (edit the tool, not this file).",
+        head = ["# 6-body right upper limb with its forearm and wrist muscles (issue 15), Seth et al. 2019 + arm26",
+                "# + MoBL-ARMS (ANC, SUP, BRD, PT, PQ) + Gonzalez et al. 1997 paths, forearm/wrist parameters",
+                "# Holzbaur 2005. GENERATED by tools/build_6body_limb.py --full --mobl MOBL_ARMS_41.osim (edit the",
+                "# tool, not this file).",
                 "# Notes of the transcription:"]
     else:
         head = ["# 6-body right upper limb, Seth et al. 2019 + arm26 elbow muscles (docs/methods.md 1.2).",
