@@ -120,7 +120,17 @@ def free_arm_at_elbow(model, elbow_deg: float):
     th0 = float(joint_angles(s0, q0)[ie])
     axis = np.asarray(hu.axis, float) / np.linalg.norm(hu.axis)
     centre = np.asarray(hu.position, float)
-    distal = [b for b in s0.body_names if b not in ("humerus",)]
+    # the bodies on the ulna's side of the humero-ulnar joint (a 6-body limb's clavicle and scapula stay)
+    adj = {}
+    for j in model.joints:
+        adj.setdefault(j.parent, set()).add(j.child)
+        adj.setdefault(j.child, set()).add(j.parent)
+    distal, todo = {hu.child}, [hu.child]
+    while todo:
+        for nb in adj.get(todo.pop(), ()):
+            if nb != hu.parent and nb not in distal and nb in s0.body_names:
+                distal.add(nb)
+                todo.append(nb)
 
     def build(delta):
         Rd = Rotation.from_rotvec(axis * delta).as_matrix()
