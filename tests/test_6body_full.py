@@ -12,7 +12,7 @@ Tolerances and why:
   (tests/test_muscle_validation.py: norms of 10-26 subjects, CV 16-42 %, other postures); the
   measured values are also pinned to 2 % so that a change of the model shows up;
 - arm26's elbow muscles: the same path points and the same wrap cylinder as OpenSim's arm26, so
-  their elbow moment arms must agree within 0.5 mm (measured: <= 0.4 mm at 20-120 deg);
+  their elbow moment arms must agree within 0.5 mm (measured: <= 0.1 mm at 20-120 deg);
 - elbow extensors: l/L0 in [0.8, 1.2] (f1 >= 0.91 on the Pennestri curve) at the collective posture.
 Known disagreements are strict xfails with the reason.
 """
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -187,3 +188,19 @@ def test_collective_operating_point_and_elbow_extensor_plateau():
     for mu in ("TRIlong", "TRIlat", "TRImed", "ANC"):
         assert 0.8 <= x[names.index(mu)] <= PLATEAU_MAX_X, (mu, x[names.index(mu)])
     assert np.all(np.asarray(op.activations) <= 1.0 + 1e-9)
+
+
+MOBL = os.environ.get("PILOTSIM_MOBL_OSIM", "")
+
+
+@pytest.mark.skipif(not (SHARED / "opensim/ThoracoscapularShoulderModel.osim").exists() or not Path(MOBL).is_file(),
+                    reason="needs ../shared/reference and PILOTSIM_MOBL_OSIM=MOBL_ARMS_41.osim (MoBL-ARMS)")
+def test_generator_reproduces_the_shipped_file():
+    import importlib.util
+    import yaml
+    spec = importlib.util.spec_from_file_location("build_6body_limb", ROOT / "tools/build_6body_limb.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    built, _ = tool.build(full=True, mobl=MOBL)
+    shipped = yaml.safe_load((ROOT / "models" / f"{FULL}.yaml").read_text())
+    assert yaml.safe_load(yaml.safe_dump(built, sort_keys=False, width=110)) == shipped
