@@ -111,7 +111,8 @@ def opensim_moment_arms(mobl: str | None, degs=(20, 60, 90, 120)):
     model = build_model(FULL, side="right")
     idx = {c: i for i, c in enumerate(DISTAL)}
     sources = [(str(SHARED / "arm26.osim"), "r_elbow_flex", {"r_shoulder_elev": 0.0},
-                {"TRIlat": "TRIlat", "TRImed": "TRImed", "BRA": "BRA"}, {"elbow_flexion": "r_elbow_flex"})]
+                {"TRIlong": "TRIlong", "TRIlat": "TRIlat", "TRImed": "TRImed", "BRA": "BRA"},
+                {"elbow_flexion": "r_elbow_flex"})]
     if mobl:
         sources.append((mobl, "elbow_flexion", {"pro_sup": PRO_SEP},
                         {m: m for m in ("ANC", "SUP", "BRD", "PT", "PQ", "ECRL", "ECRB", "ECU", "FCR", "FCU", "PL")},

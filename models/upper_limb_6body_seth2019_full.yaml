@@ -65,6 +65,7 @@
 #   arm26 TRIlat: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)
 #   arm26 TRImed: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)
 #   arm26 BRA: 2 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)
+#   MODELLING CHOICE: TRIlong = Seth's scapular origin + arm26's (Holzbaur's) long-head points on the humerus and ulna (TRIlong-P2, TRIlong-P3, TRIlong-P4, TRIlong-P5) + the TRI cylinder (Seth's straight line flexes the elbow beyond ~35 deg, +27.4 mm at 90 deg in OpenSim); Seth's F0, L0 scaled by 0.9076 (path 0.2857 m / line 0.3148 m at the pose)
 #   MoBL ANC: 2 points at the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED: ANC (WrapEllipsoid) dropped
 #   MoBL SUP: 3 points at the pose (inactive conditional: none; moving frozen: none); cylinders SUP
 #   MoBL BRD: 3 points at the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED: Elbow_BIC_BRD (WrapEllipsoid) dropped
@@ -186,52 +187,56 @@ notes: 'mapped: 6 bodies (clavicle, scapula, humerus, ulna, radius, hand); base 
   | arm26 TRIlat: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (=
   Holzbaur 2005 F0/Lopt/Lts/pennation) | arm26 TRImed: 5 path points (conditional points inactive at the pose: none),
   wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation) | arm26 BRA: 2 path points (conditional points
-  inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation) | MoBL ANC: 2
-  points at the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED: ANC (WrapEllipsoid)
-  dropped | MoBL SUP: 3 points at the pose (inactive conditional: none; moving frozen: none); cylinders SUP | MoBL
-  BRD: 3 points at the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED: Elbow_BIC_BRD
-  (WrapEllipsoid) dropped | MoBL PT: 4 points at the pose (inactive conditional: PT-P4; moving frozen: PT-P3); cylinders
-  none; APPROXIMATED: Elbow_PT_ECRL (WrapEllipsoid) dropped | MoBL PQ: 2 points at the pose (inactive conditional:
-  none; moving frozen: none); cylinders PQ2, PQ1 | Gonzalez 1997 frames -> Seth: rigid fit of the joint landmarks
-  (elbow centre and axis, proximal radioulnar point and pronation axis, wrist centre) at elbow 0 / pro_sup 0 / wrist
-  0: residuals 7.9, 5.2, 4.2, 8.6, 4.0 mm; elbow axes 4.0 deg, pronation axes 6.1 deg apart after the fit (the frames
-  are NOT Holzbaur''s) | Gonzalez FCU: conditional points inactive at the neutral wrist dropped: FCU-P2, FCU-P3,
-  FCU-P4 | Gonzalez FDSI: conditional points inactive at the neutral wrist dropped: FDSI-P2, FDSI-P3, FDSI-P4, FDSI-P5
-  | Gonzalez FDSM: conditional points inactive at the neutral wrist dropped: FDSM-P2, FDSM-P3, FDSM-P4, FDSM-P5
-  | Gonzalez FDSR: conditional points inactive at the neutral wrist dropped: FDSR-P2, FDSR-P3, FDSR-P4, FDSR-P5
-  | Gonzalez FDSL: conditional points inactive at the neutral wrist dropped: FDSL-P2, FDSL-P4, FDSL-P5 | Gonzalez
-  FDPI: conditional points inactive at the neutral wrist dropped: FDPI-P2, FDPI-P4, FDPI-P5 | Gonzalez FDPM: conditional
-  points inactive at the neutral wrist dropped: FDPM-P2, FDPM-P4, FDPM-P5 | Gonzalez FDPR: conditional points inactive
-  at the neutral wrist dropped: FDPR-P2, FDPR-P3, FDPR-P4 | Gonzalez FDPL: conditional points inactive at the neutral
-  wrist dropped: FDPL-P2, FDPL-P3, FDPL-P4 | Gonzalez EDCR: conditional points inactive at the neutral wrist dropped:
-  EDCR-P6 | Gonzalez EDCI: conditional points inactive at the neutral wrist dropped: EDCI-P7 | Gonzalez APL: conditional
-  points inactive at the neutral wrist dropped: APL-P6 | Gonzalez EPB: conditional points inactive at the neutral
-  wrist dropped: EPB-P6 | APPROXIMATED: Gonzalez FCU: conditional point(s) active at the neutral wrist kept as fixed
-  via points: FCU-P5 (flexion in [-1.5708, 0.558505]) | APPROXIMATED: Gonzalez EDM: conditional point(s) active
-  at the neutral wrist kept as fixed via points: EDM-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez
-  ECRL: conditional point(s) active at the neutral wrist kept as fixed via points: ECRL-P5 (auxprfem-auxprrud_coord
-  in [0, 0]) | APPROXIMATED: Gonzalez FDSL: conditional point(s) active at the neutral wrist kept as fixed via points:
-  FDSL-P3 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez FDPI: conditional point(s) active at the neutral
-  wrist kept as fixed via points: FDPI-P3 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez FDPM: conditional
-  point(s) active at the neutral wrist kept as fixed via points: FDPM-P3 (flexion in [-1.5708, 0]) | APPROXIMATED:
-  Gonzalez FDPR: conditional point(s) active at the neutral wrist kept as fixed via points: FDPR-P5 (flexion in
-  [-1.5708, 0.174533]) | APPROXIMATED: Gonzalez FDPL: conditional point(s) active at the neutral wrist kept as fixed
-  via points: FDPL-P5 (flexion in [-1.5708, 0.19984]) | APPROXIMATED: Gonzalez EDCL: conditional point(s) active
-  at the neutral wrist kept as fixed via points: EDCL-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCL-P6 (auxprfem-auxprrud_coord
-  in [0, 0]), EDCL-P7 (flexion in [-0.0698132, 1.74533]) | APPROXIMATED: Gonzalez EDCR: conditional point(s) active
-  at the neutral wrist kept as fixed via points: EDCR-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez
-  EDCM: conditional point(s) active at the neutral wrist kept as fixed via points: EDCM-P5 (auxprfem-auxprrud_coord
-  in [0, 0]), EDCM-P6 (flexion in [-0.349066, 1.74533]) | APPROXIMATED: Gonzalez EDCI: conditional point(s) active
-  at the neutral wrist kept as fixed via points: EDCI-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCI-P6 (auxprfem-auxprrud_coord
-  in [0, 0]) | APPROXIMATED: Gonzalez FPL: conditional point(s) active at the neutral wrist kept as fixed via points:
-  FPL-P4 (flexion in [-1.5708, 0.174533]), FPL-P5 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez APL:
-  conditional point(s) active at the neutral wrist kept as fixed via points: APL-P7 (flexion in [-1.5708, 0.785398])
-  | APPROXIMATED: Gonzalez PL: conditional point(s) active at the neutral wrist kept as fixed via points: PL-P3
-  (flexion in [-1.5708, 0.593412]) | APPROXIMATED: Gonzalez''s carpal, metacarpal, finger and thumb bodies are rigid
-  with the 6-body hand at the neutral wrist and zero finger/thumb angles (the source moves each carpal row by half
-  the wrist angle; fingers extended and fixed) | APPROXIMATED: Gonzalez''s wrist axes (rotaxis x, z) are not the
-  6-body model''s radiocarpal axes (the hand frame''s z and x): only the paths are taken from Gonzalez | grip: 0.07
-  m distal to the radiocarpal centre on the hand''s long axis (source hand frame -y), as the 4-body model''s grip'
+  inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation) | MODELLING CHOICE:
+  TRIlong = Seth''s scapular origin + arm26''s (Holzbaur''s) long-head points on the humerus and ulna (TRIlong-P2,
+  TRIlong-P3, TRIlong-P4, TRIlong-P5) + the TRI cylinder (Seth''s straight line flexes the elbow beyond ~35 deg,
+  +27.4 mm at 90 deg in OpenSim); Seth''s F0, L0 scaled by 0.9076 (path 0.2857 m / line 0.3148 m at the pose) |
+  MoBL ANC: 2 points at the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED:
+  ANC (WrapEllipsoid) dropped | MoBL SUP: 3 points at the pose (inactive conditional: none; moving frozen: none);
+  cylinders SUP | MoBL BRD: 3 points at the pose (inactive conditional: none; moving frozen: none); cylinders none;
+  APPROXIMATED: Elbow_BIC_BRD (WrapEllipsoid) dropped | MoBL PT: 4 points at the pose (inactive conditional: PT-P4;
+  moving frozen: PT-P3); cylinders none; APPROXIMATED: Elbow_PT_ECRL (WrapEllipsoid) dropped | MoBL PQ: 2 points
+  at the pose (inactive conditional: none; moving frozen: none); cylinders PQ2, PQ1 | Gonzalez 1997 frames -> Seth:
+  rigid fit of the joint landmarks (elbow centre and axis, proximal radioulnar point and pronation axis, wrist centre)
+  at elbow 0 / pro_sup 0 / wrist 0: residuals 7.9, 5.2, 4.2, 8.6, 4.0 mm; elbow axes 4.0 deg, pronation axes 6.1
+  deg apart after the fit (the frames are NOT Holzbaur''s) | Gonzalez FCU: conditional points inactive at the neutral
+  wrist dropped: FCU-P2, FCU-P3, FCU-P4 | Gonzalez FDSI: conditional points inactive at the neutral wrist dropped:
+  FDSI-P2, FDSI-P3, FDSI-P4, FDSI-P5 | Gonzalez FDSM: conditional points inactive at the neutral wrist dropped:
+  FDSM-P2, FDSM-P3, FDSM-P4, FDSM-P5 | Gonzalez FDSR: conditional points inactive at the neutral wrist dropped:
+  FDSR-P2, FDSR-P3, FDSR-P4, FDSR-P5 | Gonzalez FDSL: conditional points inactive at the neutral wrist dropped:
+  FDSL-P2, FDSL-P4, FDSL-P5 | Gonzalez FDPI: conditional points inactive at the neutral wrist dropped: FDPI-P2,
+  FDPI-P4, FDPI-P5 | Gonzalez FDPM: conditional points inactive at the neutral wrist dropped: FDPM-P2, FDPM-P4,
+  FDPM-P5 | Gonzalez FDPR: conditional points inactive at the neutral wrist dropped: FDPR-P2, FDPR-P3, FDPR-P4 |
+  Gonzalez FDPL: conditional points inactive at the neutral wrist dropped: FDPL-P2, FDPL-P3, FDPL-P4 | Gonzalez
+  EDCR: conditional points inactive at the neutral wrist dropped: EDCR-P6 | Gonzalez EDCI: conditional points inactive
+  at the neutral wrist dropped: EDCI-P7 | Gonzalez APL: conditional points inactive at the neutral wrist dropped:
+  APL-P6 | Gonzalez EPB: conditional points inactive at the neutral wrist dropped: EPB-P6 | APPROXIMATED: Gonzalez
+  FCU: conditional point(s) active at the neutral wrist kept as fixed via points: FCU-P5 (flexion in [-1.5708, 0.558505])
+  | APPROXIMATED: Gonzalez EDM: conditional point(s) active at the neutral wrist kept as fixed via points: EDM-P5
+  (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez ECRL: conditional point(s) active at the neutral
+  wrist kept as fixed via points: ECRL-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez FDSL: conditional
+  point(s) active at the neutral wrist kept as fixed via points: FDSL-P3 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED:
+  Gonzalez FDPI: conditional point(s) active at the neutral wrist kept as fixed via points: FDPI-P3 (flexion in
+  [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez FDPM: conditional point(s) active at the neutral wrist kept as
+  fixed via points: FDPM-P3 (flexion in [-1.5708, 0]) | APPROXIMATED: Gonzalez FDPR: conditional point(s) active
+  at the neutral wrist kept as fixed via points: FDPR-P5 (flexion in [-1.5708, 0.174533]) | APPROXIMATED: Gonzalez
+  FDPL: conditional point(s) active at the neutral wrist kept as fixed via points: FDPL-P5 (flexion in [-1.5708,
+  0.19984]) | APPROXIMATED: Gonzalez EDCL: conditional point(s) active at the neutral wrist kept as fixed via points:
+  EDCL-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCL-P6 (auxprfem-auxprrud_coord in [0, 0]), EDCL-P7 (flexion in
+  [-0.0698132, 1.74533]) | APPROXIMATED: Gonzalez EDCR: conditional point(s) active at the neutral wrist kept as
+  fixed via points: EDCR-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez EDCM: conditional point(s)
+  active at the neutral wrist kept as fixed via points: EDCM-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCM-P6 (flexion
+  in [-0.349066, 1.74533]) | APPROXIMATED: Gonzalez EDCI: conditional point(s) active at the neutral wrist kept
+  as fixed via points: EDCI-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCI-P6 (auxprfem-auxprrud_coord in [0, 0])
+  | APPROXIMATED: Gonzalez FPL: conditional point(s) active at the neutral wrist kept as fixed via points: FPL-P4
+  (flexion in [-1.5708, 0.174533]), FPL-P5 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez APL: conditional
+  point(s) active at the neutral wrist kept as fixed via points: APL-P7 (flexion in [-1.5708, 0.785398]) | APPROXIMATED:
+  Gonzalez PL: conditional point(s) active at the neutral wrist kept as fixed via points: PL-P3 (flexion in [-1.5708,
+  0.593412]) | APPROXIMATED: Gonzalez''s carpal, metacarpal, finger and thumb bodies are rigid with the 6-body hand
+  at the neutral wrist and zero finger/thumb angles (the source moves each carpal row by half the wrist angle; fingers
+  extended and fixed) | APPROXIMATED: Gonzalez''s wrist axes (rotaxis x, z) are not the 6-body model''s radiocarpal
+  axes (the hand frame''s z and x): only the paths are taken from Gonzalez | grip: 0.07 m distal to the radiocarpal
+  centre on the hand''s long axis (source hand frame -y), as the 4-body model''s grip'
 side: right
 bodies:
 - name: clavicle
@@ -1383,21 +1388,55 @@ muscles:
   group: shoulder
 - name: TRIlong
   origin:
-    body: ulna
-    point_m:
-    - 0.028451
-    - -0.232689
-    - -0.314821
-  insertion:
     body: scapula
     point_m:
     - -0.081393
     - -0.111453
     - -0.045829
+  insertion:
+    body: ulna
+    point_m:
+    - 0.008719
+    - -0.220723
+    - -0.281232
   F0_N: 1580.6
-  L0_m: 0.336628
+  L0_m: 0.305512
   V0_m_s: 0.969
   group: elbow
+  via:
+  - body: humerus
+    point_m:
+    - -0.03258
+    - -0.183223
+    - -0.124839
+  - body: humerus
+    point_m:
+    - -0.009815
+    - -0.219681
+    - -0.228474
+  - body: humerus
+    point_m:
+    - 0.005843
+    - -0.218771
+    - -0.269206
+  wrap:
+  - name: TRI
+    body: humerus
+    kind: cylinder
+    center_m:
+    - 0.023625
+    - -0.208727
+    - -0.293924
+    axis:
+    - 0.858626
+    - -0.212079
+    - 0.466673
+    x_axis:
+    - 0.273613
+    - 0.959477
+    - -0.067385
+    radius_m: 0.016
+    quadrant: all
 - name: BIC_long
   origin:
     body: scapula

@@ -11,7 +11,7 @@ Tolerances and why:
 - strength: model / published mean within [0.5, 2.0], as the 4-body arm's validation
   (tests/test_muscle_validation.py: norms of 10-26 subjects, CV 16-42 %, other postures); the
   measured values are also pinned to 2 % so that a change of the model shows up;
-- arm26's elbow muscles: the same path points and the same wrap cylinder as OpenSim's arm26, so
+- arm26's elbow muscles (and TRIlong's elbow part): the same path points and wrap cylinder as arm26, so
   their elbow moment arms must agree within 0.5 mm (measured: <= 0.1 mm at 20-120 deg);
 - elbow extensors: l/L0 in [0.8, 1.2] (f1 >= 0.91 on the Pennestri curve) at the collective posture.
 Known disagreements are strict xfails with the reason.
@@ -45,14 +45,12 @@ DISTAL = ("elbow_flexion", "pro_sup", "wrist_flexion", "wrist_deviation")
 
 #: measured maximal isometric moments [N m] of the free right limb in its reference posture with the
 #: elbow at 90 deg (docs/validation.md; docs/make_6body_full_validation.py)
-MEASURED_ELBOW90 = {"elbow flexion": 159.9, "wrist flexion": 10.5, "wrist extension": 7.9, "radial deviation": 11.7,
+MEASURED_ELBOW90 = {"elbow flexion": 116.6, "wrist flexion": 10.5, "wrist extension": 7.9, "radial deviation": 11.7,
                     "ulnar deviation": 5.6, "supination": 17.3, "pronation": 11.0}
 
-#: elbow flexion 2.3x the norm: Seth 2019's TRIlong is a straight scapula -> olecranon line that passes
-#: anterior of the elbow axis beyond ~35 deg of flexion (OpenSim's own Seth model: +27.4 mm at 90 deg,
-#: the same as here), so its 1581 N count as a flexor (43 N m); without it 117 N m (1.7x), with Seth's
-#: Millard F0 of the biceps (486 + 693 N; Holzbaur: 624 + 436 N). Open (a source path for TRIlong).
-KNOWN_STRONG = {"elbow flexion"}
+#: none of the model's strengths at elbow 90 deg is outside the band; at the collective postures
+#: ulnar deviation (0.37) and pronation (0.48) are (docs/validation.md)
+KNOWN_STRONG: set[str] = set()
 
 
 def _norms():
@@ -125,7 +123,7 @@ def test_forearm_and_wrist_parameters_are_holzbaur2005():
 def _strength_params():
     out = []
     for r in _norms():
-        marks = [pytest.mark.xfail(strict=True, reason="Seth's straight TRIlong flexes (see KNOWN_STRONG)")] \
+        marks = [pytest.mark.xfail(strict=True, reason="see KNOWN_STRONG")] \
             if r["direction"] in KNOWN_STRONG else []
         out.append(pytest.param(r, id=f"{r['direction']}-{r['sex']}-{r['mean_Nm']}", marks=marks))
     return out
@@ -164,7 +162,7 @@ def test_elbow_moment_arms_equal_opensim_arm26(model):
             warnings.simplefilter("ignore")
             s, q = free_arm_at_elbow(model, deg)
             r = moment_arms_about(s, q, ["elbow_flexion"])[:, 0]
-        for name in ("TRIlat", "TRImed", "BRA"):
+        for name in ("TRIlong", "TRIlat", "TRImed", "BRA"):
             ro = m.getMuscles().get(name).computeMomentArm(st, elb)
             rm = r[model.muscle_names.index(name)]
             if abs(rm - ro) > 5e-4:

@@ -379,6 +379,25 @@ def _holzbaur_law(name, hz):
             "V0_m_s": round(VMAX_LOPT_PER_S * lopt, 6)}
 
 
+def _polyline_with_wrap(points, wrap):
+    """Length of a path through ``points`` (model frame) with its segments wrapped over one cylinder
+    (the backend's rule, pilotsim.model.wrapping), at the reference posture."""
+    from pilotsim.model.wrapping import cylinder_wrap
+    z = np.asarray(wrap["axis"], float)
+    z = z / np.linalg.norm(z)
+    x = np.asarray(wrap["x_axis"], float)
+    x = x - (x @ z) * z
+    x = x / np.linalg.norm(x)
+    R = np.vstack([x, np.cross(z, x), z])
+    c = np.asarray(wrap["center_m"], float)
+    loc = [R @ (np.asarray(p, float) - c) for p in points]
+    total = 0.0
+    for a, b in zip(loc[:-1], loc[1:]):
+        w = cylinder_wrap(a, b, wrap["radius_m"], wrap["quadrant"])
+        total += w.length if w is not None else float(np.linalg.norm(b - a))
+    return total
+
+
 def add_full_muscles(model, notes, seth, q, poses, P, V, mobl_path):
     """Replace the arm26 straight lines by their paths with via points and the TRI cylinder, and add the
     forearm and wrist muscles: Gonzalez 1997 paths (24 muscles) and MoBL paths (ANC, SUP, BRD, PT, PQ),
@@ -424,6 +443,27 @@ def add_full_muscles(model, notes, seth, q, poses, P, V, mobl_path):
                      f"{', '.join(dropped) or 'none'}), wraps {', '.join(w['name'] for w in wraps) or 'none'}; "
                      f"arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)")
         muscles.append(md)
+
+    # ---- Seth's TRIlong is a straight ulna -> scapula line: OpenSim's own Seth 2019 model gives it an elbow
+    # moment arm of +27.4 mm at 90 deg (a flexor beyond ~35 deg). MODELLING CHOICE: Seth's scapular origin,
+    # then Holzbaur's long-head path on the humerus and ulna as arm26 has it (via points TRIlong-P2..P4 on
+    # the posterior humerus, insertion TRIlong-P5 on the olecranon, the TRI cylinder), Seth's F0 and
+    # L0 scaled so that l/L0 at the reference posture (elbow extended) is the source's
+    tlong = next(m for m in muscles if m["name"] == "TRIlong")
+    origin = tlong["origin"] if tlong["origin"]["body"] == "scapula" else tlong["insertion"]
+    mu = arm.muscle("TRIlong")
+    apts = arm.path_points(mu, aq, aposes)
+    att = [seth_point(amap[p.frame.body], aposes[p.frame.body].inv().apply(x)) for p, x in apts
+           if p.frame.body in amap]
+    tri = next(w for m in muscles if m["name"] == "TRIlat" for w in m.get("wrap", []) if w["name"] == "TRI")
+    l_old = float(np.linalg.norm(np.subtract(tlong["origin"]["point_m"], tlong["insertion"]["point_m"])))
+    l_new = _polyline_with_wrap([origin["point_m"]] + [a["point_m"] for a in att], tri)
+    tlong.update(origin=origin, via=att[:-1], insertion=att[-1], wrap=[dict(tri)],
+                 L0_m=round(tlong["L0_m"] * l_new / l_old, 6))
+    notes.append(f"MODELLING CHOICE: TRIlong = Seth's scapular origin + arm26's (Holzbaur's) long-head points on the "
+                 f"humerus and ulna ({', '.join(p.name for p, _ in apts if p.frame.body in amap)}) + the TRI "
+                 f"cylinder (Seth's straight line flexes the elbow beyond ~35 deg, +27.4 mm at 90 deg in OpenSim); "
+                 f"Seth's F0, L0 scaled by {l_new / l_old:.4f} (path {l_new:.4f} m / line {l_old:.4f} m at the pose)")
 
     # ---- MoBL: ANC, SUP, BRD, PT, PQ (humerus, ulna, radius frames = Seth's: same joint offsets and axes)
     mob = OsimModel(mobl_path)
