@@ -120,7 +120,17 @@ def free_arm_at_elbow(model, elbow_deg: float):
     th0 = float(joint_angles(s0, q0)[ie])
     axis = np.asarray(hu.axis, float) / np.linalg.norm(hu.axis)
     centre = np.asarray(hu.position, float)
-    distal = [b for b in s0.body_names if b not in ("humerus",)]
+    # the bodies on the ulna's side of the humero-ulnar joint (a 6-body limb's clavicle and scapula stay)
+    adj = {}
+    for j in model.joints:
+        adj.setdefault(j.parent, set()).add(j.child)
+        adj.setdefault(j.child, set()).add(j.parent)
+    distal, todo = {hu.child}, [hu.child]
+    while todo:
+        for nb in adj.get(todo.pop(), ()):
+            if nb != hu.parent and nb not in distal and nb in s0.body_names:
+                distal.add(nb)
+                todo.append(nb)
 
     def build(delta):
         Rd = Rotation.from_rotvec(axis * delta).as_matrix()
@@ -136,3 +146,23 @@ def free_arm_at_elbow(model, elbow_deg: float):
     sign = 1.0 if float(joint_angles(s, q)[ie]) > th0 else -1.0
     s, q = build(sign * (target - th0))
     return s, q
+
+
+def moment_arms_about(system, q, angles, h=1e-7) -> np.ndarray:
+    """Moment arms r = -dL/dtheta [m] (n_muscles x len(angles)) of the free limb about the named
+    motor angles only: the same quantity as :func:`pilotsim.stages.inverse.moment_arms` (the
+    columns of -dL/dq N (Theta N)^-1), as central differences of the muscle lengths along each
+    angle's direction N (Theta N)^-1 e_k on the manifold: two length evaluations per angle
+    instead of two per coordinate (a 65-muscle limb with wrapped paths: 8 instead of 84)."""
+    from scipy.linalg import null_space
+
+    from pilotsim.stages.inverse import angle_jacobian
+
+    names = list(system.model.angle_names)
+    N = null_space(system.C(q))
+    V = N @ np.linalg.inv(angle_jacobian(system, q) @ N)
+    out = np.empty((len(system.model.muscles), len(angles)))
+    for k, a in enumerate(angles):
+        v = V[:, names.index(a)]
+        out[:, k] = -(system.muscle_lengths(q + h * v) - system.muscle_lengths(q - h * v)) / (2 * h)
+    return out
