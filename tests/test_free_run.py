@@ -68,14 +68,28 @@ def test_simulate_command_and_bad_input(tmp_path):
         assert r.exit_code == 2 and key in r.output and "Traceback" not in r.output and not bad.exists()
 
 
-def test_non_finite_impedance_is_a_solver_error_not_an_unstable_setting(tmp_path):
+def test_non_finite_impedance_is_a_solver_error_not_an_unstable_setting(tmp_path, monkeypatch):
     """A stiffness beyond double precision (issue 19: 1e308 stored K = inf, then reported as
-    'unstable') stops the impedance stage with one line, exit 3, nothing written."""
+    'unstable'): the input is refused by the schema's general bound (exit 2, one line naming the
+    key), and a linear model that still gives a non-finite K stops the impedance stage with one
+    line naming the position (SolveError, exit 3), not an 'unstable' row."""
+    from dataclasses import replace
+
+    from pilotsim.case.load import load_case
     from pilotsim.cli import main
+    from pilotsim.errors import SolveError
+    from pilotsim.stages import impedance as imp_mod
+    from pilotsim.stages.inverse import operating_point
 
     out = tmp_path / "x.h5"
     r = CliRunner().invoke(main, ["impedance", "collective_left_p50", "--set", "inceptor.stiffness_n_m_rad=1e308",
                                   "--position", "50", "--out", str(out)])
     err = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]
-    assert r.exit_code == 3 and len(err) == 1 and "non-finite" in err[0] and "50 %" in err[0], r.output
+    assert r.exit_code == 2 and len(err) == 1 and "inceptor.stiffness_n_m_rad" in err[0], r.output
     assert not out.exists()
+    real = imp_mod.equivalent_impedance
+    monkeypatch.setattr(imp_mod, "equivalent_impedance", lambda lm: replace(real(lm), K=real(lm).K * np.inf))
+    op = operating_point(load_case("collective_left_p50"), 50.0)
+    with pytest.raises(SolveError) as e:
+        imp_mod.impedance_at(op, freqs_hz=[1.0, 2.0])
+    assert "non-finite K" in str(e.value) and "50 %" in str(e.value) and "\n" not in str(e.value)
