@@ -765,6 +765,12 @@ class LocalRunner:
                 p.terminate()
         for p in procs:
             p.join(timeout=5)
+        # join the executor's manager thread too: left running, it closes its wake-up pipe while the
+        # interpreter's exit hook (concurrent.futures' _python_exit) writes to it, which printed
+        # "Exception ignored ... OSError: Bad file descriptor" after a Ctrl-C (seen once under load)
+        t = getattr(self._ex, "_executor_manager_thread", None)
+        if t is not None:
+            t.join(timeout=5)
 
 
 class DaskRunner:
