@@ -89,7 +89,8 @@ from exudyn.utilities import (  # noqa: E402
 )
 
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
-from pilotsim.model.muscle_law import make_law  # noqa: E402
+from pilotsim.model.muscle_law import LawSet, law_of, make_law, thelen_rigid_symbolic  # noqa: E402
+from pilotsim.model.muscle_law import evaluate as law_evaluate  # noqa: E402
 from pilotsim.model.wrapping import cylinder_wrap  # noqa: E402
 
 esym = exu.symbolic
@@ -150,8 +151,11 @@ def _frame_from(x: np.ndarray) -> np.ndarray:
 
 
 def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None, delayed: bool = False,
-               gains=None, index: int = 0):
-    """Spring-force user function of one muscle.
+               gains=None, index: int = 0, law=None):
+    """Spring-force user function of one muscle (``law``: its pilotsim.model.muscle_law law; None
+    or Pennestri2007: the Pennestri law on L0, V0; Thelen2003 rigid: the same expression tree for
+    symbolic and Python, :func:`pilotsim.model.muscle_law.thelen_rigid_symbolic`; a compliant
+    tendon has no symbolic form: Python only, the caller passes ``symbolic=False``).
 
     Connector parameters carry the run-time values: ``stiffness`` = F0, ``force`` = baseline
     activation a0; ``referenceLength`` = L0, so deltaL = l - L0. The reflex reference length
@@ -165,6 +169,8 @@ def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None,
     m = esym if symbolic else np
     f1, f2, f3 = make_law(m, np_mode=not symbolic)
     off = 0.0 if l_ref is None else (l_ref - L0) / L0
+    if law is not None and law.kind != "pennestri2007":
+        return _hill_uf(law, L0, V0, symbolic, off, delayed, gains, index)
     if symbolic:
         if delayed:
             def uf_d(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
@@ -195,6 +201,37 @@ def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None,
             kde = g.kd_transient if t < g.t_transient else g.kd[index]
             a = min(max(force + g.kp[index] * (deltaL / L0 - off) + kde * v, 0.0), 1.0)
         return float(stiffness * (f1(x) * f2(v) * a + f3(x)))
+    return uf_py
+
+
+def _hill_uf(law, L0, V0, symbolic, off, delayed, gains, index):
+    """Spring-force user function of a Thelen2003 muscle (same activation and reflex handling as
+    the Pennestri function; l = L0 + deltaL)."""
+    if symbolic:
+        if law.tendon != "rigid":
+            raise ModelError("internal: a compliant-tendon muscle has no symbolic user function")
+
+        def uf(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
+            if delayed:
+                a = force + damping - DELAY_OFFSET
+            else:
+                kp, kd = gains.sym_kp[index], gains.sym_kd[index]
+                kde = esym.IfThenElse(t < gains.sym["t_transient"], gains.sym["kd_transient"], kd)
+                a = force + kp * (deltaL / L0 - off) + kde * (deltaL_t / V0)
+            a = esym.min(esym.max(a, esym.Real(0.0)), esym.Real(1.0))
+            return stiffness * thelen_rigid_symbolic(esym, law, L0 + deltaL, deltaL_t, a, np_mode=False)
+        return uf
+
+    def uf_py(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
+        g = gains
+        if delayed:
+            a = min(max(force + damping - DELAY_OFFSET, 0.0), 1.0)
+        else:
+            kde = g.kd_transient if t < g.t_transient else g.kd[index]
+            a = min(max(force + g.kp[index] * (deltaL / L0 - off) + kde * deltaL_t / V0, 0.0), 1.0)
+        if stiffness == 0.0:
+            return 0.0
+        return float(stiffness * law_evaluate(law, L0 + deltaL, deltaL_t, a, derivatives=False))
     return uf_py
 
 
@@ -646,6 +683,9 @@ class ExudynSystem:
         self._muscle_geo: list[tuple] = []
         #: indices of the multi-point muscles (forces from :meth:`_add_path_object`)
         self._via: list[int] = []
+        #: per muscle: its law (pilotsim.model.muscle_law), in the order of muscle_items
+        self._laws: list = []
+        self._lawset = None
         self.path_object = None
         self._geo = None
         self.model = model
@@ -947,15 +987,19 @@ class ExudynSystem:
         (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)
         via = len(m.path) > 2 or bool(wraps)
-        uf = None if via else _muscle_uf(m.L0, m.V0, self.symbolic, l_ref, delayed=self.reflex_delay_s > 0,
-                                         gains=self.reflex, index=len(self.muscle_items))
+        law = law_of(m)
+        self._laws.append(law)
+        # a compliant tendon has no symbolic form (an iterative equilibrium): Python user function
+        sym = self.symbolic and (law.kind == "pennestri2007" or law.tendon == "rigid")
+        uf = None if via else _muscle_uf(m.L0, m.V0, sym, l_ref, delayed=self.reflex_delay_s > 0,
+                                         gains=self.reflex, index=len(self.muscle_items), law=law)
         co = self.mbs.AddObject(ObjectConnectorSpringDamper(
             name=m.name, markerNumbers=[m0, m1], referenceLength=m.L0, stiffness=m.F0,
             damping=DELAY_OFFSET if self.reflex_delay_s > 0 else 0.0,
-            force=0.0, springForceUserFunction=uf if (uf is not None and not self.symbolic) else 0,
+            force=0.0, springForceUserFunction=uf if (uf is not None and not sym) else 0,
             activeConnector=not via,
             visualization={"show": False, "drawSize": -1.0, "color": [-1.0, -1.0, -1.0, -1.0]}))
-        if self.symbolic and not via:
+        if sym and not via:
             sf = CreateSymbolicUserFunction(self.mbs, uf, "springForceUserFunction", co)
             self.mbs.SetObjectParameter(co, "springForceUserFunction", sf)
             self._keep.append(sf)
@@ -1006,7 +1050,7 @@ class ExudynSystem:
         cos = [self.muscle_items[i] for i in via]
         g, mbs_, delayed = self.reflex, self.mbs, self.reflex_delay_s > 0
         via_idx = np.array(via, int)
-        from pilotsim.model.muscle_law import f1, f2, f3, law_derivatives
+        laws = LawSet([self._laws[i] for i in via])
 
         def params():
             F0 = np.array([mbs_.GetObjectParameter(co, "stiffness") for co in cos], float)
@@ -1029,8 +1073,7 @@ class ExudynSystem:
             F0, a0, r, _ = params()
             l, ld, cache = pk.fast_state(q, q_t)
             a, _, _, _ = activation(t, l, ld, a0, r)
-            x, v = l / L0, ld / V0
-            F = F0 * (f1(x) * f2(v) * a + f3(x))
+            F = F0 * laws.evaluate(l, ld, a, derivatives=False)
             return pk.fast_force(cache, F)
 
         def jac_uf(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
@@ -1038,10 +1081,10 @@ class ExudynSystem:
             l, ld, B, bv, Hb = pk.full(q, q_t, hessian=True)
             a, pre, kp, kd = activation(t, l, ld, a0, r)
             inside = ((pre > 0.0) & (pre < 1.0)).astype(float)
-            F1, F2, F3, dF1, dF2, dF3 = law_derivatives(l / L0, ld / V0)
-            F = F0 * (F1 * F2 * a + F3)
-            kl = F0 * (F2 * (dF1 * a + F1 * kp * inside) + dF3) / L0
-            kv = F0 * F1 * (dF2 * a + F2 * kd * inside) / V0
+            f, dfdl, dfdv, dfda = laws.evaluate(l, ld, a)
+            F = F0 * f
+            kl = F0 * (dfdl + dfda * kp * inside / L0)
+            kv = F0 * (dfdv + dfda * kd * inside / V0)
             K = bv.T @ (kl[:, None] * B) + np.tensordot(F, Hb, axes=1)
             D = bv.T @ (kv[:, None] * bv)
             return fODE2 * K + fODE2_t * D
@@ -1194,6 +1237,13 @@ class ExudynSystem:
             return l, ld
         return pk.full(q, qd, hessian=hessian)
 
+    @property
+    def lawset(self) -> LawSet:
+        """The muscles' laws (pilotsim.model.muscle_law.LawSet), in the order of muscle_items."""
+        if self._lawset is None:
+            self._lawset = LawSet(self._laws)
+        return self._lawset
+
     def muscle_parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """(F0, a0) per muscle as set in the connectors [N, 1]."""
         F0 = np.array([float(self.mbs.GetObjectParameter(co, "stiffness")) for co in self.muscle_items])
@@ -1209,23 +1259,23 @@ class ExudynSystem:
         if nm == 0:
             return dict(K_i=z, K_r=z.copy(), D_i=z.copy(), D_r=z.copy(), g=np.zeros(0), F=np.zeros(0),
                         a_pre=np.zeros(0))
-        from pilotsim.model.muscle_law import law_derivatives
-
         l, ldot, B, bv, Hb = self.muscle_kinematics(q, qd, hessian=True)
         _, par = self._geo_arrays()
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         F0, a0 = self.muscle_parameters()
         kp, kd = self.reflex.kp, self.reflex.kd
-        x, v = l / L0, ldot / V0
+        v = ldot / V0
         a_pre = a0 + kp * (l - l_ref) / L0 + kd * v
         a = np.clip(a_pre, 0.0, 1.0)
         g = reflex_gain_factor(a_pre, bound_rule)
-        F1, F2, F3, dF1, dF2, dF3 = law_derivatives(x, v)
-        F = F0 * (F1 * F2 * a + F3)
-        kl_i = F0 * (dF1 * F2 * a + dF3) / L0
-        kl_r = F0 * F1 * F2 * g * kp / L0
-        kv_i = F0 * F1 * dF2 * a / V0
-        kv_r = F0 * F1 * F2 * g * kd / V0
+        # every law's (f, df/dl, df/dldot, df/da), normalised (pilotsim.model.muscle_law.LawSet):
+        # Pennestri dF/dl = F0 (f1' f2 a + f3')/L0, dF/da = F0 f1 f2 (as in the module docstring)
+        f, dfdl, dfdv, dfda = self.lawset.evaluate(l, ldot, a)
+        F = F0 * f
+        kl_i = F0 * dfdl
+        kl_r = F0 * dfda * g * kp / L0
+        kv_i = F0 * dfdv
+        kv_r = F0 * dfda * g * kd / V0
         # generalised muscle force f = -F b  =>  K = -df/dq = dF/dl b B^T + F db/dq, D = dF/dldot b b^T
         K_i = bv.T @ (kl_i[:, None] * B) + np.tensordot(F, Hb, axes=1)
         return dict(K_i=K_i, K_r=bv.T @ (kl_r[:, None] * B), D_i=bv.T @ (kv_i[:, None] * bv),

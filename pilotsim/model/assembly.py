@@ -31,6 +31,7 @@ from pilotsim import paths
 from pilotsim.case.schema import CollectiveSpec, CyclicSpec
 from pilotsim.errors import CaseError, ModelError
 from pilotsim.model.compose import compose_raw, is_composition
+from pilotsim.model.muscle_law import law_from_spec as muscle_law_of
 from pilotsim.model.spec import ModelFile
 from pilotsim.schema import read_raw, validate
 
@@ -112,6 +113,7 @@ class Muscle:
     group: str = ""
     reflex_scale: tuple = (1.0, 1.0)   # factors on the system's (kp, kd) for this muscle (case reflex.scale)
     wraps: list = field(default_factory=list)   # Wrap surfaces, applied in order
+    law: object = None   # pilotsim.model.muscle_law.Pennestri2007 | Thelen2003 (None: Pennestri on L0, V0)
 
 
 @dataclass
@@ -422,7 +424,8 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
                 quad = ("-" if quad[0] == "+" else "+") + "y"
             rng = None if w.range is None or w.range[0] < 1 else (int(w.range[0]), int(w.range[1]))
             wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, w.radius_m * kL, quad, rng))
-        muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, m.L0_m * kL, m.V0_m_s, m.group, wraps=wraps))
+        law = muscle_law_of(m).scaled(kL)
+        muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, law.L0, law.V0, m.group, wraps=wraps, law=law))
 
     markers = {mk.name: (mk.body, point(mk.body, mk.point_m, f"markers.{mk.name}")) for mk in mf.markers}
     grip_body = grip_point = None

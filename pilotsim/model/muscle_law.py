@@ -14,6 +14,9 @@ function used in simulations is the numpy reference by construction; a test chec
 """
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, replace
+
 import numpy as np
 
 D2_FLOOR = 1e-4
@@ -96,3 +99,349 @@ def d_force(l, ldot, a, F0, L0, V0, kp=0.0, kd=0.0):
     dFdl = F0 * (F2 * (dF1 * a + F1 * kp) + dF3) / L0
     dFdv = F0 * F1 * (dF2 * a + F2 * kd) / V0
     return dFdl, dFdv
+
+
+# =============================================================================== law choice
+# (issue 15) A muscle's law is a per-muscle choice in the model file (``law:``): the Pennestri
+# law above on the whole musculotendon length, or the Hill model of Thelen (2003) with fibre
+# length, pennation at constant thickness and a rigid or compliant tendon. Every law is written
+# NORMALISED (force / F0): the backend multiplies by F0 (the connector's ``stiffness``), so
+# switching muscles off (F0 = 0) and strength scaling work the same for every law.
+
+#: Thelen 2003 curve constants (D. G. Thelen, "Adjustment of muscle mechanics model parameters to
+#: simulate dynamic contractions in older adults", J Biomech Eng 125(1):70-77, 2003,
+#: doi:10.1115/1.1531112; young-adult values), as OpenSim 4.6's ``Thelen2003Muscle`` uses them for its
+#: defaults (read from the opensim 4.6 wheel: FmaxTendonStrain 0.04, FmaxMuscleStrain 0.6,
+#: KshapeActive 0.45, KshapePassive 5, Af 0.25, Flen 1.4). Tendon toe region (Thelen 2003 eq. 3):
+#: eps_toe = 0.609 eps0T, k_toe = 3, F_toe = 0.33, k_lin = 1.712 / eps0T.
+THELEN2003_DEFAULTS = {"gamma": 0.45, "kPE": 5.0, "eps0M": 0.6, "eps0T": 0.04, "Af": 0.25, "Flen": 1.4}
+TENDON_TOE = {"ratio": 0.609, "k_toe": 3.0, "F_toe": 0.33, "k_lin_eps": 1.712}
+
+#: the rigid-tendon fibre projection w = l - Lts is floored at this fraction of Lopt (a fibre
+#: shorter than 1 % of its optimal length is outside every curve's range; there fl ~ 0)
+W_FLOOR = 0.01
+
+
+@dataclass(frozen=True)
+class Pennestri2007:
+    """Pennestri et al. 2007 on the musculotendon length: x = l / L0, v = ldot / V0."""
+
+    L0: float
+    V0: float
+    kind: str = "pennestri2007"
+
+    def scaled(self, kL: float) -> "Pennestri2007":
+        return Pennestri2007(self.L0 * kL, self.V0)
+
+
+@dataclass(frozen=True)
+class Thelen2003:
+    """Thelen 2003 Hill model: contractile element with the Gaussian active force-length curve,
+    the exponential passive curve and Thelen's force-velocity curve (inverted to give force from
+    velocity), pennation at constant thickness h = Lopt sin(alpha0), and a tendon (``rigid``: its
+    length is Lts; ``compliant``: Thelen's toe + linear force-strain curve, the fibre length from
+    the force equilibrium at each evaluation, no fibre state).
+
+    Lopt, Lts [m]; alpha0 pennation at Lopt [rad]; vmax [Lopt/s]."""
+
+    Lopt: float
+    Lts: float
+    alpha0: float
+    vmax: float
+    tendon: str = "rigid"
+    gamma: float = THELEN2003_DEFAULTS["gamma"]
+    kPE: float = THELEN2003_DEFAULTS["kPE"]
+    eps0M: float = THELEN2003_DEFAULTS["eps0M"]
+    eps0T: float = THELEN2003_DEFAULTS["eps0T"]
+    Af: float = THELEN2003_DEFAULTS["Af"]
+    Flen: float = THELEN2003_DEFAULTS["Flen"]
+    kind: str = "thelen2003"
+
+    @property
+    def h(self) -> float:
+        return self.Lopt * math.sin(self.alpha0)
+
+    @property
+    def L0(self) -> float:
+        """Musculotendon length with the fibre at Lopt and a slack tendon (reflex/normalisation)."""
+        return self.Lopt * math.cos(self.alpha0) + self.Lts
+
+    @property
+    def V0(self) -> float:
+        return self.vmax * self.Lopt
+
+    def scaled(self, kL: float) -> "Thelen2003":
+        return replace(self, Lopt=self.Lopt * kL, Lts=self.Lts * kL)
+
+
+def _wh(m, np_mode):
+    """where(cond, a, b) for numpy or exudyn.symbolic (IfThenElse needs symbolic Reals)."""
+    if np_mode:
+        return np.where
+
+    def w(c, a, b):
+        a = m.Real(a) if isinstance(a, (int, float)) else a
+        b = m.Real(b) if isinstance(b, (int, float)) else b
+        return m.IfThenElse(c, a, b)
+    return w
+
+
+def thelen_curves(m, law: Thelen2003, *, np_mode: bool):
+    """(fl, fpe, fv, ft) of a Thelen2003 law written with math module ``m`` (one definition for
+    numpy and Exudyn symbolic). fl(lm~) = exp(-(lm~ - 1)^2 / gamma);
+    fpe(lm~) = (exp(kPE (lm~ - 1)/eps0M) - 1) / (exp(kPE) - 1) for lm~ > 1, else 0;
+    fv(v~), v~ = fibre velocity / (vmax Lopt), from Thelen's eq. solved for the force:
+    shortening f = (1 + v~)/(1 - v~/Af) (>= 0; 0 beyond vmax), lengthening
+    f = (Flen v~ + c)/(v~ + c), c = (Flen - 1)/(2 + 2/Af) (-> Flen for fast stretch);
+    ft(eps) = F_toe (exp(k_toe eps/eps_toe) - 1)/(exp(k_toe) - 1) for 0 < eps <= eps_toe,
+    k_lin (eps - eps_toe) + F_toe above, 0 for a slack tendon."""
+    wh = _wh(m, np_mode)
+    g, kPE, e0, Af, Flen = law.gamma, law.kPE, law.eps0M, law.Af, law.Flen
+    c = (Flen - 1.0) / (2.0 + 2.0 / Af)
+    etoe = TENDON_TOE["ratio"] * law.eps0T
+    ktoe, Ftoe, klin = TENDON_TOE["k_toe"], TENDON_TOE["F_toe"], TENDON_TOE["k_lin_eps"] / law.eps0T
+    mx = np.maximum if np_mode else (lambda a, b: m.max(a, m.Real(b) if isinstance(b, float) else b))
+
+    def fl(x):
+        return m.exp(-(x - 1.0) * (x - 1.0) / g)
+
+    def fpe(x):
+        return wh(x > 1.0, (m.exp(kPE * (x - 1.0) / e0) - 1.0) / (math.exp(kPE) - 1.0), 0.0)
+
+    def fv(v):
+        vs = mx(v, -1.0)  # beyond vmax in shortening: no force
+        return wh(v > 0.0, (Flen * v + c) / (v + c), (1.0 + vs) / (1.0 - vs / Af))
+
+    def ft(e):
+        toe = Ftoe * (m.exp(ktoe * e / etoe) - 1.0) / (math.exp(ktoe) - 1.0)
+        return wh(e > etoe, klin * (e - etoe) + Ftoe, wh(e > 0.0, toe, 0.0))
+
+    return fl, fpe, fv, ft
+
+
+def thelen_curve_derivatives(law: Thelen2003, x, v, e=None):
+    """Closed-form d/dx of fl and fpe, d/dv of fv (at v = 0 exactly the MEAN of the one-sided
+    slopes 1 + 1/Af and 2 + 2/Af: the fundamental of a small sine through the kink, its describing
+    function), d/de of ft (numpy)."""
+    g, kPE, e0, Af, Flen = law.gamma, law.kPE, law.eps0M, law.Af, law.Flen
+    c = (Flen - 1.0) / (2.0 + 2.0 / Af)
+    x, v = np.asarray(x, float), np.asarray(v, float)
+    dfl = -2.0 * (x - 1.0) / g * np.exp(-(x - 1.0) ** 2 / g)
+    dfpe = np.where(x > 1.0, kPE / e0 * np.exp(kPE * (x - 1.0) / e0) / (math.exp(kPE) - 1.0), 0.0)
+    d_short = np.where(v > -1.0, (1.0 + 1.0 / Af) / (1.0 - np.maximum(v, -1.0) / Af) ** 2, 0.0)
+    d_long = c * (Flen - 1.0) / (np.maximum(v, 0.0) + c) ** 2
+    dfv = np.where(v > 0.0, d_long, np.where(v < 0.0, d_short, 0.5 * (d_short + d_long)))
+    if e is None:
+        return dfl, dfpe, dfv
+    e = np.asarray(e, float)
+    etoe = TENDON_TOE["ratio"] * law.eps0T
+    ktoe, Ftoe, klin = TENDON_TOE["k_toe"], TENDON_TOE["F_toe"], TENDON_TOE["k_lin_eps"] / law.eps0T
+    dft = np.where(e > etoe, klin, np.where(e > 0.0, Ftoe * ktoe / etoe * np.exp(ktoe * e / etoe)
+                                            / (math.exp(ktoe) - 1.0), 0.0))
+    return dfl, dfpe, dfv, dft
+
+
+def thelen_rigid_symbolic(m, law: Thelen2003, l, ldot, a, *, np_mode: bool):
+    """Normalised force F/F0 of a rigid-tendon Thelen2003 muscle at musculotendon length ``l`` and
+    rate ``ldot``, activation ``a``: w = max(l - Lts, 0.01 Lopt), lm = sqrt(w^2 + h^2), cos(alpha)
+    = w/lm, fibre velocity = ldot cos(alpha), f = (a fl fv + fpe) cos(alpha) (force along the
+    tendon). Written once for numpy and Exudyn symbolic."""
+    fl, fpe, fv, _ = thelen_curves(m, law, np_mode=np_mode)
+    mx = np.maximum if np_mode else (lambda p, q: m.max(p, m.Real(q)))
+    w = mx(l - law.Lts, W_FLOOR * law.Lopt)
+    lm = m.sqrt(w * w + law.h * law.h)
+    ca = w / lm
+    x = lm / law.Lopt
+    v = ldot * ca / law.V0
+    return (a * fl(x) * fv(v) + fpe(x)) * ca
+
+
+def _thelen_rigid(law, l, ld, a):
+    """(f, df/dl, df/dldot, df/da) of the rigid-tendon law (numpy, closed form)."""
+    fl, fpe, fv, _ = thelen_curves(np, law, np_mode=True)
+    l, ld, a = np.broadcast_arrays(np.asarray(l, float), np.asarray(ld, float), np.asarray(a, float))
+    wraw = l - law.Lts
+    floor = wraw <= W_FLOOR * law.Lopt
+    w = np.maximum(wraw, W_FLOOR * law.Lopt)
+    lm = np.sqrt(w * w + law.h ** 2)
+    ca = w / lm
+    x = lm / law.Lopt
+    v = ld * ca / law.V0
+    FL, FPE, FV = fl(x), fpe(x), fv(v)
+    dfl, dfpe, dfv = thelen_curve_derivatives(law, x, v)
+    P = a * FL * FV + FPE
+    f = P * ca
+    # d/dl: dlm/dl = cos(alpha), dcos/dl = h^2/lm^3 (0 on the floor, where w does not move)
+    dca = np.where(floor, 0.0, law.h ** 2 / lm ** 3)
+    dlm = np.where(floor, 0.0, ca)
+    dx = dlm / law.Lopt
+    dv = ld * dca / law.V0
+    dPdl = (a * dfl * FV + dfpe) * dx + a * FL * dfv * dv
+    dfdl = dPdl * ca + P * dca
+    dfdld = a * FL * dfv * ca * ca / law.V0
+    dfda = FL * FV * ca
+    return f, dfdl, dfdld, dfda
+
+
+#: compliant tendon: equilibrium solved to |residual| < COMPLIANT_TOL (normalised force) by a
+#: safeguarded Newton iteration in the fibre projection w (bisection when Newton leaves the bracket)
+COMPLIANT_TOL = 1e-12
+COMPLIANT_ITERS = 80
+#: central-difference steps of the compliant law's derivatives (relative to Lopt, V0, and of a):
+#: chosen where the FD error curve is flat (tests/test_muscle_laws.py checks them against a
+#: finer and a coarser step)
+FD_REL = 1e-6
+
+
+def _compliant_solve(law, l, a, v_of_w):
+    """Fibre projection w solving ft((l - w - Lts)/Lts) = (a fl fv + fpe) cos(alpha) with the fibre
+    velocity ``v_of_w(w)`` (normalised); vectorised safeguarded Newton (numerical slope of the
+    residual) inside the bracket [0.01 Lopt, l - Lts] (slack tendon at the top: residual <= 0;
+    a near-zero fibre at the bottom: residual > 0 unless the path is shorter than Lts + 0.01 Lopt,
+    where the tendon is slack at every fibre length and the force is 0)."""
+    fl, fpe, fv, ft = thelen_curves(np, law, np_mode=True)
+    h2 = law.h ** 2
+
+    def G(w):
+        lm = np.sqrt(w * w + h2)
+        x = lm / law.Lopt
+        return ft((l - w - law.Lts) / law.Lts) - (a * fl(x) * fv(v_of_w(w)) + fpe(x)) * (w / lm)
+
+    lo = np.full_like(l, W_FLOOR * law.Lopt)
+    hi = np.maximum(l - law.Lts, lo * (1 + 1e-9))
+    slack = (l - law.Lts) <= W_FLOOR * law.Lopt
+    w = np.clip(l - law.Lts - law.Lts * law.eps0T * 0.5, lo, hi)  # start: tendon half-way up its curve
+    for _ in range(COMPLIANT_ITERS):
+        g = G(w)
+        pos = g > 0  # tendon force above fibre force: the fibre must lengthen (w up)
+        lo = np.where(pos, w, lo)
+        hi = np.where(pos, hi, w)
+        if np.all(np.abs(g) < COMPLIANT_TOL) or np.all(hi - lo < 1e-15):
+            break
+        dw = 1e-9 * law.Lopt
+        slope = (G(w + dw) - g) / dw
+        wn = w - g / np.where(slope == 0, -1.0, slope)
+        bad = ~np.isfinite(wn) | (wn <= lo) | (wn >= hi)
+        w = np.where(bad, 0.5 * (lo + hi), wn)
+    return np.where(slack, W_FLOOR * law.Lopt, w), slack
+
+
+def _thelen_compliant_force(law, l, ld, a):
+    """Normalised force of the compliant-tendon law (no fibre state): the fibre takes the share
+    s = dw/dl of the musculotendon velocity that the static (fv = 1) equilibrium implies
+    (s = kT / (kT + kF), the two series stiffnesses at the static solution, clipped to [0, 1]),
+    fibre velocity = s ldot cos(alpha); then the equilibrium is solved again with fv at that velocity
+    and the force is the tendon's."""
+    _, _, _, ft = thelen_curves(np, law, np_mode=True)
+    l, ld, a = np.broadcast_arrays(np.asarray(l, float), np.asarray(ld, float), np.asarray(a, float))
+    l, ld, a = l.astype(float), ld.astype(float), a.astype(float)
+    zero = lambda w: np.zeros_like(w)  # noqa: E731
+    ws, slack = _compliant_solve(law, l, a, zero)
+    # share from the static equilibrium's implicit derivative (numerical, one-sided in l)
+    dl = FD_REL * law.Lopt
+    ws2, _ = _compliant_solve(law, l + dl, a, zero)
+    s = np.clip((ws2 - ws) / dl, 0.0, 1.0)
+    if np.any(ld != 0):
+        h2 = law.h ** 2
+
+        def v_of_w(w):
+            return s * ld * (w / np.sqrt(w * w + h2)) / law.V0
+        w, _ = _compliant_solve(law, l, a, v_of_w)
+    else:
+        w = ws
+    f = ft((l - w - law.Lts) / law.Lts)
+    return np.where(slack, 0.0, f)
+
+
+def _thelen_compliant(law, l, ld, a):
+    """(f, df/dl, df/dldot, df/da): force from :func:`_thelen_compliant_force`, derivatives by
+    central differences (steps FD_REL * Lopt, FD_REL * V0, FD_REL)."""
+    f = _thelen_compliant_force(law, l, ld, a)
+    hl, hv, ha = FD_REL * law.Lopt, FD_REL * law.V0, FD_REL
+    dfdl = (_thelen_compliant_force(law, l + hl, ld, a) - _thelen_compliant_force(law, l - hl, ld, a)) / (2 * hl)
+    dfdv = (_thelen_compliant_force(law, l, ld + hv, a) - _thelen_compliant_force(law, l, ld - hv, a)) / (2 * hv)
+    dfda = (_thelen_compliant_force(law, l, ld, a + ha) - _thelen_compliant_force(law, l, ld, a - ha)) / (2 * ha)
+    return f, dfdl, dfdv, dfda
+
+
+def _pennestri(law, l, ld, a):
+    F1, F2, F3, dF1, dF2, dF3 = law_derivatives(np.asarray(l, float) / law.L0, np.asarray(ld, float) / law.V0)
+    a = np.asarray(a, float)
+    return (F1 * F2 * a + F3, (F2 * dF1 * a + dF3) / law.L0, F1 * dF2 * a / law.V0, F1 * F2)
+
+
+def evaluate(law, l, ld, a, *, derivatives: bool = True):
+    """Normalised force f = F/F0 of one muscle's law (numpy; arrays broadcast) and, with
+    ``derivatives``, (f, df/dl [1/m], df/dldot [s/m], df/da)."""
+    if law.kind == "pennestri2007":
+        out = _pennestri(law, l, ld, a)
+    elif law.tendon == "rigid":
+        out = _thelen_rigid(law, l, ld, a)
+    else:
+        if not derivatives:
+            return _thelen_compliant_force(law, l, ld, a)
+        out = _thelen_compliant(law, l, ld, a)
+    return out if derivatives else out[0]
+
+
+def is_linear_in_activation(law) -> bool:
+    """F(a) = F(0) + a (F(1) - F(0)) exactly (Pennestri, rigid-tendon Thelen: the inverse chain's
+    activation matrix is then exact); a compliant tendon is not."""
+    return law.kind == "pennestri2007" or law.tendon == "rigid"
+
+
+class LawSet:
+    """The laws of a list of muscles, evaluated together (vectorised per group of one law kind
+    and parameters: every Thelen muscle has its own parameters, so it is its own group)."""
+
+    def __init__(self, laws):
+        self.laws = list(laws)
+        pen = [i for i, lw in enumerate(self.laws) if lw.kind == "pennestri2007"]
+        self.pen = np.array(pen, int)
+        self.pL0 = np.array([self.laws[i].L0 for i in pen], float)
+        self.pV0 = np.array([self.laws[i].V0 for i in pen], float)
+        self.other = [i for i, lw in enumerate(self.laws) if lw.kind != "pennestri2007"]
+
+    def __len__(self):
+        return len(self.laws)
+
+    def evaluate(self, l, ld, a, *, derivatives: bool = True):
+        """Normalised (f, df/dl, df/dldot, df/da) per muscle (arrays (nm,)); without
+        ``derivatives`` only f."""
+        l, ld, a = (np.asarray(x, float) for x in (l, ld, a))
+        n = len(self.laws)
+        out = np.zeros((4, n))
+        if len(self.pen):
+            p = self.pen
+            F1, F2, F3, dF1, dF2, dF3 = law_derivatives(l[p] / self.pL0, ld[p] / self.pV0)
+            out[0, p] = F1 * F2 * a[p] + F3
+            if derivatives:
+                out[1, p] = (F2 * dF1 * a[p] + dF3) / self.pL0
+                out[2, p] = F1 * dF2 * a[p] / self.pV0
+                out[3, p] = F1 * F2
+        for i in self.other:
+            if derivatives:
+                out[:, i] = [float(np.asarray(y)) for y in evaluate(self.laws[i], l[i], ld[i], a[i])]
+            else:
+                out[0, i] = float(evaluate(self.laws[i], l[i], ld[i], a[i], derivatives=False))
+        return out if derivatives else out[0]
+
+
+def law_of(muscle):
+    """The law object of an assembled muscle (Pennestri on its L0, V0 when none is attached)."""
+    law = getattr(muscle, "law", None)
+    return law if law is not None else Pennestri2007(float(muscle.L0), float(muscle.V0))
+
+
+def force_of(muscle, l, ld, a):
+    """Muscle tension [N] of an assembled muscle (numpy)."""
+    return muscle.F0 * evaluate(law_of(muscle), l, ld, a, derivatives=False)
+
+
+def law_from_spec(m):
+    """The law of a model-file muscle (:class:`pilotsim.model.spec.MuscleSpec`), unscaled."""
+    if m.law == "pennestri2007":
+        return Pennestri2007(float(m.L0_m), float(m.V0_m_s))
+    h, c = m.hill, m.hill.curves
+    return Thelen2003(float(h.Lopt_m), float(h.Lts_m), math.radians(h.pennation_deg), float(h.vmax_Lopt_s),
+                      h.tendon, gamma=c.gamma, kPE=c.kPE, eps0M=c.eps0M, eps0T=c.eps0T, Af=c.Af, Flen=c.Flen)

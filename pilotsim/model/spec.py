@@ -188,6 +188,33 @@ class WrapSpec(Strict):
         None, description="path points (1-based, OpenSim's PathWrap range; -1 -1 or none: all) whose segments may wrap")
 
 
+class ThelenCurves(Strict):
+    """Curve constants of the Thelen 2003 law; defaults: Thelen 2003's young-adult values as
+    OpenSim 4.6 uses them (pilotsim.model.muscle_law.THELEN2003_DEFAULTS, cited there)."""
+
+    gamma: float = Field(0.45, gt=0, le=5, description="active force-length shape factor (KshapeActive)")
+    kPE: float = Field(5.0, gt=0, le=50, description="passive force-length exponential shape factor (KshapePassive)")
+    eps0M: float = Field(0.6, gt=0, le=5, description="passive fibre strain at F0 (FmaxMuscleStrain)")
+    eps0T: float = Field(0.04, gt=0, le=0.5, description="tendon strain at F0 (FmaxTendonStrain)")
+    Af: float = Field(0.25, gt=0, le=5, description="force-velocity shape factor")
+    Flen: float = Field(1.4, gt=1, le=5, description="maximum normalised force in lengthening")
+
+
+class HillSpec(Strict):
+    """Parameters of a ``thelen2003`` muscle (Thelen 2003 Hill model with fibre, pennation at
+    constant thickness and a tendon; pilotsim.model.muscle_law.Thelen2003)."""
+
+    Lopt_m: float = Field(gt=0, le=2, description="optimal fibre length [m]")
+    Lts_m: float = Field(ge=0, le=2, description="tendon slack length [m]")
+    pennation_deg: float = Field(0.0, ge=0, lt=90, description="pennation angle at the optimal fibre length [deg]")
+    vmax_Lopt_s: float = Field(10.0, gt=0, le=100, description="maximum contraction velocity [Lopt/s]")
+    tendon: Literal["rigid", "compliant"] = Field(
+        "rigid", description="rigid: fibre length from the musculotendon length geometrically; compliant: "
+        "Thelen's tendon force-strain curve, fibre length from the fibre-tendon force equilibrium at each "
+        "evaluation (no fibre state)")
+    curves: ThelenCurves = Field(default_factory=ThelenCurves)
+
+
 class MuscleSpec(Strict):
     name: str
     origin: Attachment
@@ -195,9 +222,12 @@ class MuscleSpec(Strict):
     insertion: Attachment
     wrap: list[WrapSpec] = Field(default_factory=list, description="wrap surfaces, applied in this order")
     F0_N: float = Field(gt=0)
-    L0_m: float = Field(gt=0)
-    V0_m_s: float = Field(2.5, gt=0)
-    law: Literal["pennestri2007"] = "pennestri2007"
+    L0_m: float | None = Field(None, gt=0, description="pennestri2007: the law's reference length [m] (required); "
+                               "thelen2003: derived, Lopt cos(pennation) + Lts (must not be given)")
+    V0_m_s: float = Field(2.5, gt=0, description="pennestri2007: the law's reference velocity [m/s]; "
+                          "thelen2003: derived, vmax Lopt")
+    law: Literal["pennestri2007", "thelen2003"] = "pennestri2007"
+    hill: HillSpec | None = Field(None, description="thelen2003 parameters (required with law: thelen2003)")
     group: str = Field("", description="free label, e.g. 'forearm' for TLAM weighting")
     pcsa_cm2: float | None = Field(None, gt=0, description="physiological cross-sectional area of the source "
                                    "[cm^2]; with F0 it gives the specific tension checked by `pilotsim check`")
@@ -206,6 +236,21 @@ class MuscleSpec(Strict):
     function: dict[str, Literal[-1, 1]] = Field(
         default_factory=dict, description="anatomical function: motor angle -> expected sign of the moment arm "
         "(+1: tension increases the angle) in the model's reference posture; checked by `pilotsim check`")
+
+    @model_validator(mode="after")
+    def _law_parameters(self):
+        if self.law == "pennestri2007":
+            if self.L0_m is None:
+                raise ValueError(f"muscle {self.name}: L0_m is required with law pennestri2007")
+            if self.hill is not None:
+                raise ValueError(f"muscle {self.name}: 'hill' parameters need law: thelen2003")
+        else:
+            if self.hill is None:
+                raise ValueError(f"muscle {self.name}: law thelen2003 needs 'hill: {{Lopt_m, Lts_m, ...}}'")
+            if self.L0_m is not None:
+                raise ValueError(f"muscle {self.name}: L0_m is derived for law thelen2003 "
+                                 f"(Lopt cos(pennation) + Lts); remove it")
+        return self
 
 
 class MarkerSpec(Strict):

@@ -189,15 +189,13 @@ def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
 
     (The backend's ``muscle_force`` channel, a SensorObject ``Force`` of the spring-damper,
     does not include the spring-force user function in Exudyn 1.13.6 and reads ~0.)"""
-    from pilotsim.model.muscle_law import make_law
+    from pilotsim.model.muscle_law import evaluate, law_of
 
-    f1, f2, f3 = make_law(np, np_mode=True)
     L = np.asarray(lengths, float)
     Ld = np.gradient(L, np.asarray(t, float), axis=0) if L.shape[0] > 1 else np.zeros_like(L)
     F = np.empty_like(L)
-    for i, m in enumerate(muscles):
-        x = L[:, i] / m.L0
-        F[:, i] = m.F0 * (f1(x) * f2(Ld[:, i] / m.V0) * activation[:, i] + f3(x))
+    for i, m in enumerate(muscles):  # each muscle's own law (pilotsim.model.muscle_law)
+        F[:, i] = m.F0 * evaluate(law_of(m), L[:, i], Ld[:, i], activation[:, i], derivatives=False)
     return F
 
 

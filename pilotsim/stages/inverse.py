@@ -45,7 +45,7 @@ from scipy.spatial.transform import Rotation
 from pilotsim.backend.exudyn_backend import ExudynSystem, quat_to_matrix_derivatives
 from pilotsim.errors import CaseError, SolveError
 from pilotsim.model.assembly import MIRROR
-from pilotsim.model.muscle_law import muscle_force
+from pilotsim.model.muscle_law import force_of
 
 
 # ---------------------------------------------------------------------------- angles, ergonomy
@@ -762,7 +762,7 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
         L = s.muscle_lengths(q)
         s.set_activations(a)
         Ldot = np.array([(s.muscle_lengths(q + 1e-7 * qd) - L) / 1e-7]).ravel() if nm else np.zeros(0)
-        F = np.array([muscle_force(L[i], Ldot[i], a[i], mu.F0, mu.L0, mu.V0) for i, mu in enumerate(model.muscles)])
+        F = np.array([float(force_of(mu, L[i], Ldot[i], a[i])) for i, mu in enumerate(model.muscles)])
         out["q"].append(q)
         out["qd"].append(qd)
         out["qdd"].append(qdd)

@@ -45,11 +45,17 @@ class Strength:
 
 def max_isometric_moments(model, lengths, arms) -> Strength:
     """From muscle lengths (n_m,) and moment arms (n_m, n_angles) [m] at one posture."""
+    from pilotsim.model.muscle_law import evaluate, law_of
+
     F0 = np.array([m.F0 for m in model.muscles])
     L0 = np.array([m.L0 for m in model.muscles])
     x = np.asarray(lengths) / L0
-    fa = F0 * _F1(x)
-    fp = F0 * _F3(x)
+    # each muscle's own law, isometric: passive at a = 0, active = (a = 1) - passive
+    # (Pennestri: F0 f1(x) and F0 f3(x))
+    fp = F0 * np.array([float(evaluate(law_of(m), li, 0.0, 0.0, derivatives=False))
+                        for m, li in zip(model.muscles, np.asarray(lengths, float))])
+    fa = F0 * np.array([float(evaluate(law_of(m), li, 0.0, 1.0, derivatives=False))
+                        for m, li in zip(model.muscles, np.asarray(lengths, float))]) - fp
     r = np.asarray(arms)
     return Strength(list(model.angle_names), (np.clip(r, 0, None) * fa[:, None]).sum(0),
                     (np.clip(r, None, 0) * fa[:, None]).sum(0), (r * fp[:, None]).sum(0), x)
