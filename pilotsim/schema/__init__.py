@@ -242,13 +242,31 @@ def _loc_str(loc: tuple) -> str:
     return out or "<top level>"
 
 
-def format_validation_error(exc: ValidationError, source: str, model_cls: type[BaseModel]) -> str:
-    """The first error of ``exc`` as one line: ``source: key: problem (got ...)``."""
+def _named_item(data, loc: tuple) -> str | None:
+    """The ``name`` of the innermost list item on ``loc`` in the input ``data`` (e.g. the muscle
+    of muscles[3].hill.Lopt_m), or None."""
+    name, cur = None, data
+    for p in loc:
+        try:
+            cur = cur[p]
+        except (KeyError, IndexError, TypeError):
+            break
+        if isinstance(p, int) and isinstance(cur, dict) and isinstance(cur.get("name"), str):
+            name = cur["name"]
+    return name
+
+
+def format_validation_error(exc: ValidationError, source: str, model_cls: type[BaseModel], data=None) -> str:
+    """The first error of ``exc`` as one line: ``source: key: problem (got ...)``; with the input
+    ``data``, a key inside a named list item also names it (``muscles[0].hill.Lopt_m of 'biceps'``)."""
     err = exc.errors(include_url=False)[0]
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     valid = _fields_at(model_cls, loc)
     loc, _ = _walk(model_cls, loc)  # drop discriminator tags pydantic inserts (e.g. 'collective')
     key = _loc_str(loc)
+    item = _named_item(data, loc) if data is not None else None
+    if item is not None and err["type"] != "extra_forbidden":
+        key += f" of '{item}'"
     typ = err["type"]
     if typ == "extra_forbidden":
         hint = difflib.get_close_matches(str(loc[-1]), valid, n=1)
@@ -271,7 +289,7 @@ def validate(model_cls: type[BaseModel], data: dict, source: str, error=CaseErro
     try:
         return model_cls.model_validate(data)
     except ValidationError as exc:
-        raise error(format_validation_error(exc, source, model_cls)) from None
+        raise error(format_validation_error(exc, source, model_cls, data)) from None
     except RecursionError:
         raise error(f"{source}: nested deeper than the schema allows") from None
 
