@@ -242,31 +242,31 @@ def _loc_str(loc: tuple) -> str:
     return out or "<top level>"
 
 
-def _named_item(data, loc: tuple) -> str | None:
-    """The ``name`` of the innermost list item on ``loc`` in the input ``data`` (e.g. the muscle
-    of muscles[3].hill.Lopt_m), or None."""
-    name, cur = None, data
+def _named_item(data, loc: tuple) -> tuple[str, str] | None:
+    """(its key, its ``name``) of the innermost named list item on ``loc`` in the input ``data``
+    (e.g. ('muscles[3]', 'biceps') for muscles[3].hill.Lopt_m), or None."""
+    name, cur, path = None, data, ()
     for p in loc:
         try:
             cur = cur[p]
         except (KeyError, IndexError, TypeError):
             break
+        path += (p,)
         if isinstance(p, int) and isinstance(cur, dict) and isinstance(cur.get("name"), str):
-            name = cur["name"]
+            name = (_loc_str(path), cur["name"])
     return name
 
 
 def format_validation_error(exc: ValidationError, source: str, model_cls: type[BaseModel], data=None) -> str:
     """The first error of ``exc`` as one line: ``source: key: problem (got ...)``; with the input
-    ``data``, a key inside a named list item also names it (``muscles[0].hill.Lopt_m of 'biceps'``)."""
+    ``data``, a key inside a named list item also names it (``...(got -1; muscles[0] is 'biceps')``)."""
     err = exc.errors(include_url=False)[0]
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     valid = _fields_at(model_cls, loc)
     loc, _ = _walk(model_cls, loc)  # drop discriminator tags pydantic inserts (e.g. 'collective')
     key = _loc_str(loc)
     item = _named_item(data, loc) if data is not None else None
-    if item is not None and err["type"] != "extra_forbidden":
-        key += f" of '{item}'"
+    named = f"; {item[0]} is '{item[1]}'" if item is not None else ""
     typ = err["type"]
     if typ == "extra_forbidden":
         hint = difflib.get_close_matches(str(loc[-1]), valid, n=1)
@@ -275,14 +275,14 @@ def format_validation_error(exc: ValidationError, source: str, model_cls: type[B
             msg += f"; did you mean '{hint[0]}'?"
         elif valid:
             msg += f"; expected one of: {', '.join(valid)}"
-        return msg
+        return msg + (f" ({named[2:]})" if named else "")
     if typ == "missing":
-        return f"{source}: missing required key '{key}'"
+        return f"{source}: missing required key '{key}'" + (f" ({named[2:]})" if named else "")
     got_s = _short_repr(err.get("input"))
     text = " ".join(err["msg"].replace("Value error, ", "").split())
     if len(text) > 300:
         text = text[:297] + "..."
-    return f"{source}: {key}: {text} (got {got_s})"
+    return f"{source}: {key}: {text} (got {got_s}{named})"
 
 
 def validate(model_cls: type[BaseModel], data: dict, source: str, error=CaseError):
