@@ -91,12 +91,12 @@ def test_compliant_tendon_equilibrium_and_stiff_tendon_limit():
     law = _law(tendon="compliant")
     fl, fpe, fv, ft = ml.thelen_curves(np, law, np_mode=True)
     for l, a in ((0.33, 0.5), (0.31, 1.0), (0.36, 0.05)):
-        w, slack = ml._compliant_solve(law, np.array([l]), np.array([a]), lambda w: np.zeros_like(w))
-        lm = math.hypot(float(w[0]), law.h)
+        w, slack, _ = ml._compliant_solve_scalar(law, l, a, 0.0, 0.0)
+        lm = math.hypot(w, law.h)
         x = lm / law.Lopt
-        t_force = float(ft((l - w[0] - law.Lts) / law.Lts))
-        assert not slack[0]
-        assert t_force == pytest.approx((a * fl(x) + fpe(x)) * w[0] / lm, abs=1e-11)
+        t_force = float(ft((l - w - law.Lts) / law.Lts))
+        assert not slack
+        assert t_force == pytest.approx((a * fl(x) + fpe(x)) * w / lm, abs=1e-11)
         assert t_force == pytest.approx(float(ml.evaluate(law, l, 0.0, a, derivatives=False)), abs=1e-12)
     stiff, rigid = _law(tendon="compliant", eps0T=1e-5), _law()
     for l, ld, a in ((0.33, 0.0, 0.5), (0.34, 0.1, 0.8)):
@@ -106,10 +106,25 @@ def test_compliant_tendon_equilibrium_and_stiff_tendon_limit():
     assert float(ml.evaluate(law, law.Lts + 0.5 * ml.W_FLOOR * law.Lopt, 0.0, 1.0, derivatives=False)) == 0.0
     # springs in series: on the ascending limb (fibre stiffness > 0) the musculotendon stiffness is
     # below the tendon's own at its strain
-    w, _ = ml._compliant_solve(law, np.array([0.30]), np.array([1.0]), lambda w: np.zeros_like(w))
-    e = (0.30 - w[0] - law.Lts) / law.Lts
+    w, _, _ = ml._compliant_solve_scalar(law, 0.30, 1.0, 0.0, 0.0)
+    e = (0.30 - w - law.Lts) / law.Lts
     kT = float(ml.thelen_curve_derivatives(law, 1.0, 0.0, e)[3]) / law.Lts
     assert 0 < ml.evaluate(law, 0.30, 0.0, 1.0)[1] < kT
+
+
+def test_scalar_curves_equal_the_shared_definition():
+    """The compliant solver's plain-float curves are the numpy/symbolic definition, values and
+    derivatives, on a grid through every branch."""
+    law = _law(gamma=0.5, kPE=4.0, eps0T=0.033, Af=0.3, Flen=1.8)
+    fl, fpe, fv, ft = ml.thelen_curves(np, law, np_mode=True)
+    sc = ml._scalar_curves(law)
+    x = np.linspace(0.3, 1.9, 41)
+    v = np.concatenate([np.linspace(-1.5, 1.5, 41), [0.0]])
+    e = np.linspace(-0.01, 0.06, 43)
+    dfl, dfpe, dfv, dft = ml.thelen_curve_derivatives(law, x, v, e)
+    for f, xs, ref in ((sc[0], x, fl(x)), (sc[1], x, dfl), (sc[2], x, fpe(x)), (sc[3], x, dfpe),
+                       (sc[4], v, fv(v)), (sc[5], v, dfv), (sc[6], e, ft(e)), (sc[7], e, dft)):
+        np.testing.assert_allclose([f(float(y)) for y in xs], ref, rtol=1e-13, atol=1e-15)
 
 
 @pytest.mark.parametrize("l, ld, a", [(0.33, 0.0, 0.5), (0.34, 0.15, 0.8), (0.32, -0.2, 0.3)])
@@ -229,3 +244,39 @@ def test_bad_law_parameter_is_one_line_naming_file_muscle_and_key(tmp_path, hill
     err = [ln for ln in r.output.strip().splitlines() if ln.strip() and not ln.startswith("using ")]
     assert len(err) == 1, r.output
     assert "m.yaml" in err[0] and key in err[0] and "upper" in err[0], err[0]
+
+
+def _thelen_arm(tmp_path, tendon):
+    """The default arm with every muscle turned into a Thelen2003 muscle of the same musculotendon
+    reference length (Lopt = 0.6 L0, Lts = 0.4 L0, no pennation; a check model, not physiology)."""
+    import yaml
+
+    d = yaml.safe_load((HERE.parent / "models" / "upper_limb_pennestri2007.yaml").read_text())
+    for m in d["muscles"]:
+        L0 = m.pop("L0_m")
+        m.pop("V0_m_s", None)
+        m["law"] = "thelen2003"
+        m["hill"] = {"Lopt_m": round(0.6 * L0, 6), "Lts_m": round(0.4 * L0, 6), "tendon": tendon}
+    p = tmp_path / f"arm_{tendon}.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return load_case(HERE.parent / "cases" / "collective_left_p50.yaml", [f"model={p}"])
+
+
+@pytest.mark.parametrize("tendon", ["rigid", "compliant"])
+def test_inverse_chain_and_equilibrium_with_thelen_muscles(tmp_path, tendon):
+    """The arm-only inverse chain with Thelen muscles: torques met (rigid tendon: the activation
+    matrix is exact; compliant: refined with the tangent at the solution), and the Exudyn system
+    built at that operating point is a static equilibrium (as tests/test_inverse.py for Pennestri)."""
+    from pilotsim.stages.inverse import operating_point
+
+    op = operating_point(_thelen_arm(tmp_path, tendon))
+    res = op.info["inverse"]
+    assert res.torque_residual.max() < 1e-8
+    assert np.all((res.activation >= 0) & (res.activation <= 1)) and res.activation.max() > 0.05
+    s = op.build()
+    assert {law.tendon for law in s._laws} == {tendon}
+    q = s.get_q()
+    f, _ = s.residual(q)
+    B = np.array([s.residual(q, lam=e)[0] - f for e in np.eye(s.nAE)]).T
+    lam = np.linalg.lstsq(B, -f, rcond=None)[0]
+    assert np.abs(B @ lam + f).max() < 1e-7 * max(1.0, np.abs(f).max())

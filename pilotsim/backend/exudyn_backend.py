@@ -1341,11 +1341,20 @@ class ExudynSystem:
             self._rows = np.nonzero(np.linalg.norm(C, axis=1) > 1e-12)[0]
         return self._rows
 
+    def _no_slow_muscles(self):
+        """Context switching the muscles off while only constraints are evaluated, when some muscle
+        law runs in Python (a compliant tendon): Exudyn evaluates every force with the residual
+        and the Jacobian, and those would dominate the inverse kinematics (else a no-op)."""
+        slow = any(lw.kind != "pennestri2007" and lw.tendon != "rigid" for lw in self._laws)
+        return self.muscles_off() if slow else contextlib.nullcontext()
+
     def phi(self, q) -> np.ndarray:
-        return self.residual(q)[1][self.active_rows()]
+        with self._no_slow_muscles():
+            return self.residual(q)[1][self.active_rows()]
 
     def C(self, q) -> np.ndarray:
-        return self.constraint_jacobian(q)[self.active_rows()]
+        with self._no_slow_muscles():
+            return self.constraint_jacobian(q)[self.active_rows()]
 
     def project(self, q, iters=20, tol=1e-13) -> np.ndarray:
         """Back onto the constraint manifold phi(q) = 0 by minimum-norm Gauss-Newton steps."""

@@ -293,64 +293,128 @@ COMPLIANT_ITERS = 80
 FD_REL = 1e-6
 
 
-def _compliant_solve(law, l, a, v_of_w):
-    """Fibre projection w solving ft((l - w - Lts)/Lts) = (a fl fv + fpe) cos(alpha) with the fibre
-    velocity ``v_of_w(w)`` (normalised); vectorised safeguarded Newton (numerical slope of the
-    residual) inside the bracket [0.01 Lopt, l - Lts] (slack tendon at the top: residual <= 0;
-    a near-zero fibre at the bottom: residual > 0 unless the path is shorter than Lts + 0.01 Lopt,
-    where the tendon is slack at every fibre length and the force is 0)."""
-    fl, fpe, fv, ft = thelen_curves(np, law, np_mode=True)
+def _scalar_curves(law):
+    """(fl, fpe, fv, ft) and their derivatives as plain-float functions (the compliant tendon's
+    equilibrium is solved per muscle in scalar arithmetic: 10-50x faster than numpy on size-1
+    arrays); the same formulas as :func:`thelen_curves` / :func:`thelen_curve_derivatives`, which a
+    test checks them against."""
+    g, kPE, e0, Af, Flen = law.gamma, law.kPE, law.eps0M, law.Af, law.Flen
+    c = (Flen - 1.0) / (2.0 + 2.0 / Af)
+    etoe = TENDON_TOE["ratio"] * law.eps0T
+    ktoe, Ftoe, klin = TENDON_TOE["k_toe"], TENDON_TOE["F_toe"], TENDON_TOE["k_lin_eps"] / law.eps0T
+    ekpe, ektoe = math.exp(kPE) - 1.0, math.exp(ktoe) - 1.0
+    exp = math.exp
+
+    def fl(x):
+        return exp(-(x - 1.0) ** 2 / g)
+
+    def dfl(x):
+        return -2.0 * (x - 1.0) / g * exp(-(x - 1.0) ** 2 / g)
+
+    def fpe(x):
+        return (exp(kPE * (x - 1.0) / e0) - 1.0) / ekpe if x > 1.0 else 0.0
+
+    def dfpe(x):
+        return kPE / e0 * exp(kPE * (x - 1.0) / e0) / ekpe if x > 1.0 else 0.0
+
+    def fv(v):
+        if v > 0.0:
+            return (Flen * v + c) / (v + c)
+        vs = max(v, -1.0)
+        return (1.0 + vs) / (1.0 - vs / Af)
+
+    def dfv(v):
+        if v > 0.0:
+            return c * (Flen - 1.0) / (v + c) ** 2
+        if v < 0.0:
+            return (1.0 + 1.0 / Af) / (1.0 - v / Af) ** 2 if v > -1.0 else 0.0
+        return 0.5 * ((1.0 + 1.0 / Af) + (Flen - 1.0) / c)
+
+    def ft(e):
+        if e > etoe:
+            return klin * (e - etoe) + Ftoe
+        return Ftoe * (exp(ktoe * e / etoe) - 1.0) / ektoe if e > 0.0 else 0.0
+
+    def dft(e):
+        if e > etoe:
+            return klin
+        return Ftoe * ktoe / etoe * exp(ktoe * e / etoe) / ektoe if e > 0.0 else 0.0
+
+    return fl, dfl, fpe, dfpe, fv, dfv, ft, dft
+
+
+def _compliant_solve_scalar(law, l, a, share, ld, curves=None):
+    """(w, slack, G_w) for ONE muscle: the fibre projection w solving
+    ft((l - w - Lts)/Lts) = (a fl fv(v) + fpe) cos(alpha), v = share ldot cos(alpha) / V0, by
+    Newton's method with the analytic slope G_w, safeguarded by bisection in the bracket
+    [0.01 Lopt, l - Lts] (slack tendon at the top: residual <= 0; near-zero fibre at the bottom:
+    residual > 0). A path shorter than Lts + 0.01 Lopt leaves the tendon slack: no force."""
+    fl, dfl, fpe, dfpe, fv, dfv, ft, dft = curves or _scalar_curves(law)
+    Lopt, Lts, V0 = law.Lopt, law.Lts, law.V0
     h2 = law.h ** 2
+    lo, hi = W_FLOOR * Lopt, l - Lts
+    if hi <= lo:
+        return lo, True, -1.0
+    sv = share * ld / V0
 
     def G(w):
-        lm = np.sqrt(w * w + h2)
-        x = lm / law.Lopt
-        return ft((l - w - law.Lts) / law.Lts) - (a * fl(x) * fv(v_of_w(w)) + fpe(x)) * (w / lm)
+        lm = math.sqrt(w * w + h2)
+        ca = w / lm
+        x = lm / Lopt
+        v = sv * ca
+        e = (l - w - Lts) / Lts
+        FL, FV, FP = fl(x), fv(v), fpe(x)
+        P = a * FL * FV + FP
+        dca = h2 / lm ** 3
+        dP = (a * dfl(x) * FV + dfpe(x)) * ca / Lopt + a * FL * dfv(v) * sv * dca
+        return ft(e) - P * ca, -dft(e) / Lts - (dP * ca + P * dca)
 
-    lo = np.full_like(l, W_FLOOR * law.Lopt)
-    hi = np.maximum(l - law.Lts, lo * (1 + 1e-9))
-    slack = (l - law.Lts) <= W_FLOOR * law.Lopt
-    w = np.clip(l - law.Lts - law.Lts * law.eps0T * 0.5, lo, hi)  # start: tendon half-way up its curve
+    # start: fibre at the length where the tendon carries the isometric fibre force at Lopt
+    w = min(max(hi - Lts * law.eps0T * min(a + 0.05, 1.0), lo), hi)
+    gw = -1.0
     for _ in range(COMPLIANT_ITERS):
-        g = G(w)
-        pos = g > 0  # tendon force above fibre force: the fibre must lengthen (w up)
-        lo = np.where(pos, w, lo)
-        hi = np.where(pos, hi, w)
-        if np.all(np.abs(g) < COMPLIANT_TOL) or np.all(hi - lo < 1e-15):
+        g, gw = G(w)
+        if abs(g) < COMPLIANT_TOL:
             break
-        dw = 1e-9 * law.Lopt
-        slope = (G(w + dw) - g) / dw
-        wn = w - g / np.where(slope == 0, -1.0, slope)
-        bad = ~np.isfinite(wn) | (wn <= lo) | (wn >= hi)
-        w = np.where(bad, 0.5 * (lo + hi), wn)
-    return np.where(slack, W_FLOOR * law.Lopt, w), slack
+        if g > 0:
+            lo = w
+        else:
+            hi = w
+        wn = w - g / gw if gw != 0.0 else 0.5 * (lo + hi)
+        if not (lo < wn < hi):
+            wn = 0.5 * (lo + hi)
+        if hi - lo < 1e-16:
+            break
+        w = wn
+    return w, False, gw
+
+
+def _compliant_force_scalar(law, l, ld, a, curves=None):
+    curves = curves or _scalar_curves(law)
+    ft, dft = curves[6], curves[7]
+    ws, slack, gw = _compliant_solve_scalar(law, l, a, 0.0, 0.0, curves)
+    if slack:
+        return 0.0
+    if ld != 0.0:
+        # the fibre's share of the path velocity from the static equilibrium: dw/dl = -G_l / G_w,
+        # G_l = ft'/Lts (implicit function theorem), clipped to [0, 1]
+        e = (l - ws - law.Lts) / law.Lts
+        share = min(max((dft(e) / law.Lts) / -gw, 0.0), 1.0) if gw < 0 else 1.0
+        ws, _, _ = _compliant_solve_scalar(law, l, a, share, ld, curves)
+    return ft((l - ws - law.Lts) / law.Lts)
 
 
 def _thelen_compliant_force(law, l, ld, a):
-    """Normalised force of the compliant-tendon law (no fibre state): the fibre takes the share
-    s = dw/dl of the musculotendon velocity that the static (fv = 1) equilibrium implies
-    (s = kT / (kT + kF), the two series stiffnesses at the static solution, clipped to [0, 1]),
-    fibre velocity = s ldot cos(alpha); then the equilibrium is solved again with fv at that velocity
-    and the force is the tendon's."""
-    _, _, _, ft = thelen_curves(np, law, np_mode=True)
+    """Normalised force of the compliant-tendon law (no fibre state), per element: the fibre takes
+    the share s = dw/dl of the musculotendon velocity that the static (fv = 1) equilibrium implies
+    (s = kT / (kT + kF), the tendon and fibre stiffnesses in series at the static solution, from
+    the implicit function theorem, clipped to [0, 1]), fibre velocity = s ldot cos(alpha); the
+    equilibrium is then solved again with fv at that velocity and the force is the tendon's."""
     l, ld, a = np.broadcast_arrays(np.asarray(l, float), np.asarray(ld, float), np.asarray(a, float))
-    l, ld, a = l.astype(float), ld.astype(float), a.astype(float)
-    zero = lambda w: np.zeros_like(w)  # noqa: E731
-    ws, slack = _compliant_solve(law, l, a, zero)
-    # share from the static equilibrium's implicit derivative (numerical, one-sided in l)
-    dl = FD_REL * law.Lopt
-    ws2, _ = _compliant_solve(law, l + dl, a, zero)
-    s = np.clip((ws2 - ws) / dl, 0.0, 1.0)
-    if np.any(ld != 0):
-        h2 = law.h ** 2
-
-        def v_of_w(w):
-            return s * ld * (w / np.sqrt(w * w + h2)) / law.V0
-        w, _ = _compliant_solve(law, l, a, v_of_w)
-    else:
-        w = ws
-    f = ft((l - w - law.Lts) / law.Lts)
-    return np.where(slack, 0.0, f)
+    curves = _scalar_curves(law)
+    out = np.array([_compliant_force_scalar(law, float(x), float(y), float(z), curves)
+                    for x, y, z in zip(l.ravel(), ld.ravel(), a.ravel())])
+    return out.reshape(l.shape) if l.shape else out[0]
 
 
 def _thelen_compliant(law, l, ld, a):

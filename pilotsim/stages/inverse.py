@@ -45,7 +45,7 @@ from scipy.spatial.transform import Rotation
 from pilotsim.backend.exudyn_backend import ExudynSystem, quat_to_matrix_derivatives
 from pilotsim.errors import CaseError, SolveError
 from pilotsim.model.assembly import MIRROR
-from pilotsim.model.muscle_law import force_of
+from pilotsim.model.muscle_law import force_of, is_linear_in_activation, law_of
 
 
 # ---------------------------------------------------------------------------- angles, ergonomy
@@ -678,6 +678,42 @@ def reserve_matrix(system, q, tm):
     return tm.T @ np.array(cols).T if cols else np.zeros((tm.T.shape[0], 0))
 
 
+def _refine_nonlinear_activations(s, q, qd, tm, f0, A_res, c_req, x, model, spec, stage, tol=1e-10, iters=20):
+    """Activations when some muscle force is not linear in its activation (a compliant tendon: the
+    fibre length depends on a): Newton-type refinement of the optimisation from the secant
+    solution ``x`` (activation matrix from a = 0 and 1): at each step the torques are linearised at
+    the current activations (tangent by differences, step 1e-6) and the same optimisation is solved
+    with that affine constraint, until the torques of the full law meet c_req within ``tol``."""
+    nm = len(model.muscles)
+    nr = A_res.shape[1] if A_res is not None else 0
+
+    def torques(a):
+        s.set_activations(a)
+        return tm.T @ (s.forces(q, qd) - f0)
+    resid = None
+    for _ in range(iters):
+        a, res_t = x[:nm].copy(), x[nm:]
+        c_a = torques(a) + (A_res @ res_t if nr else 0.0)
+        resid = c_req - c_a
+        if np.abs(resid).max() < tol:
+            break
+        h = 1e-6
+        At = np.zeros((tm.T.shape[0], nm))
+        for i in range(nm):
+            e = np.zeros(nm)
+            lo = a[i] + h <= 1.0
+            e[i] = h if lo else -h
+            At[:, i] = (torques(a + e) - torques(a) if lo else torques(a) - torques(a + e)) / h
+        rhs = c_req - (c_a - At @ a - (A_res @ res_t if nr else 0.0))
+        x, _ = solve_activations(At, rhs, model, spec, a, A_res=A_res, stage=stage)
+    resid = c_req - torques(x[:nm]) - (A_res @ x[nm:] if nr else 0.0)
+    s.set_activations(np.zeros(nm))
+    if np.abs(resid).max() > 1e-6:
+        raise SolveError(f"{stage}: the activations of the compliant-tendon muscles did not converge "
+                         f"(torque residual {np.abs(resid).max():.2e} N m)")
+    return x, resid
+
+
 def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) -> InverseResult:
     """Inverse chain along a sequence of inceptor angles (static when ``t`` is None); ``q0``: start
     posture of the first IK (coordinates of the free limb; default: the reference posture)."""
@@ -704,6 +740,7 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
                            "reserve")}
     q_prev = qd_prev = q_prev2 = qd_prev2 = None
     a_prev = None
+    nonlinear = not all(is_linear_in_activation(law_of(m)) for m in model.muscles)
     kin = Kinematics(s)
     q_guess = None if q0 is None else np.asarray(q0, float)
     M = None
@@ -753,8 +790,10 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
         f_grip = grip_generalized_force(s, q, inceptor_load(model, th, thd, thdd, model.gravity))
         c_req = tm.T @ (M @ qdd - f0 - f_grip)
         A_res = reserve_matrix(s, q, tm)
-        x, resid = solve_activations(A, c_req, model, spec, a_prev, A_res=A_res,
-                                     stage=f"activation at lever angle {np.degrees(th).round(3).tolist()} deg")
+        stage = f"activation at lever angle {np.degrees(th).round(3).tolist()} deg"
+        x, resid = solve_activations(A, c_req, model, spec, a_prev, A_res=A_res, stage=stage)
+        if nonlinear:
+            x, resid = _refine_nonlinear_activations(s, q, qd, tm, f0, A_res, c_req, x, model, spec, stage)
         a0, reserve = x[:nm], x[nm:]
         a_prev = a0
         out["reserve"].append(reserve)
