@@ -56,8 +56,23 @@ def test_arm26_bodies_muscles_and_parameters():
         mu = om.muscle(n)
         q = om.coordinates()
         ratio = om.path_length(mu, q, straight=True) / om.path_length(mu, q)
-        assert m["L0_m"] == pytest.approx(L0 * ratio, abs=1e-6)
+        # Thelen2003Muscle -> thelen2003 (issue 15): its fibre and tendon lengths, both scaled
+        h = m["hill"]
+        assert m["law"] == "thelen2003" and h["tendon"] == "compliant"
+        assert h["pennation_deg"] == pytest.approx(np.degrees(float(mt[n]["pennation_at_optimal_rad"])), abs=1e-6)
+        assert h["Lopt_m"] * np.cos(np.radians(h["pennation_deg"])) + h["Lts_m"] == pytest.approx(L0 * ratio, abs=2e-6)
+        assert h["Lopt_m"] == pytest.approx(float(mt[n]["optimal_fiber_length_m"]) * ratio, abs=1e-6)
         assert "via" not in m
+    # the old mapping on request: Pennestri on the whole musculotendon length
+    old, rep_old = import_osim(ARM26, straight_lines=True, law="pennestri2007")
+    for m in old["muscles"]:
+        n = m["name"]
+        L0 = float(mt[n]["optimal_fiber_length_m"]) * np.cos(float(mt[n]["pennation_at_optimal_rad"])) \
+            + float(mt[n]["tendon_slack_length_m"])
+        ratio = OsimModel(ARM26).path_length(OsimModel(ARM26).muscle(n), q, straight=True) / \
+            OsimModel(ARM26).path_length(OsimModel(ARM26).muscle(n), q)
+        assert "law" not in m and m["L0_m"] == pytest.approx(L0 * ratio, abs=1e-6)
+    assert any("Pennestri 2007 law on the whole musculotendon" in x for x in rep_old.approximated)
     assert [j["type"] for j in model["joints"]] == ["revolute", "revolute"]
     assert any("BIClong: 7 via point(s) dropped" in x for x in rep.approximated)
     # with via points kept, the path points are all there (schema-valid, backend refuses them)

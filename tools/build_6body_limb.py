@@ -77,9 +77,10 @@ def build(coords: dict | None = None):
     arm = OsimModel(ARM26)
     pose = dict(POSE, **(coords or {}))
     # free_locked / rescale_l0=False: the import as the shipped model file was generated (Seth 2019 locks
-    # elbow_flexion and pro_sup; its straight-line L0 not rescaled); issue 15 changed both defaults
+    # elbow_flexion and pro_sup; its straight-line L0 not rescaled); issue 15 changed these defaults and the law
     model, rep = to_model_dict(seth, coords=pose, straight_lines=True, base="thorax", origin="sternoclavicular",
-                               name="upper_limb_6body_seth2019", free_locked=True, rescale_l0=False)
+                               name="upper_limb_6body_seth2019", free_locked=True, rescale_l0=False,
+                               law="pennestri2007")  # the shipped limb keeps the Pennestri law (issue 15)
     q = seth.coordinates(pose)
     poses = seth.forward_kinematics(q)
     O = seth.frame_pose(poses, next(j for j in seth.joints if j.name == "sternoclavicular").child).p

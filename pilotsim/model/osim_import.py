@@ -33,11 +33,14 @@ other wrap surfaces (ellipsoids, spheres, tori) ignored. All approximations are 
 report. Locked coordinates are held at their default value (their axis fixed; a joint whose
 coordinates are all locked becomes a weld) and reported. ``straight_lines=True`` keeps only the
 first and the last point and scales L0 by the line/path length ratio at the pose (x = l / L0 as
-on the path). Muscle parameters: ``F0_N`` =
-max_isometric_force; ``L0_m`` = optimal_fiber_length * cos(pennation_at_optimal) +
-tendon_slack_length (length of the whole musculotendon path with the fibre at its optimal length
-and a rigid tendon: pilotsim's law has no tendon, x = l / L0 of the line); ``V0_m_s`` =
-max_contraction_velocity [optimal lengths/s] * optimal_fiber_length.
+on the path). Muscle laws (issue 15): Thelen2003Muscle -> ``law: thelen2003`` with its own
+F0, Lopt, Lts, pennation, vmax and curve constants (KshapeActive, KshapePassive, FmaxMuscleStrain,
+FmaxTendonStrain, Af, Flen), tendon compliant unless ignore_tendon_compliance; Millard 2012 and
+the other Hill classes -> thelen2003 with Thelen's default curves (reported: their own curve
+shapes are not implemented); activation dynamics are not modelled (activations are inputs).
+``law='pennestri2007'`` gives the old mapping: ``L0_m`` = optimal_fiber_length *
+cos(pennation_at_optimal) + tendon_slack_length, ``V0_m_s`` = max_contraction_velocity *
+optimal_fiber_length.
 """
 from __future__ import annotations
 
@@ -60,6 +63,57 @@ DEFAULT_ST_DAMPING = [100.0, 100.0, 100.0, 1.0, 1.0, 1.0]
 UNVERIFIED: no source; order-of-magnitude values chosen so the scapula stays within millimetres of
 the thorax under its own weight and muscle tone. Replace with a sourced value (e.g. Valentini et
 al. 2016, not available here) before drawing conclusions that depend on them."""
+
+
+#: OpenSim muscle properties read for pilotsim's thelen2003 law (Thelen2003Muscle names -> curves keys)
+THELEN_CURVE_PROPS = {"KshapeActive": "gamma", "KshapePassive": "kPE", "FmaxMuscleStrain": "eps0M",
+                      "FmaxTendonStrain": "eps0T", "Af": "Af", "Flen": "Flen"}
+MUSCLE_PROPS = (*THELEN_CURVE_PROPS, "ignore_tendon_compliance", "fiber_damping", "ignore_activation_dynamics")
+#: OpenSim muscle classes whose laws map to thelen2003 (Thelen2003Muscle exactly in form; the others
+#: are Hill models with fibre, pennation and tendon whose curve shapes differ: Thelen 2003 default
+#: curves are used for them and the report says so)
+HILL_MUSCLES = {"Thelen2003Muscle", "Millard2012EquilibriumMuscle", "Millard2012AccelerationMuscle",
+                "DeGrooteFregly2016Muscle", "Schutte1993Muscle_Deprecated", "Delp1990Muscle_Deprecated",
+                "RigidTendonMuscle"}
+
+
+def muscle_law_entry(mu, rep, *, law: str = "thelen2003", tendon: str = "auto") -> dict:
+    """Model-file law keys of an imported muscle (``law``: 'thelen2003' keeps the Hill model with
+    fibre, pennation and tendon; 'pennestri2007' the old whole-musculotendon mapping) and the report
+    lines of what it approximates. ``tendon``: 'auto' follows the source (compliant unless
+    ignore_tendon_compliance is true or the class has a rigid tendon), or 'rigid'/'compliant'."""
+    if law == "pennestri2007" or mu.type not in HILL_MUSCLES:
+        if law != "pennestri2007":
+            rep.approximated.append(f"muscle {mu.name}: {mu.type} is not a Hill model pilotsim maps: "
+                                    f"Pennestri 2007 law on the musculotendon length")
+        else:
+            rep.approximated.append(f"muscle {mu.name}: {mu.type} -> Pennestri 2007 law on the whole musculotendon "
+                                    f"length (no fibre, pennation or tendon)")
+        L0 = mu.Lopt * math.cos(mu.pennation) + mu.Lts
+        return {"L0_m": round(L0, 6), "V0_m_s": round(mu.vmax * mu.Lopt, 6)}
+    if not mu.pennation < math.radians(89.9):
+        raise ModelError(f"muscle {mu.name}: pennation_angle_at_optimal {mu.pennation!r} rad: expected < pi/2")
+    ign = mu.props.get("ignore_tendon_compliance", "false").lower() == "true"
+    src_tendon = "rigid" if ign or mu.type == "RigidTendonMuscle" else "compliant"
+    t = src_tendon if tendon == "auto" else tendon
+    hill = {"Lopt_m": round(mu.Lopt, 6), "Lts_m": round(mu.Lts, 6),
+            "pennation_deg": round(math.degrees(mu.pennation), 6), "vmax_Lopt_s": round(mu.vmax, 6), "tendon": t}
+    curves = {}
+    if mu.type == "Thelen2003Muscle":
+        for k, key in THELEN_CURVE_PROPS.items():
+            if k in mu.props:
+                curves[key] = float(mu.props[k])
+        rep.mapped.append(f"muscle {mu.name}: Thelen2003Muscle -> thelen2003 ({t} tendon"
+                          f"{'' if t == src_tendon else f'; the source tendon is {src_tendon}'}), curves "
+                          + (", ".join(f"{k} {v:g}" for k, v in curves.items()) or "defaults"))
+    else:
+        rep.approximated.append(f"muscle {mu.name}: {mu.type} -> thelen2003 with Thelen 2003 default curves "
+                                f"({t} tendon): {mu.type}'s own curve shapes are not implemented")
+    if "fiber_damping" in mu.props and float(mu.props["fiber_damping"]) != 0.0:
+        rep.approximated.append(f"muscle {mu.name}: fiber_damping {float(mu.props['fiber_damping']):g} not modelled")
+    if curves:
+        hill["curves"] = curves
+    return {"law": "thelen2003", "hill": hill}
 
 
 # ------------------------------------------------------------------------------------------ util
@@ -197,6 +251,8 @@ class OsimMuscle:
     points: list[PathPt]
     wraps: list[str]
     wrap_ranges: list[tuple[int, int]] = field(default_factory=list)
+    #: the muscle's own XML properties that pilotsim's laws use (curve constants, tendon flag)
+    props: dict = field(default_factory=dict)
 
 
 class OsimModel:
@@ -363,7 +419,8 @@ class OsimModel:
                 f.get("name"), f.tag, float(f.findtext("max_isometric_force")),
                 float(f.findtext("optimal_fiber_length")), float(f.findtext("tendon_slack_length") or 0.0),
                 float(f.findtext("pennation_angle_at_optimal") or 0.0),
-                float(f.findtext("max_contraction_velocity") or 10.0), pts, wraps, wrap_ranges))
+                float(f.findtext("max_contraction_velocity") or 10.0), pts, wraps, wrap_ranges,
+                {k: f.findtext(k).strip() for k in MUSCLE_PROPS if f.findtext(k) is not None}))
 
     def _offset_frame(self, f, owner) -> Frame:
         parent = (f.findtext("socket_parent") or "").strip()
@@ -528,7 +585,7 @@ def _orthonormal_frame(a1, a2=None) -> np.ndarray:
 def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines: bool = False,
                   base: str | None = None, origin: str | None = None, name: str | None = None,
                   st_stiffness=None, st_damping=None, free_locked: bool = False,
-                  rescale_l0: bool = True) -> tuple[dict, ImportReport]:
+                  rescale_l0: bool = True, law: str = "thelen2003", tendon: str = "auto") -> tuple[dict, ImportReport]:
     """pilotsim model-file dict of ``osim`` at the pose ``coords`` (defaults + overrides).
 
     ``base``: body that becomes pilotsim's ``base`` (default: ground and every body welded to it);
@@ -536,8 +593,12 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
     parent is the base, i.e. the base attachment); ``free_locked``: treat locked coordinates as
     free (reported as FREED), e.g. to build a limb whose elbow the source model locks;
     ``rescale_l0``: with ``straight_lines``, scale L0 by the line/path length ratio at the pose
-    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did).
+    (default; False keeps the source value and reports it, as tools/build_6body_limb.py did);
+    ``law``/``tendon``: the muscle law mapping (:func:`muscle_law_entry`).
     """
+    if law not in ("thelen2003", "pennestri2007") or tendon not in ("auto", "rigid", "compliant"):
+        raise ModelError(f"import: law {law!r} / tendon {tendon!r}: expected thelen2003|pennestri2007 and "
+                         f"auto|rigid|compliant")
     rep = ImportReport()
     if free_locked:
         locked_src = sorted(c for c, v in osim.coord_locked.items() if v)
@@ -822,11 +883,27 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             md["wrap"] = wrap_specs
         elif wrap_specs:
             rep.approximated.append(f"muscle {mu.name}: wrap cylinders dropped with --straight-lines")
-        md.update(F0_N=round(mu.F0, 4), L0_m=round(L0, 6), V0_m_s=round(mu.vmax * mu.Lopt, 6),
-                  group=_group(mu, pts))
+        entry = muscle_law_entry(mu, rep, law=law, tendon=tendon)
+        if "hill" in entry and len(pts) > 2 and straight_lines and rescale_l0:
+            # the same operating range on the shorter line: scale both lengths as L0
+            entry["hill"]["Lopt_m"] = round(mu.Lopt * Ls / Lp, 6)
+            entry["hill"]["Lts_m"] = round(mu.Lts * Ls / Lp, 6)
+        elif "L0_m" in entry:
+            entry["L0_m"] = round(L0, 6)
+        md.update(F0_N=round(mu.F0, 4), **entry, group=_group(mu, pts))
         muscles.append(md)
+    if law == "thelen2003" and any("hill" in m for m in muscles):
+        rep.approximated.append(
+            "Hill muscles: no activation dynamics (pilotsim's activations are inputs; OpenSim integrates them "
+            "with its activation/deactivation time constants); a compliant tendon is an equilibrium solved at "
+            "each evaluation without a fibre-length state (OpenSim integrates the fibre length), its fibre "
+            "velocity the static series-stiffness share of the path velocity; Thelen's force-velocity curve "
+            "without OpenSim's linear extrapolation (fv_linear_extrap_threshold) and without the activation "
+            "scaling of vmax; passive fibre force 0 below Lopt")
     rep.mapped.append(f"{len(muscles)} muscles ({'straight lines' if straight_lines else 'with via points'}); "
-                      f"L0 = Lopt cos(pennation) + tendon slack, V0 = vmax * Lopt")
+                      + ("Hill muscles as thelen2003 (fibre, pennation, tendon; no activation dynamics: "
+                         "activations are inputs)" if law == "thelen2003" else
+                         "L0 = Lopt cos(pennation) + tendon slack, V0 = vmax * Lopt"))
     for f in osim.other_forces:
         rep.not_mapped.append(f"force {f}")
 
