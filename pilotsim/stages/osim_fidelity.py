@@ -59,10 +59,10 @@ def revolute_chain_q(system, model, dtheta: dict) -> np.ndarray:
     return q
 
 
-def pilotsim_table(model, coords: list[str], grid: list[dict], default: dict):
+def pilotsim_table(model, coords: list[str], grid: list[dict], default: dict, system=None):
     """(lengths (P, nm), moment arms (P, nm, nc), seconds) of the imported model at the poses."""
     from pilotsim.backend.exudyn_backend import ExudynSystem
-    s = ExudynSystem(model, inceptor=False, gravity=False)
+    s = system if system is not None else ExudynSystem(model, inceptor=False, gravity=False)
     t0 = time.perf_counter()
     L = np.zeros((len(grid), len(model.muscles)))
     R = np.zeros((len(grid), len(model.muscles), len(coords)))
@@ -108,3 +108,129 @@ def opensim_table(path: Path, muscles: list[str], coords: list[str], grid: list[
             Rfd[i, :, k] = -(lengths(pp) - lengths(pm)) / (2 * FD_STEP)
         lengths(pose)
     return L, R, Rfd, time.perf_counter() - t0
+
+
+# ---------------------------------------------------------------------------------------- forces
+def pilotsim_torques(model, coords: list[str], grid: list[dict], default: dict, activation: float):
+    """(joint torques (P, nc) [N m], tensions (P, nm) [N], seconds) of the imported model's muscles
+    at constant ``activation``, isometric (ldot = 0), at the poses: torque_c = sum_i F_i r_ic with
+    pilotsim's moment arms r = -dl/dtheta (central differences, as :func:`pilotsim_table`) and the
+    tensions of each muscle's own law (pilotsim.model.muscle_law)."""
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    s = ExudynSystem(model, inceptor=False, gravity=False)
+    s.set_activations(np.full(len(model.muscles), float(activation)))
+    t0 = time.perf_counter()
+    L, R, _ = pilotsim_table(model, coords, grid, default, system=s)
+    F = np.zeros_like(L)
+    for i in range(len(grid)):
+        F[i] = s.lawset.evaluate(L[i], np.zeros(len(model.muscles)), np.full(len(model.muscles), float(activation)),
+                                 derivatives=False) * np.array([m.F0 for m in model.muscles])
+    T = np.einsum("pm,pmc->pc", F, R)
+    return T, F, time.perf_counter() - t0
+
+
+def opensim_torques(path: Path, muscles: list[str], coords: list[str], grid: list[dict], activation: float):
+    """(joint torques (P, nc), tendon forces (P, nm), seconds) from OpenSim: every muscle's
+    activation set to ``activation``, ``equilibrateMuscles`` (the fibre-tendon equilibrium at zero
+    fibre velocity), torque_c = sum_i getTendonForce_i computeMomentArm_ic."""
+    import opensim as osim
+    m = osim.Model(str(path))
+    st = m.initSystem()
+    cs = m.getCoordinateSet()
+    mus = [m.getMuscles().get(n) for n in muscles]
+    t0 = time.perf_counter()
+    T = np.zeros((len(grid), len(coords)))
+    F = np.zeros((len(grid), len(muscles)))
+    for i, pose in enumerate(grid):
+        for c, v in pose.items():
+            cs.get(c).setValue(st, float(v), False)
+            cs.get(c).setSpeedValue(st, 0.0)
+        m.assemble(st)
+        for mu in mus:
+            mu.setActivation(st, float(activation))
+        m.equilibrateMuscles(st)
+        m.realizeDynamics(st)
+        F[i] = [mu.getTendonForce(st) for mu in mus]
+        for k, c in enumerate(coords):
+            T[i, k] = sum(F[i, j] * mu.computeMomentArm(st, cs.get(c)) for j, mu in enumerate(mus))
+    return T, F, time.perf_counter() - t0
+
+
+# ------------------------------------------------------------------------------------------ drop
+def pilotsim_drop(model, coords: list[str], start: dict, default: dict, *, activation: float, duration_s: float,
+                  dt_s: float = 1e-3):
+    """Free forward run of the imported model under gravity from rest at the joint coordinates
+    ``start`` (offsets from the import pose ``default``), every muscle at ``activation``; returns
+    (t, coordinate angles (T, nc) [rad, OpenSim's definition: default + rotation about each
+    revolute axis], seconds)."""
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    s = ExudynSystem(model, inceptor=False, gravity=True)
+    s.set_activations(np.full(len(model.muscles), float(activation)))
+    s.set_reflex(0.0, 0.0)
+    q0 = revolute_chain_q(s, model, {c: start[c] - default[c] for c in coords})
+    s.set_initial(q0)
+    t0 = time.perf_counter()
+    out = s.simulate(duration_s, dt_s)
+    sec = time.perf_counter() - t0
+    s.close_solver()
+    # relative rotation of each revolute joint's child to its parent about the joint axis
+    names = list(s.bodies)
+    by_pair = {(a.parent, a.child): a.name for a in model.angles}
+    ang = np.zeros((len(out["t"]), len(coords)))
+    for j in model.joints:
+        name = by_pair.get((j.parent, j.child))
+        if j.type != "revolute" or name not in coords:
+            continue
+        k = coords.index(name)
+        Rc = out["body_rot"][:, names.index(j.child)]
+        Rp = np.broadcast_to(np.eye(3), Rc.shape) if j.parent == "base" else out["body_rot"][:, names.index(j.parent)]
+        rel = np.einsum("tji,tjk->tik", Rp, Rc)   # child in parent axes (both identity at the import pose)
+        ang[:, k] = Rotation.from_matrix(rel).as_rotvec() @ np.asarray(j.axis, float) + default[name]
+    return np.asarray(out["t"]), ang, sec
+
+
+def opensim_drop(path: Path, coords: list[str], start: dict, *, activation: float, duration_s: float,
+                 accuracy: float = 1e-6):
+    """OpenSim's forward integration of the same drop: coordinates at ``start``, speeds 0, every
+    muscle's excitation AND activation state at ``activation`` (so its activation dynamics hold it
+    there), fibres equilibrated, gravity on; (t, angles (T, nc), seconds)."""
+    import opensim as osim
+    m = osim.Model(str(path))
+    ctrl = osim.PrescribedController()
+    mus = m.getMuscles()
+    for i in range(mus.getSize()):
+        ctrl.addActuator(mus.get(i))
+        ctrl.prescribeControlForActuator(mus.get(i).getName(), osim.Constant(float(activation)))
+    m.addController(ctrl)
+    st = m.initSystem()
+    cs = m.getCoordinateSet()
+    for c, v in start.items():
+        cs.get(c).setValue(st, float(v), False)
+        cs.get(c).setSpeedValue(st, 0.0)
+    m.assemble(st)
+    for i in range(mus.getSize()):
+        mus.get(i).setActivation(st, float(activation))
+    m.equilibrateMuscles(st)
+    rep = osim.StatesTrajectoryReporter()
+    rep.setName("rep")
+    rep.set_report_time_interval(0.01)
+    m.addComponent(rep)
+    st = m.initSystem()
+    for c, v in start.items():
+        cs.get(c).setValue(st, float(v), False)
+        cs.get(c).setSpeedValue(st, 0.0)
+    m.assemble(st)
+    for i in range(mus.getSize()):
+        mus.get(i).setActivation(st, float(activation))
+    m.equilibrateMuscles(st)
+    mgr = osim.Manager(m)
+    mgr.setIntegratorAccuracy(accuracy)
+    st.setTime(0.0)
+    mgr.initialize(st)
+    t0 = time.perf_counter()
+    mgr.integrate(duration_s)
+    sec = time.perf_counter() - t0
+    traj = rep.getStates()
+    t = np.array([traj.get(i).getTime() for i in range(traj.getSize())])
+    ang = np.array([[cs.get(c).getValue(traj.get(i)) for c in coords] for i in range(traj.getSize())])
+    return t, ang, sec
