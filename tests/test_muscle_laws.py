@@ -280,3 +280,36 @@ def test_inverse_chain_and_equilibrium_with_thelen_muscles(tmp_path, tendon):
     B = np.array([s.residual(q, lam=e)[0] - f for e in np.eye(s.nAE)]).T
     lam = np.linalg.lstsq(B, -f, rcond=None)[0]
     assert np.abs(B @ lam + f).max() < 1e-7 * max(1.0, np.abs(f).max())
+
+
+def _lever_variant(tmp_path, tendon):
+    import yaml
+
+    m = yaml.safe_load((HERE / "models" / "lever_thelen.yaml").read_text())
+    for mu in m["muscles"]:
+        mu["hill"]["tendon"] = tendon
+    (tmp_path / "lever.yaml").write_text(yaml.safe_dump(m, sort_keys=False))
+    (tmp_path / "case.yaml").write_text(CASE.read_text().replace("model: ../models/lever_thelen.yaml",
+                                                                 "model: lever.yaml"))
+    return tmp_path / "case.yaml"
+
+
+@pytest.mark.parametrize("tendon", ["rigid", pytest.param("compliant", marks=pytest.mark.slow)])
+def test_linear_model_matches_direct_run_with_thelen_muscles(tmp_path, tendon):
+    """3 Hz vertical seat sine on the Thelen lever, 10 s at dt 1 ms (rigid: symbolic C++ user
+    functions, ~1 s; compliant: Python, ~15-35 s): the direct run's lever response equals the
+    linear model's within 0.2 % and 0.2 deg at A = 0.1 m/s^2 (measured 0.065 % / 0.05 deg rigid;
+    the gap grows with amplitude, 0.25 % at 0.4 m/s^2: the force-velocity curvature, not an
+    error of the linearisation, which is the small-signal limit: 0.019 % at 0.025 m/s^2)."""
+    from pilotsim.stages import direct
+    from pilotsim.stages.equilibrium import fixed_activation_point
+    from pilotsim.stages.linear import frequency_response, linearize
+
+    op = fixed_activation_point(load_case(_lever_variant(tmp_path, tendon)))
+    s = op.build()
+    q, lam = s.solve_static()
+    H_lin = frequency_response(linearize(s, q, lam), [3.0], input_axis="z")[0]
+    r = direct.sine_run(op, "z", 3.0, 0.1, duration_s=10.0, settle_s=4.0, dt_s=1e-3)
+    assert r.settled.all()
+    assert abs(abs(r.H[0]) / abs(H_lin) - 1) < 2e-3
+    assert abs(np.degrees(np.angle(r.H[0] / H_lin))) < 0.2
