@@ -91,8 +91,12 @@ def specific_tension_warnings(muscle_specs) -> list[str]:
 
 
 def beyond_plateau(model, x) -> list[str]:
-    return [f"{m} at l/L0 {xi:.2f} (f1 {float(_F1(xi)):.2f})" for m, xi in zip(model.muscle_names, x)
-            if xi > PLATEAU_MAX_X]
+    """Pennestri muscles beyond the plateau of f1 (the check is defined on that law's curve; a
+    thelen2003 muscle's l/L0 is a musculotendon ratio, not its fibre length, and is not checked)."""
+    from pilotsim.model.muscle_law import law_of
+
+    return [f"{m} at l/L0 {xi:.2f} (f1 {float(_F1(xi)):.2f})" for m, mu, xi in zip(model.muscle_names, model.muscles, x)
+            if xi > PLATEAU_MAX_X and law_of(mu).kind == "pennestri2007"]
 
 
 def reference_posture_checks(model, muscle_specs):
