@@ -313,3 +313,32 @@ def test_linear_model_matches_direct_run_with_thelen_muscles(tmp_path, tendon):
     assert r.settled.all()
     assert abs(abs(r.H[0]) / abs(H_lin) - 1) < 2e-3
     assert abs(np.degrees(np.angle(r.H[0] / H_lin))) < 0.2
+
+
+def test_importer_maps_millard_and_rigid_tendon_flags_and_reports_them(tmp_path):
+    """A Millard2012EquilibriumMuscle becomes thelen2003 with Thelen's default curves (reported as
+    an approximation); ignore_tendon_compliance gives a rigid tendon; --tendon overrides."""
+    import re
+
+    from pilotsim.model.osim_import import import_osim
+
+    src = HERE.parents[1] / "shared" / "reference" / "opensim" / "arm26.osim"
+    if not src.exists():
+        pytest.skip("../shared/reference/opensim is absent")
+    text = src.read_text()
+    text = re.sub(r'<Thelen2003Muscle name="BRA">(.*?)</Thelen2003Muscle>',
+                  lambda m: '<Millard2012EquilibriumMuscle name="BRA">' + m.group(1) + '</Millard2012EquilibriumMuscle>',
+                  text, flags=re.S)
+    text = text.replace('<Thelen2003Muscle name="TRIlat">',
+                        '<Thelen2003Muscle name="TRIlat"><ignore_tendon_compliance>true</ignore_tendon_compliance>')
+    f = tmp_path / "arm26_mixed.osim"
+    f.write_text(text)
+    d, rep = import_osim(f)
+    mus = {m["name"]: m for m in d["muscles"]}
+    assert mus["BRA"]["law"] == "thelen2003" and "curves" not in mus["BRA"]["hill"]
+    assert mus["TRIlat"]["hill"]["tendon"] == "rigid" and mus["TRImed"]["hill"]["tendon"] == "compliant"
+    txt = "\n".join(rep.lines())
+    assert "muscle BRA: Millard2012EquilibriumMuscle -> thelen2003 with Thelen 2003 default curves" in txt
+    d2, rep2 = import_osim(f, tendon="rigid")
+    assert {m["hill"]["tendon"] for m in d2["muscles"]} == {"rigid"}
+    assert "the source tendon is compliant" in "\n".join(rep2.lines())
