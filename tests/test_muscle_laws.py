@@ -127,17 +127,24 @@ def test_scalar_curves_equal_the_shared_definition():
         np.testing.assert_allclose([f(float(y)) for y in xs], ref, rtol=1e-13, atol=1e-15)
 
 
-@pytest.mark.parametrize("l, ld, a", [(0.33, 0.0, 0.5), (0.34, 0.15, 0.8), (0.32, -0.2, 0.3)])
-def test_compliant_tendon_finite_difference_derivatives_are_converged(l, ld, a, monkeypatch):
-    """The compliant law's derivatives are central differences (no closed form through the
-    equilibrium): the values at the chosen step agree with those at a 10x larger step."""
-    law = _law(tendon="compliant")
-    d1 = np.array(ml.evaluate(law, l, ld, a)[1:], float)
-    monkeypatch.setattr(ml, "FD_REL", 10 * ml.FD_REL)
-    d10 = np.array(ml.evaluate(law, l, ld, a)[1:], float)
-    # (at ldot = 0 the rate derivative sits on the fv kink: O(h) curvature error, 1.5e-4 at 10x)
-    np.testing.assert_allclose(d1, d10, rtol=5e-4, atol=1e-6 * np.abs(d1).max())
-    assert d1[1] > 0.1 and d1[2] > 0.1
+@pytest.mark.parametrize("alpha_deg", [0.0, 20.0])
+@pytest.mark.parametrize("l, ld, a", [(0.33, 0.0, 0.5), (0.34, 0.15, 0.8), (0.32, -0.2, 0.3), (0.35, 0.0, 0.0)])
+def test_compliant_tendon_derivatives_match_finite_differences(alpha_deg, l, ld, a):
+    """The compliant law's implicit-function-theorem derivatives against central differences of
+    its force (at ldot != 0 incl. the velocity share's change with l and a, itself a central
+    difference)."""
+    law = _law(alpha0=math.radians(alpha_deg), tendon="compliant")
+    f, dl, dv, da = (float(x) for x in ml.evaluate(law, l, ld, a))
+    F = lambda *x: float(ml.evaluate(law, *x, derivatives=False))  # noqa: E731
+    h = 1e-6
+    fd_l = (F(l + h, ld, a) - F(l - h, ld, a)) / (2 * h)
+    fd_v = (F(l, ld + h, a) - F(l, ld - h, a)) / (2 * h)
+    fd_a = (F(l, ld, a + h) - F(l, ld, a - h)) / (2 * h)
+    assert f > 0 or a == 0.0
+    assert dv == pytest.approx(fd_v, rel=2e-4, abs=1e-6)   # at rest: the fv kink, mean slope (O(h))
+    tol = 1e-5 if ld == 0.0 else 1e-4
+    assert da == pytest.approx(fd_a, rel=tol, abs=1e-7)
+    assert dl == pytest.approx(fd_l, rel=tol, abs=1e-6)
 
 
 def _lever_state(s, angle, rate):

@@ -287,10 +287,6 @@ def _thelen_rigid(law, l, ld, a):
 #: safeguarded Newton iteration in the fibre projection w (bisection when Newton leaves the bracket)
 COMPLIANT_TOL = 1e-12
 COMPLIANT_ITERS = 80
-#: central-difference steps of the compliant law's derivatives (relative to Lopt, V0, and of a):
-#: chosen where the FD error curve is flat (tests/test_muscle_laws.py checks them against a
-#: finer and a coarser step)
-FD_REL = 1e-6
 
 
 def _scalar_curves(law):
@@ -389,19 +385,57 @@ def _compliant_solve_scalar(law, l, a, share, ld, curves=None):
     return w, False, gw
 
 
-def _compliant_force_scalar(law, l, ld, a, curves=None):
+def _compliant_scalar(law, l, ld, a, curves=None, derivatives=True):
+    """(f, df/dl, df/dldot, df/da) of the compliant law for ONE muscle (plain floats). The
+    derivatives follow from the implicit function theorem at the solved equilibrium G(w) = 0:
+    dw/dx = -G_x / G_w with G_l = ft'/Lts, G_ldot = -a fl fv' (s cos(alpha)/V0) cos(alpha),
+    G_a = -fl fv cos(alpha), and f = ft(e), e = (l - w - Lts)/Lts. The velocity share s is held
+    fixed in these partials; at ldot != 0 its own change with l and a is added (df/ds times ds/dl,
+    ds/da by central differences of the static share), so the derivatives are exact everywhere up
+    to that difference's error."""
     curves = curves or _scalar_curves(law)
-    ft, dft = curves[6], curves[7]
-    ws, slack, gw = _compliant_solve_scalar(law, l, a, 0.0, 0.0, curves)
-    if slack:
-        return 0.0
-    if ld != 0.0:
+    fl, dfl, fpe, dfpe, fv, dfv, ft, dft = curves
+    Lts = law.Lts
+
+    def static_share(ll, aa):
         # the fibre's share of the path velocity from the static equilibrium: dw/dl = -G_l / G_w,
         # G_l = ft'/Lts (implicit function theorem), clipped to [0, 1]
-        e = (l - ws - law.Lts) / law.Lts
-        share = min(max((dft(e) / law.Lts) / -gw, 0.0), 1.0) if gw < 0 else 1.0
-        ws, _, _ = _compliant_solve_scalar(law, l, a, share, ld, curves)
-    return ft((l - ws - law.Lts) / law.Lts)
+        ws_, slack_, gw_ = _compliant_solve_scalar(law, ll, aa, 0.0, 0.0, curves)
+        e_ = (ll - ws_ - Lts) / Lts
+        return ws_, slack_, gw_, (min(max((dft(e_) / Lts) / -gw_, 0.0), 1.0) if gw_ < 0 else 1.0)
+    ws, slack, gw, share = static_share(l, a)
+    if slack:
+        return 0.0, 0.0, 0.0, 0.0
+    w = ws
+    if ld != 0.0:
+        w, _, gw = _compliant_solve_scalar(law, l, a, share, ld, curves)
+    e = (l - w - Lts) / Lts
+    f = ft(e)
+    if not derivatives:
+        return f, 0.0, 0.0, 0.0
+    if gw == 0.0:
+        gw = -1e-300
+    lm = math.sqrt(w * w + law.h ** 2)
+    ca = w / lm
+    x = lm / law.Lopt
+    v = share * ld * ca / law.V0
+    FL, FV = fl(x), fv(v)
+    kt = dft(e) / Lts
+    G_l = kt
+    G_ld = -a * FL * dfv(v) * (share * ca / law.V0) * ca
+    G_a = -FL * FV * ca
+    dfdl, dfdld, dfda = kt * (1.0 + G_l / gw), kt * (G_ld / gw), kt * (G_a / gw)
+    if ld != 0.0:
+        # the share's own change with l and a (central differences of the static share, step
+        # 1e-7 Lopt / 1e-7): df/ds = kt G_s / G_w, G_s = -a fl fv' (ldot cos(alpha)/V0) cos(alpha)
+        G_s = -a * FL * dfv(v) * (ld * ca / law.V0) * ca
+        dfds = kt * G_s / gw
+        hl, ha = 1e-7 * law.Lopt, 1e-7
+        dsdl = (static_share(l + hl, a)[3] - static_share(l - hl, a)[3]) / (2 * hl)
+        dsda = (static_share(l, a + ha)[3] - static_share(l, a - ha)[3]) / (2 * ha)
+        dfdl += dfds * dsdl
+        dfda += dfds * dsda
+    return f, dfdl, dfdld, dfda
 
 
 def _thelen_compliant_force(law, l, ld, a):
@@ -412,20 +446,19 @@ def _thelen_compliant_force(law, l, ld, a):
     equilibrium is then solved again with fv at that velocity and the force is the tendon's."""
     l, ld, a = np.broadcast_arrays(np.asarray(l, float), np.asarray(ld, float), np.asarray(a, float))
     curves = _scalar_curves(law)
-    out = np.array([_compliant_force_scalar(law, float(x), float(y), float(z), curves)
+    out = np.array([_compliant_scalar(law, float(x), float(y), float(z), curves, derivatives=False)[0]
                     for x, y, z in zip(l.ravel(), ld.ravel(), a.ravel())])
     return out.reshape(l.shape) if l.shape else out[0]
 
 
 def _thelen_compliant(law, l, ld, a):
-    """(f, df/dl, df/dldot, df/da): force from :func:`_thelen_compliant_force`, derivatives by
-    central differences (steps FD_REL * Lopt, FD_REL * V0, FD_REL)."""
-    f = _thelen_compliant_force(law, l, ld, a)
-    hl, hv, ha = FD_REL * law.Lopt, FD_REL * law.V0, FD_REL
-    dfdl = (_thelen_compliant_force(law, l + hl, ld, a) - _thelen_compliant_force(law, l - hl, ld, a)) / (2 * hl)
-    dfdv = (_thelen_compliant_force(law, l, ld + hv, a) - _thelen_compliant_force(law, l, ld - hv, a)) / (2 * hv)
-    dfda = (_thelen_compliant_force(law, l, ld, a + ha) - _thelen_compliant_force(law, l, ld, a - ha)) / (2 * ha)
-    return f, dfdl, dfdv, dfda
+    """(f, df/dl, df/dldot, df/da) of the compliant law (per element; implicit-function-theorem
+    derivatives, :func:`_compliant_scalar`)."""
+    l, ld, a = np.broadcast_arrays(np.asarray(l, float), np.asarray(ld, float), np.asarray(a, float))
+    curves = _scalar_curves(law)
+    out = np.array([_compliant_scalar(law, float(x), float(y), float(z), curves)
+                    for x, y, z in zip(l.ravel(), ld.ravel(), a.ravel())]).reshape(*l.shape, 4)
+    return tuple(np.moveaxis(out, -1, 0))
 
 
 def _pennestri(law, l, ld, a):
