@@ -231,7 +231,7 @@ def _hill_uf(law, L0, V0, symbolic, off, delayed, gains, index):
             a = min(max(force + g.kp[index] * (deltaL / L0 - off) + kde * deltaL_t / V0, 0.0), 1.0)
         if stiffness == 0.0:
             return 0.0
-        return float(stiffness * law_evaluate(law, L0 + deltaL, deltaL_t, a, derivatives=False))
+        return float(stiffness * law_evaluate(law, float(L0 + deltaL), float(deltaL_t), float(a), derivatives=False))
     return uf_py
 
 

@@ -14,6 +14,7 @@ function used in simulations is the numpy reference by construction; a test chec
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -289,6 +290,7 @@ COMPLIANT_TOL = 1e-12
 COMPLIANT_ITERS = 80
 
 
+@functools.lru_cache(maxsize=256)
 def _scalar_curves(law):
     """(fl, fpe, fv, ft) and their derivatives as plain-float functions (the compliant tendon's
     equilibrium is solved per muscle in scalar arithmetic: 10-50x faster than numpy on size-1
@@ -472,6 +474,8 @@ def evaluate(law, l, ld, a, *, derivatives: bool = True):
     ``derivatives``, (f, df/dl [1/m], df/dldot [s/m], df/da)."""
     if law.kind == "pennestri2007":
         out = _pennestri(law, l, ld, a)
+    elif law.tendon != "rigid" and isinstance(l, float) and isinstance(ld, float) and isinstance(a, float):
+        out = _compliant_scalar(law, l, ld, a, _scalar_curves(law), derivatives=derivatives)  # user functions
     elif law.tendon == "rigid":
         out = _thelen_rigid(law, l, ld, a)
     else:
