@@ -3,12 +3,10 @@ muscle tensions and joint torques at full activation and at OpenSim's minimum ac
 tension of the stretched biceps) over a grid of poses, and a 1 s gravity drop at activation 0.05
 (slow). Needs ../shared/reference/opensim/arm26.osim and the ``opensim`` wheel (skips without).
 
-Tolerances (measured numbers in docs/osim_import.md): the four muscles whose path surfaces the
-backend models (TRIlat, TRImed, BICshort, BRA) within 0.5 N of OpenSim's tendon force, both
-tendon models solve the same fibre-tendon equilibrium; TRIlong and BIClong wrap over humeral-head
-ellipsoids the importer drops (length errors up to 6.5 mm, docs/osim_import.md), so they and the
-joint torques get the geometry's tolerance: elbow torque within 1 N m, shoulder torque within
-3.5 N m (measured 0.83 and 3.1 N m)."""
+Tolerances (measured numbers in docs/osim_import.md): every muscle's tension within 1 N of
+OpenSim's equilibrated tendon force (measured 0.3 N; the four muscles without humeral-head
+ellipsoids 0.03 N), joint torques within 0.5 N m (measured 0.30 shoulder, 0.14 elbow), the law
+alone at OpenSim's own lengths within 1e-4 relative + 0.05 N. The drop: see its test."""
 from __future__ import annotations
 
 import itertools
@@ -61,9 +59,9 @@ def test_tensions_and_joint_torques_match_opensim(arm26, activation):
     To, Fo, _ = of.opensim_torques(ARM26, names, C, GRID, activation)
     idx = [names.index(n) for n in MODELLED]
     assert np.abs(Fo[:, idx]).max() > (300.0 if activation == 1.0 else 5.0)
-    np.testing.assert_allclose(Fp[:, idx], Fo[:, idx], rtol=0, atol=0.5)
-    np.testing.assert_allclose(Tp[:, 1], To[:, 1], rtol=0, atol=1.0)
-    np.testing.assert_allclose(Tp[:, 0], To[:, 0], rtol=0, atol=3.5)
+    np.testing.assert_allclose(Fp[:, idx], Fo[:, idx], rtol=0, atol=0.1)
+    np.testing.assert_allclose(Fp, Fo, rtol=0, atol=1.0)
+    np.testing.assert_allclose(Tp, To, rtol=0, atol=0.5)
     if activation == 1.0:
         # the issue's check values: OpenSim 27.5 / 3.3 N m at elbow 90 / 130 deg (shoulder 0)
         k90, k130 = GRID.index(dict(zip(C, (0.0, np.radians(90.0))))), GRID.index(dict(zip(C, (0.0, np.radians(130.0)))))
@@ -72,18 +70,15 @@ def test_tensions_and_joint_torques_match_opensim(arm26, activation):
 
 def test_passive_tension_of_the_stretched_biceps(arm26):
     """Shoulder extended, elbow straight: BIClong is stretched onto its passive curve (OpenSim
-    63-76 N in the issue); BICshort, whose path has no ellipsoid, to 0.5 N."""
+    63-76 N in the issue; 71.1 / 128 / 223 N here): pilotsim within 1 N (measured 0.06 N)."""
     model, _ = arm26
     names = [m.name for m in model.muscles]
     grid = [dict(zip(C, v)) for v in ((0.0, 0.0), (-0.5, 0.0), (-1.0, 0.0))]
     _, Fp, _ = of.pilotsim_torques(model, C, grid, DEFAULT, 0.01)
     _, Fo, _ = of.opensim_torques(ARM26, names, C, grid, 0.01)
     b, s = names.index("BIClong"), names.index("BICshort")
-    assert Fo[0, b] == pytest.approx(66.0, abs=10.0)
-    np.testing.assert_allclose(Fp[:, s], Fo[:, s], rtol=0, atol=0.5)
-    # BIClong is shorter in pilotsim (its humeral-head ellipsoid is dropped: 6.5 mm at the import
-    # pose, more with the shoulder extended), so it is on a lower part of the steep passive curve
-    assert np.all(Fp[:, b] < Fo[:, b]) and Fp[0, b] > 0.75 * Fo[0, b]
+    assert Fo[0, b] == pytest.approx(70.0, abs=7.0) and Fo[2, b] > 200.0
+    np.testing.assert_allclose(Fp[:, [b, s]], Fo[:, [b, s]], rtol=0, atol=1.0)
 
 
 @pytest.mark.parametrize("activation", [1.0, 0.05, 0.01])
