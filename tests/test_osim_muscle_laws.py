@@ -101,11 +101,12 @@ def test_law_at_opensims_own_lengths_gives_opensims_tendon_force(arm26, activati
 
 @pytest.mark.slow
 def test_gravity_drop_at_low_activation_ends_at_opensims_equilibrium(arm26):
-    """1 s drop from the import pose (shoulder 0, elbow 0) at activation 0.05 (~200 s: wrapped
-    paths in Python). pilotsim's compliant tendon has no fibre state, so the arm settles within
-    ~0.6 s at the static fibre-tendon equilibrium, while OpenSim's fibre state makes it creep there
-    over seconds: the end of the pilotsim drop is compared with OpenSim's state after 4 s (within
-    1.5 deg), and neither hyperextends (the old Pennestri mapping ended at -127 deg)."""
+    """1 s drop from the import pose (shoulder 0, elbow 0) at activation 0.05 (~430 s at load 7:
+    wrapped paths in Python). pilotsim's compliant tendon has no fibre state, so the forearm falls
+    towards the fibre-tendon equilibrium within ~1 s (14.0 deg), while OpenSim's fibre state makes
+    it creep over seconds (9.1 deg at 1 s, 13.3 at 4 s): the end of the pilotsim drop is compared
+    with OpenSim's state after 4 s (within 1.5 deg; measured 0.7), and neither hyperextends (the
+    Pennestri mapping does: -36 deg)."""
     model, _ = arm26
     grav = type(model)(**{**model.__dict__, "gravity": np.array([0.0, 0.0, -9.80665])})
     tp, ap, _ = of.pilotsim_drop(grav, C, DEFAULT, DEFAULT, activation=0.05, duration_s=1.0)
