@@ -102,10 +102,11 @@ def build(coords: dict | None = None, full: bool = False, mobl: str | Path | Non
     arm = OsimModel(ARM26)
     pose = dict(POSE, **(coords or {}))
     # free_locked / rescale_l0=False: the import as the shipped model file was generated (Seth 2019 locks
-    # elbow_flexion and pro_sup; its straight-line L0 not rescaled); issue 15 changed both defaults
+    # elbow_flexion and pro_sup; its straight-line L0 not rescaled); issue 15 changed these defaults and the
+    # law: the shipped limbs keep the Pennestri law
     model, rep = to_model_dict(seth, coords=pose, straight_lines=not full, base="thorax", origin="sternoclavicular",
                                name="upper_limb_6body_seth2019" + ("_full" if full else ""), free_locked=True,
-                               rescale_l0=False)
+                               rescale_l0=False, law="pennestri2007")
     q = seth.coordinates(pose)
     poses = seth.forward_kinematics(q)
     O = seth.frame_pose(poses, next(j for j in seth.joints if j.name == "sternoclavicular").child).p
