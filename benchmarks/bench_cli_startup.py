@@ -1,8 +1,9 @@
 """Start-up time of the CLI (issue 16 point 8: `pilotsim --version` / `--help` without the
 numeric stack). Run on demand: ``python benchmarks/bench_cli_startup.py [--repeat N]``; prints the
 best and median wall time of each call. Target: < 0.5 s on an idle 2-core machine (the timed
-unit test that checked it until 2026-12-17 passed in CI; measured 2026-12-17 with load average 6
-from other work: `--help` 0.8-1.0 s). The laziness itself (no numpy,
+unit test that checked it until 2026-12-17 passed in CI). Measured 2026-12-17: `--version` 0.078 s,
+`--help` 0.120 s, `report --help` 0.101 s (best of 5, load average 0.5, one pytest run on the other
+core); with load average 6 from other work `--help` took 0.8-1.0 s. The laziness itself (no numpy,
 scipy, exudyn, h5py, matplotlib imported) is a unit test, tests/test_cli_ux.py."""
 import argparse
 import statistics
