@@ -55,6 +55,7 @@ def test_cli_set_variant_into_the_same_file_asks_for_overwrite(tmp_path):
     assert r.exit_code == 2 and "Traceback" not in r.output
     err = [ln for ln in r.output.splitlines() if ln.startswith("Error:")]
     assert len(err) == 1 and "--overwrite" in err[0] and str(out) in err[0]
+    assert "Equivalent impedance" not in r.output   # refused before computing (no table printed)
     assert "stiffness_n_m_rad: 48.3611" in read_provenance(out)["stages"]["impedance"]["case_text"]
     r = run("--set", "inceptor.stiffness_n_m_rad=60", "--overwrite")
     assert r.exit_code == 0, r.output

@@ -34,6 +34,9 @@ def command(case, axis, rms, duration, position, out, overrides, animate):
 
     c = load(case, overrides)
     check_output(default_out(c, out))
+    from pilotsim.io.hdf5 import check_replace
+
+    check_replace(default_out(c, out), ("multisine",), case=c)
     spec = c.spec.multisine
     upd = {}
     if axis is not None:

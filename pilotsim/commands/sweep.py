@@ -86,6 +86,9 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
 
     c = load(case, overrides)
     check_output(default_out(c, out))
+    from pilotsim.io.hdf5 import check_replace
+
+    check_replace(default_out(c, out), ("sweep",), case=c)
     spec = c.spec.sweep
     if amplitude is not None and not amplitude > 0:
         raise click.BadParameter(f"expected > 0 [m/s^2], got {amplitude!r}", param_hint="--amplitude")

@@ -533,6 +533,21 @@ def _check_replace(path: Path, stages, case_text, command_line, overwrite: bool,
                                 f"not replaced: pass --overwrite to replace it, or --out another file")
 
 
+def check_replace(path, stages, *, case, command_line=None) -> None:
+    """The replace check of :func:`write_stages` made BEFORE a command computes anything: a stage
+    of ``stages`` (names) in the existing file ``path`` that another run wrote (other case text,
+    arguments or model files) raises the same one-line DataError the write would raise (unless
+    ``--overwrite``), so that a refused replace costs no computation. ``case``: the loaded case;
+    ``command_line``: the one the write will record (default ``sys.argv``, as there)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    _check_file(path)
+    cmd = list(command_line) if command_line is not None else list(sys.argv)
+    inputs = stage_inputs(case.resolved_text, case)
+    _check_replace(path, list(stages), case.resolved_text, cmd, False, inputs.get("model_sha256", []))
+
+
 def write_stages(path, stages: Mapping[str, tuple[dict, dict | None]], *,
                  case_text: str | None = None, command_line: list[str] | None = None,
                  overwrite: bool = False, case=None) -> Path:
