@@ -261,6 +261,9 @@ def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
     md = "\n".join(emg_markdown(read_stage(out, "emg_compare")))
     for ch, a in tr.agreement.items():
         assert f"| {ch} | min_norm | {a.r:.3f} | {a.rms:.3f} |" in md, md
+    # the stage is reproducible from the file alone (pilotsim rerun: case text, model and recording)
+    r = _cli("rerun", str(out))
+    assert r.exit_code == 0, r.output
     out2 = tmp_path / "bad.h5"
     r = _cli("emg-compare", str(case_file), "--set", "recording.emg={M0: [NoSuchMuscle]}", "--out", str(out2))
     assert r.exit_code == 2 and "recording.emg" in r.output and "NoSuchMuscle" in r.output, r.output

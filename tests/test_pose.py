@@ -34,3 +34,13 @@ def test_pose_bad_coordinate_is_one_line(tmp_path):
         lines = [x for x in res.output.splitlines() if x.strip() and not x.startswith("using ")]
         assert res.exit_code == 2 and len(lines) == 1 and msg in lines[0] and "--set-coord" in lines[0], res.output
         assert not out.exists()
+
+
+def test_pose_result_is_rerun_bit_for_bit(tmp_path):
+    """`pilotsim pose --out` then `pilotsim rerun`: the pose stage is reproduced from the file."""
+    out = tmp_path / "pose.h5"
+    res = CliRunner().invoke(main, ["pose", "collective_left_p50", "--set-coord", "elbow_flexion=90",
+                                    "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    r = CliRunner().invoke(main, ["rerun", str(out)])
+    assert r.exit_code == 0, r.output

@@ -36,6 +36,9 @@ RERUNNABLE = {
     "multisine": ("out", None, ("animate",)),
     "simulate": ("out", None, ("animate",)),
     "report": ("out_dir", "results.h5", ()),
+    "pose": ("out", None, ("animate",)),
+    "track": ("out", None, ("plot", "emg_plot")),
+    "emg-compare": ("out", None, ("plot",)),
 }
 #: parameters set for a quiet rerun when the command has them
 _QUIET = {"no_progress": True}
