@@ -225,15 +225,15 @@ def test_cli_multisine(tmp_path):
 
 
 def test_ctrl_c_cancels_sweep_and_keeps_previous_file(tmp_path):
-    """SIGINT during a 2-worker sweep: exit 130, the previous result file is intact, the
-    worker processes are gone."""
+    """SIGINT during a 2-worker sweep asked to replace a previous result (--overwrite): exit 130,
+    the previous result file is intact, the worker processes are gone."""
     out = tmp_path / "res.h5"
     from pilotsim.io.hdf5 import Dataset, write_stage
 
     write_stage(out, "sweep", {"old": Dataset(np.arange(3.0), "m")})
     before = hashlib.sha256(out.read_bytes()).hexdigest()
     cmd = [sys.executable, "-m", "pilotsim", "sweep", str(CASE), "--freqs", "1:8:0.5", "--workers", "2",
-           "--out", str(out), "--no-progress", "--set", "sweep.duration_s=60"]
+           "--out", str(out), "--no-progress", "--set", "sweep.duration_s=60", "--overwrite"]
     # restore the default SIGINT in the child: a test run started in the background of a
     # non-interactive shell inherits SIGINT = ignored, and Python keeps an inherited SIG_IGN
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,

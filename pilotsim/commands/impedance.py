@@ -30,11 +30,12 @@ def command(case, position, kp, kd, tlam, intrinsic, bode, overrides, out, delay
         overrides = list(overrides or ()) + [f"reflex.delay_s={delay_s!r}"]
     c = load_case(case, overrides)
     check_output(result_path(c, out))
-    from pilotsim.io.hdf5 import check_replace
-
-    check_replace(result_path(c, out), ("impedance", "bdft_linear"), case=c, command_line=command_line())
     positions = parse_list(position, "--position", lo=0, hi=100, unit="%")
     kps, kds, tls = parse_list(kp, "--kp", lo=0), parse_list(kd, "--kd", lo=0), parse_list(tlam, "--tlam", lo=0)
+    from pilotsim.io.hdf5 import check_replace
+
+    # after the option checks (a bad option is named first)
+    check_replace(result_path(c, out), ("impedance", "bdft_linear"), case=c, command_line=command_line())
     with Progress(transient=True) as prog:
         task = prog.add_task("impedance", total=None)
         rows, freqs, stages = impedance_run(

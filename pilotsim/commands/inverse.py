@@ -26,13 +26,14 @@ def command(case, position, path_spec, rate, overrides, out):
 
     c = load_case(case, overrides)
     check_output(result_path(c, out))
-    from pilotsim.io.hdf5 import check_replace
-
-    check_replace(result_path(c, out), ("kinematics", "dynamics", "activation"), case=c,
-                  command_line=command_line())
     model = model_at(c, None)
     pct, ang, t = inverse_samples(c, model, parse_list(position, "--position", lo=0, hi=100, unit="%"),
                                   path_spec, rate)
+    from pilotsim.io.hdf5 import check_replace
+
+    # after the option checks (a bad option is named first)
+    check_replace(result_path(c, out), ("kinematics", "dynamics", "activation"), case=c,
+                  command_line=command_line())
     with Progress(transient=True) as prog:
         task = prog.add_task("inverse chain", total=len(ang))
         res = run_inverse(c, model, ang, t, progress=lambda k: prog.update(task, completed=k + 1))

@@ -34,9 +34,6 @@ def command(case, axis, rms, duration, position, out, overrides, animate):
 
     c = load(case, overrides)
     check_output(default_out(c, out))
-    from pilotsim.io.hdf5 import check_replace
-
-    check_replace(default_out(c, out), ("multisine",), case=c)
     spec = c.spec.multisine
     upd = {}
     if axis is not None:
@@ -54,6 +51,10 @@ def command(case, axis, rms, duration, position, out, overrides, animate):
     if ax not in table:  # before the operating point
         raise CaseError(f"{c.path}: multisine.{key}: no RMS for axis {ax!r} (given: {sorted(table)}); set it "
                         f"or use --rms")
+    from pilotsim.io.hdf5 import check_replace
+
+    # after the option checks (a bad option is named first), before the operating point
+    check_replace(default_out(c, out), ("multisine",), case=c)
     op = operating_point_for(c, position)
     res = multisine_run(op, spec, reflex=c.spec.reflex, gravity_ramp_s=c.spec.sweep.gravity_ramp_s,
                         keep_poses=bool(animate), direct=c.spec.direct)

@@ -86,9 +86,6 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
 
     c = load(case, overrides)
     check_output(default_out(c, out))
-    from pilotsim.io.hdf5 import check_replace
-
-    check_replace(default_out(c, out), ("sweep",), case=c)
     spec = c.spec.sweep
     if amplitude is not None and not amplitude > 0:
         raise click.BadParameter(f"expected > 0 [m/s^2], got {amplitude!r}", param_hint="--amplitude")
@@ -100,6 +97,10 @@ def command(case, axis, freqs, amplitude, position, workers, out, overrides, no_
                 sweep_amplitude(spec, a)
             except CaseError as e:
                 raise CaseError(f"{c.path}: {e}") from None
+    from pilotsim.io.hdf5 import check_replace
+
+    # after the option checks (a bad option is named first), before the (long) operating point
+    check_replace(default_out(c, out), ("sweep",), case=c)
     op = operating_point_for(c, position)
     res = sweep(op, spec, axes=axes if len(axes) > 1 else axes[0], freqs_hz=freqs, amplitude=amplitude,
                 workers=workers, progress=not no_progress, reflex=c.spec.reflex, keep_poses=bool(animate),
