@@ -114,16 +114,17 @@ def test_seated_pilot_static_equilibrium(comparison):
     d = fp.shoulder_position - np.array([-0.05, 0.22, 0.60])
     assert 0.005 < d[0] < 0.025 and 0.01 < d[1] < 0.03 and -0.03 < d[2] < -0.008
     assert 3.0 < fp.info["t3_tilt_deg"] < 6.0
-    # the arm posture of the equilibrium is the arm-only IK posture: the arm-internal angles equal
-    # (< 0.01 deg), the shoulder angles differ by T3's rotation (measured: flexion +1.58, abduction
-    # +4.06 deg for a T3 rotation vector of [-4.07, +1.58, -0.01] deg)
+    # the arm posture of the equilibrium is the arm-only IK posture: since 2026-12-17 the arm-only
+    # chain measures the shoulder angles from the turned thorax as the composed model does from T3,
+    # so all angles agree (before, the shoulder angles differed by T3's rotation, 1.6 / 4.1 deg);
+    # what is left is the last static solve's adjustment (< 0.01 deg)
     th_c = np.degrees(joint_angles(s, q))
     sa = fp.arm_op.build()
     th_a = np.degrees(joint_angles(sa, sa.get_q()))
-    assert np.abs(th_c[3:] - th_a[3:]).max() < 0.01
-    rv = np.degrees(Rotation.from_matrix(fp.poses[fpm.ATTACH][1]).as_rotvec())
-    assert th_c[0] - th_a[0] == pytest.approx(rv[1], abs=0.3)
-    assert th_c[1] - th_a[1] == pytest.approx(-rv[0], abs=0.3)
+    assert np.abs(th_c - th_a).max() < 0.01
+    # identity in every iteration: the composed system built in the arm chain's posture has the
+    # arm chain's angles
+    assert max(h["limb_angle_gap_rad"] for h in fp.history) < 1e-9
 
 
 def test_carried_shoulder_changes_the_collective_impedance_and_bdft(comparison):

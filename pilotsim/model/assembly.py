@@ -204,6 +204,9 @@ class PilotModel:
 
     mirror: bool = False  #: True when the limb is the model file's limb mirrored in the x-z plane
     strength: object = None  #: StrengthScale applied to every muscle's F0 (pilotsim.anthropometry.strength)
+    #: the base's (thorax's) orientation that the motor angles of joints on ``base`` are measured
+    #: from (None: the seat axes); from :attr:`pilotsim.case.load.Case.base_rotation`
+    base_rotation: np.ndarray | None = None
 
     @property
     def mirrored(self) -> bool:
@@ -584,6 +587,8 @@ def build_from_case(case) -> PilotModel:
     model = build_model(c.model, side=c.side, origin=c.shoulder_position_m, gravity=c.gravity_m_s2,
                         pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
                         extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
+    if getattr(case, "base_rotation", None) is not None:
+        model.base_rotation = np.asarray(case.base_rotation, float)
     apply_reflex_scale(model, c.reflex.scale, where=f"{case.path}: reflex.scale")
     # names are checked also with the reflex off; the delays only apply with it on (as reflex.delay_s,
     # :func:`pilotsim.stages.equilibrium.reflex_delay`)

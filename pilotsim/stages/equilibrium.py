@@ -16,6 +16,8 @@ use (linear stage and direct runs).
 """
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,7 +91,7 @@ def model_at(case, position_pct: float | None):
 def case_at(case, position_pct: float):
     """A copy of a loaded case with its collective moved to ``position_pct`` (hand held on the grip)."""
     spec = case.spec.model_copy(update={"inceptor": case.spec.inceptor.at_position(position_pct)})
-    return type(case)(spec=spec, path=case.path, resolved_text=case.resolved_text)
+    return dataclasses.replace(case, spec=spec)
 
 
 def fixed_activation_point(case, position_pct=None, *, kp=None, kd=None) -> OperatingPoint:

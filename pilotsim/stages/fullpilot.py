@@ -31,14 +31,15 @@ activation, reflex; since 2026-12-17, before which the shipped clamped cases wer
     multipliers by :func:`pilotsim.stages.impedance.equilibrium_multipliers`), equivalent
     impedance J, K, R at the lever and the lever-rotation BDFT per seat z acceleration.
 
-Known approximation of (b): the arm-only model's ``base`` has the seat's orientation, so its
-shoulder angles (and the ergonomy the IK minimises) are relative to the seat axes, while the
-composed model measures them from T3, which is tilted at the seated equilibrium (4.4 deg, mostly a
-lateral lean to the loaded side; ``info['t3_tilt_deg']``). The muscle paths are exact (turned
-thorax points); only the ergonomy optimum would shift by the tilt. Removing this needs a base
-orientation in the PilotModel (or the inceptor/gravity turned into the T3 frame).
+Since 2026-12-17 the arm-only chain of (b) measures the shoulder angles (and the ergonomy the
+IK minimises) from the turned thorax (``Case.base_rotation``), as the composed model measures them
+from T3, which is tilted at the seated equilibrium (4.4 deg, mostly a lateral lean to the loaded
+side; ``info['t3_tilt_deg']``); before, they were measured from the seat axes
+(``turn_thorax=False`` still gives that, with unturned muscle points too).
 """
 from __future__ import annotations
+
+import dataclasses
 
 import math
 import time
@@ -70,7 +71,7 @@ def _case(path_or_case):
 def case_with(case, **update):
     """A copy of a loaded case with spec fields replaced (e.g. shoulder_position_m)."""
     spec = case.spec.model_copy(update=update)
-    return type(case)(spec=spec, path=case.path, resolved_text=case.resolved_text)
+    return dataclasses.replace(case, spec=spec)
 
 
 def shoulder_point(model) -> np.ndarray:
@@ -155,8 +156,9 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
     point the arm file puts on ``base`` (thorax-side muscle origins, markers) is rotated about the
     shoulder centre, so that the arm-only muscle paths equal the composed model's with T3 at the
     rotation R3. Written as a temporary model file (``workdir``) because the inverse chain builds
-    its systems from the case. The motor-joint angles with parent ``base`` stay relative to the
-    seat axes (a PilotModel's base has the identity orientation): see the module docstring."""
+    its systems from the case. The motor-joint angles with parent ``base`` (and so the ergonomy
+    the IK minimises) are measured from the turned thorax (``Case.base_rotation`` = R3), as the
+    composed model measures them from T3."""
     import yaml
 
     from pilotsim.model.assembly import MIRROR, load_model_file
@@ -196,7 +198,10 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
     out = Path(workdir) / (path.stem + "_on_turned_thorax.yaml")
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's emitter when there (faster)
     out.write_text(yaml.dump(raw, Dumper=dumper, sort_keys=False))
-    return case_with(arm_case, model=str(out), shoulder_position_m=[float(x) for x in p_sh])
+    turned = case_with(arm_case, model=str(out), shoulder_position_m=[float(x) for x in p_sh])
+    # the motor angles of the joints on base (and the ergonomy) measured from the turned thorax,
+    # as the composed model measures them from T3 (before 2026-12-17: from the seat axes)
+    return dataclasses.replace(turned, base_rotation=np.asarray(R3, float).copy())
 
 
 def _tilt_deg(R) -> float:
@@ -414,6 +419,7 @@ def _composed_point(case, *, limbs, max_iter, tol_m, progress, backtrack, warm_s
                             p_sh[limbs[0].prefix], 0.0, float("nan"), float("nan"))
         s = fp.build()
         q0 = s.get_q()
+        angle_gap = _limb_angle_gap(s, q0, limbs, ops)
         phi0 = float(np.abs(s.phi(q0)).max())
         r0, scale0 = projected_residual(s, q0)
         what = "full pilot" if len(limbs) == 1 else f"{len(limbs)}-limb pilot"
@@ -430,7 +436,7 @@ def _composed_point(case, *, limbs, max_iter, tol_m, progress, backtrack, warm_s
         moves = {pf: float(np.linalg.norm(p_new[pf] - p_sh[pf])) for pf in p_sh}
         step = {"iteration": it + 1, "shoulder_move_m": max(moves.values()), "moves_m": moves,
                 "shoulder_ik_m": p_sh[limbs[0].prefix].copy(), "shoulder_eq_m": p_new[limbs[0].prefix].copy(),
-                "constraint_residual_before": phi0,
+                "constraint_residual_before": phi0, "limb_angle_gap_rad": angle_gap,
                 "residual_before_n": r0, "residual_before_rel": r0 / scale0,
                 "residual_after_n": res, "residual_after_rel": res / sinfo["force_scale_n"], "static": sinfo,
                 "arm_op_s": t_arm, "inceptor_angle_change_deg": np.degrees(dth).tolist(),
@@ -460,6 +466,26 @@ def _composed_point(case, *, limbs, max_iter, tol_m, progress, backtrack, warm_s
     if len(ops) > 1:
         fp.info["right_arm_op"] = ops[1]
     return fp
+
+
+def _limb_angle_gap(s, q, limbs, ops) -> float:
+    """Largest difference [rad] between each limb's motor angles in its arm-only inverse chain and
+    the same angles of the composed system built in that chain's posture (an identity: both measure
+    the limb's joints on the attachment body from its current orientation); NaN when a chain has
+    no inverse result (fixed activations)."""
+    from pilotsim.stages.inverse import joint_angles
+
+    th = dict(zip([a.name for a in s.model.angles], joint_angles(s, q)))
+    gap = 0.0
+    for lb, op in zip(limbs, ops):
+        inv = op.info.get("inverse") if hasattr(op, "info") else None
+        if inv is None:
+            return float("nan")
+        for a, v in zip([a.name for a in op.model.angles], inv.theta[0]):
+            name = lb.prefix + a
+            if name in th:
+                gap = max(gap, abs((th[name] - v + math.pi) % (2 * math.pi) - math.pi))
+    return gap
 
 
 def _with_arm_cases(case, arm_cases, attach_points=None):

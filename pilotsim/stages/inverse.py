@@ -34,6 +34,8 @@ and a = a0 + K_TLAM V_TLAM b.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass, field
 
@@ -67,7 +69,10 @@ def _body_rotation(system, q, body, cache):
     """R_body R_body,model^T (the body's rotation from its model frame), memoised in ``cache``."""
     R = cache.get(body)
     if R is None:
-        R = cache[body] = system.pose(q, body)[1] @ system.model_frame[body][1].T
+        if body == "base" and system.model.base_rotation is not None:
+            R = cache[body] = system.model.base_rotation  # a turned thorax (composed pilot's limb chain)
+        else:
+            R = cache[body] = system.pose(q, body)[1] @ system.model_frame[body][1].T
     return R
 
 
@@ -847,7 +852,7 @@ def operating_point(case, position_pct=None, *, kp=None, kd=None, tlam_level=Non
     if tlam_level is not None:
         spec = case.spec.model_copy(update={"activation": case.spec.activation.model_copy(
             update={"tlam_level": float(tlam_level)})})
-        case = type(case)(spec=spec, path=case.path, resolved_text=case.resolved_text)
+        case = dataclasses.replace(case, spec=spec)
     inc = model.inceptor
     res = run_inverse(case, model, [inc.angles0], q0=q0)
     s = _free_arm(model)
