@@ -117,12 +117,15 @@ muscles:
     body: humerus
     point_m: [0.00557, 0.00096, -0.03949]
   F0_N: 1059.86
-  L0_m: 0.11275
+  L0_m: 0.18812
   V0_m_s: 2.5
   pcsa_cm2: 7.57
   source: 'F0 = Holzbaur 2005 LAT1+LAT2+LAT3 (Pennestri transcription 260 N); PATH: insertion: Seth et al. 2019
     LatissimusDorsi_M humerus point (scaled to the 0.28 m humerus): intertubercular groove, anterior; L0 rescaled
-    by the path-length ratio 0.8352 (reference posture)'
+    by the path-length ratio 0.8352 (reference posture); L0 = l / 0.691 (reference posture; was 0.11275 m, l/L0
+    1.153): keeps the operating point of Seth et al. 2019 LatissimusDorsi_S/LatissimusDorsi_M/LatissimusDorsi_I
+    (l/(Lopt cos(alpha) + Lts) 0.788, 0.724, 0.579, F0-weighted mean, arm hanging, OpenSim); the transcribed L0
+    is that of the muscle''s distal part only (docs/validation.md, passive shoulder moments)'
   confidence: high
   group: shoulder
   function: {shoulder_flexion: -1, shoulder_abduction: -1, shoulder_rotation: 1}

@@ -25,6 +25,12 @@ the Pennestri -> Holzbaur mapping table; where a Pennestri muscle has no counter
 transcribed F0 is kept and FLAGGED. L0 (the musculotendon length at which the Pennestri law's
 f1 peaks) is the transcribed Pennestri L0, rescaled by l_new / l_old (reference posture) where a
 correction changes the path length, so each muscle keeps the operating point of the source.
+Exception (L0_FROM_SETH): latissimus dorsi, whose transcribed L0 puts it at l/L0 = 1.15 with the
+arm hanging and 1.55 at 90 deg of flexion (a 1400 N passive force: docs/validation.md "Passive
+shoulder moments"); its L0 keeps instead the operating point of Seth et al. (2019), from whom its
+insertion already comes: l/(Lopt cos(alpha) + Lts) in the same thorax-humerus posture, the rule
+the added deltoids follow. That step needs the opensim wheel and the Seth .osim in
+../shared/reference/opensim/.
 """
 from __future__ import annotations
 
@@ -231,6 +237,29 @@ BODY_CHANGES = {
 }
 
 
+#: Pennestri muscles whose L0 keeps the Seth et al. (2019) muscles' operating point instead of the
+#: transcription's: l_line / L0 = the F0-weighted mean of Seth's l / (Lopt cos(alpha) + Lts) (path
+#: with its wrap surfaces, OpenSim) in the model's reference posture (humerus frame aligned with
+#: the thorax frame: arm hanging), shoulder girdle at Seth's default pose.
+#: Why latissimus dorsi: the transcribed L0 0.135 m is that of a 13 cm line from the inferior angle
+#: of the scapula to the humerus, i.e. the muscle's distal part; with it the muscle sits at
+#: l/L0 = 1.15 with the arm hanging (Seth 2019: 0.69; Holzbaur 2005 fibres 0.23-0.28 m) and its
+#: parallel elastic element gives -39 N m about shoulder flexion at 90 deg (Seth 2019: 0.0 N m).
+L0_FROM_SETH = {"LatissimusDorsi": ("LatissimusDorsi_S", "LatissimusDorsi_M", "LatissimusDorsi_I")}
+
+
+def _seth_operating_ratio(names) -> tuple[float, list[float]]:
+    """F0-weighted l/(Lopt cos(alpha) + Lts) of the named Seth 2019 muscles, arm hanging (opensim)."""
+    from pilotsim.stages.passive import SethShoulder
+
+    s = SethShoulder(ROOT.parent / "shared/reference/opensim/ThoracoscapularShoulderModel.osim")
+    s.passive(0.0, 0.0, 0.0, 90.0)
+    idx = [s.muscle_names.index(n) for n in names]
+    F0 = np.array([s.muscles[i].getMaxIsometricForce() for i in idx])
+    x = np.array([s.lmt_ratio[i] for i in idx])
+    return float((F0 * x).sum() / F0.sum()), [float(v) for v in x]
+
+
 def _csv(name):
     rows = list(csv.reader(line for line in (TABLES / name).open() if not line.startswith("#")))
     return [dict(zip(rows[0], r)) for r in rows[1:]]
@@ -334,6 +363,14 @@ def build():
         if abs(l_new - l_old) > 1e-6:
             L0 = L0 * l_new / l_old
             notes.append(f"L0 rescaled by the path-length ratio {l_new / l_old:.4f} (reference posture)")
+        if name in L0_FROM_SETH:
+            xs, parts = _seth_operating_ratio(L0_FROM_SETH[name])
+            notes.append(f"L0 = l / {xs:.3f} (reference posture; was {L0:.5f} m, l/L0 {l_new / L0:.3f}): keeps the "
+                         f"operating point of Seth et al. 2019 {'/'.join(L0_FROM_SETH[name])} (l/(Lopt cos(alpha) "
+                         f"+ Lts) {', '.join(f'{v:.3f}' for v in parts)}, F0-weighted mean, arm hanging, OpenSim); "
+                         f"the transcribed L0 is that of the muscle's distal part only (docs/validation.md, "
+                         f"passive shoulder moments)")
+            L0 = l_new / xs
         comps, conf, note = F0_MAP[name]
         if comps:
             F0 = sum(float(holz[c]["F0_N"]) for c in comps)
