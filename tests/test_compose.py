@@ -28,6 +28,10 @@ PILOTS = {"pilot_torso_left_arm": ("upper_limb_pennestri2007", [("l_", "left")])
           "pilot_torso_two_arms_6body": ("upper_limb_6body_seth2019", [("l_", "left"), ("r_", "right")])}
 #: the last commit with the generated (offline-composed) files
 GENERATED_COMMIT = "7cd625f"
+#: limb-file fields changed on purpose since GENERATED_COMMIT (compared by the identity tests of
+#: layer 1 instead): the latissimus dorsi's L0 and its source note (docs/validation.md, "Passive
+#: shoulder moments")
+CHANGED_SINCE = {("upper_limb_pennestri2007", "LatissimusDorsi"): ("L0_m", "source")}
 
 
 def _raw(name):
@@ -131,7 +135,11 @@ def test_matches_the_formerly_generated_file(pilot):
     old = _generated(pilot)
     new = compose_raw(_raw(pilot), MODELS / f"{pilot}.yaml")
     prefixes = [p["prefix"] for p in _raw(pilot)["compose"]["limbs"]]
+    new_by_name = {m["name"]: m for m in new["muscles"]}
     for m in old["muscles"]:
+        pre = next((p for p in prefixes if m["name"].startswith(p)), "")
+        for f in CHANGED_SINCE.get((PILOTS[pilot][0], m["name"][len(pre):]), ()):
+            m[f] = new_by_name[m["name"]][f]
         if m.get("function"):
             pre = next(p for p in prefixes if m["name"].startswith(p))
             m["function"] = {pre + k: v for k, v in m["function"].items()}
