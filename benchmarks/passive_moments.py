@@ -14,6 +14,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 SETH = ROOT.parent / "shared" / "reference" / "opensim" / "ThoracoscapularShoulderModel.osim"
+ARM26 = ROOT.parent / "shared" / "reference" / "opensim" / "arm26.osim"
+ELBOW_DEG = (0, 20, 45, 90, 130)
 #: (flexion, abduction, rotation, elbow) deg; the other angles at the reference posture (abduction
 #: below 90 deg: the Cardan sequence is singular there)
 GRID = ([(f, 0, 0, 90) for f in (0, 30, 60, 90, 120, 150)] + [(0, a, 0, 90) for a in (30, 60, 80)]
@@ -24,7 +26,8 @@ ANG = ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_fle
 
 def main(argv=None):
     from pilotsim.case.load import load_case
-    from pilotsim.stages.passive import SETH_COUNTERPART, SethShoulder, grouped, pilotsim_passive
+    from pilotsim.stages.passive import (ARM26_COUNTERPART, SETH_COUNTERPART, Arm26Elbow, SethShoulder, grouped,
+                                         pilotsim_passive)
 
     argv = sys.argv[1:] if argv is None else argv
     case = load_case(argv[0] if argv else str(ROOT / "cases/collective_left_p50.yaml"))
@@ -68,6 +71,21 @@ def main(argv=None):
             idx = [seth.muscle_names.index(n) for n in sm]
             xs = float((F0[idx] * seth.lmt_ratio[idx]).sum() / F0[idx].sum())
             print(f"  {pm:18s} pilotsim {p0.x[p0.muscle_names.index(pm)]:.3f}   Seth {xs:.3f}")
+    if seth and ARM26.exists():
+        a26 = Arm26Elbow(ARM26)
+        print("\nElbow (shoulder at 0), passive moment about elbow flexion [N m], pilotsim / arm26; "
+              "x: pilotsim l/L0, arm26 normalised fibre length")
+        print("| elbow deg | total | " + " | ".join(ARM26_COUNTERPART) + " |")
+        print("|---|---|" + "---|" * len(ARM26_COUNTERPART))
+        for e in ELBOW_DEG:
+            p = pilotsim_passive(case, {"elbow_flexion": e})
+            o = a26.passive(e)
+            cells = []
+            for pm, om in ARM26_COUNTERPART.items():
+                xo = "/".join(f"{o.x[o.muscle_names.index(n)]:.2f}" for n in om)
+                cells.append(f"{grouped(p, (pm,), 'elbow_flexion'):.2f} / {grouped(o, om, 'elbow_flexion'):.2f} "
+                             f"(x {p.x[p.muscle_names.index(pm)]:.2f} / {xo})")
+            print(f"| {e} | {p.about('elbow_flexion'):.2f} / {o.about('elbow_flexion'):.2f} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -13,11 +13,15 @@ Every muscle at a = 0, no gravity, the case's left arm posed by its motor angles
   from that mapping.
 
 Tolerances and why:
-- total moment about each shoulder angle within 10 N m of Seth's: Seth's supraspinatus, teres
-  and subscapularis (no teres or subscapularis in the 4-body arm) with its scapula in its default
-  abducted pose give it 6-10 N m where pilotsim has < 1 N m (arm hanging, rotated); 10 N m is
-  about the arm's gravity moment, so a passive moment this far off changes what the arm can hold.
-  The old L0 was 31-49 N m off;
+- total moment about each shoulder angle within 10 N m of Seth's: the 4-body arm has no teres
+  major or minor and no subscapularis, and Seth's scapula stays in its default abducted pose; the
+  measured differences at the raised postures are up to 6.6 N m (rotation at 90 deg of flexion,
+  45 deg external rotation), and 6-10 N m with the arm hanging (Seth's stretched supraspinatus;
+  not in GRID). 10 N m is about the arm's gravity moment held horizontal (7.6 N m), so a passive
+  moment this far off changes what the arm can hold. The transcribed L0 was up to 49 N m off (38
+  about flexion at 90 deg);
+- elbow: the total passive elbow moment within the forearm and hand's gravity moment (2.5 N m)
+  of arm26's (Holzbaur 2005 elbow muscles) at 0-130 deg, except KNOWN_ELBOW;
 - each corresponding muscle (SETH_COUNTERPART) within 5 N m about flexion and abduction, except
   the known disagreements in KNOWN_MUSCLE, asserted to still disagree (so a fix shows up).
 """
@@ -126,3 +130,40 @@ def test_corresponding_muscles_against_seth2019(ours, seth):
     assert found == KNOWN_MUSCLE, (f"per-muscle passive moment differences beyond {MUSCLE_TOL_N_M} N m: new "
                                    f"{ {k: bad[k] for k in found - KNOWN_MUSCLE} }; fixed (update KNOWN_MUSCLE): "
                                    f"{sorted(KNOWN_MUSCLE - found)}")
+
+
+ARM26 = ROOT.parent / "shared/reference/opensim/arm26.osim"
+ELBOW_DEG = (0, 20, 45, 90, 130)
+#: elbow angles where the pilotsim total exceeds arm26's by more than the forearm's gravity moment:
+#: the brachialis line (l/L0 1.21-1.31 in extension where arm26's BRA fibres are at 0.97-1.09)
+#: and the one-line biceps give 4.5-4.9 N m more than arm26 at 20-45 deg. The brachialis' L0 is
+#: the transcription's (rescaled for its ulnar insertion); not corrected (docs/validation.md).
+KNOWN_ELBOW = {20, 45}
+
+
+def _forearm_gravity_moment(case) -> float:
+    """|moment| of the forearm and hand's weight about the humero-ulnar joint, elbow at 90 deg."""
+    from pilotsim.stages.pose import pose
+
+    r = pose(case, {})
+    hu = next(j for j in r.model.joints if j.name == "humeroulnar").position
+    mass = {b.name: b.mass for b in r.model.bodies if b.name != "humerus"}
+    g = np.array([0.0, 0.0, -9.81])
+    return float(np.linalg.norm(sum(np.cross(p - hu, mass[n] * g) for n, p in zip(r.body_names, r.body_pos)
+                                    if n in mass)))
+
+
+def test_elbow_passive_moments_against_arm26(case):
+    if not ARM26.exists():
+        pytest.skip("needs ../shared/reference/opensim/arm26.osim")
+    pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    from pilotsim.stages.passive import Arm26Elbow
+
+    tol = _forearm_gravity_moment(case)
+    assert 1.5 < tol < 4.0, f"forearm gravity moment {tol:.2f} N m"
+    a26 = Arm26Elbow(ARM26)
+    diff = {e: pilotsim_passive(case, {"elbow_flexion": e}).about("elbow_flexion") - a26.passive(e).about("elbow_flexion")
+            for e in ELBOW_DEG}
+    found = {e for e, d in diff.items() if abs(d) > tol}
+    assert found == KNOWN_ELBOW, (f"elbow passive moment pilotsim - arm26 beyond {tol:.2f} N m: "
+                                  f"{ {e: round(d, 2) for e, d in diff.items()} }")

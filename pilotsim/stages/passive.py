@@ -204,3 +204,39 @@ def grouped(p: PassiveMoments, names: tuple[str, ...], angle: str) -> float:
     """Summed moment [N m] of the named muscles of ``p`` about ``angle``."""
     k = p.angle_names.index(angle)
     return float(sum(p.per_muscle[p.muscle_names.index(n), k] for n in names))
+
+
+#: pilotsim 4-body elbow muscle -> the arm26 muscles (Holzbaur 2005 elbow geometry) it stands for
+ARM26_COUNTERPART = {
+    "Brachialis": ("BRA",),
+    "BicepsBrachii1": ("BIClong", "BICshort"),
+    "TricepsBrachii1": ("TRIlat", "TRImed"),
+    "TricepsBrachii2": ("TRIlong",),
+}
+
+
+class Arm26Elbow:
+    """OpenSim's arm26 (Holzbaur 2005 elbow muscles, Thelen 2003 curves): passive moments about
+    r_elbow_flex (0 = extended, the pilotsim elbow_flexion's meaning) with r_shoulder_elev at 0,
+    muscles at minimum activation, fibres equilibrated, moment arms from OpenSim."""
+
+    def __init__(self, path):
+        import opensim as osim
+
+        self.model = osim.Model(str(path))
+        self.state = self.model.initSystem()
+        self.elbow = self.model.getCoordinateSet().get("r_elbow_flex")
+        ms = self.model.getMuscles()
+        self.muscles = [ms.get(i) for i in range(ms.getSize())]
+        self.muscle_names = [m.getName() for m in self.muscles]
+
+    def passive(self, elbow_deg: float) -> PassiveMoments:
+        self.elbow.setValue(self.state, float(np.radians(elbow_deg)))
+        for m in self.muscles:
+            m.setActivation(self.state, m.getMinControl())
+        self.model.equilibrateMuscles(self.state)
+        self.model.realizeDynamics(self.state)
+        F = np.array([m.getPassiveFiberForceAlongTendon(self.state) for m in self.muscles])
+        x = np.array([m.getNormalizedFiberLength(self.state) for m in self.muscles])
+        r = np.array([[m.computeMomentArm(self.state, self.elbow)] for m in self.muscles])
+        return PassiveMoments(["elbow_flexion"], self.muscle_names, F, x, r, r * F[:, None])
