@@ -167,3 +167,19 @@ def test_elbow_passive_moments_against_arm26(case):
     found = {e for e, d in diff.items() if abs(d) > tol}
     assert found == KNOWN_ELBOW, (f"elbow passive moment pilotsim - arm26 beyond {tol:.2f} N m: "
                                   f"{ {e: round(d, 2) for e, d in diff.items()} }")
+
+
+def test_both_models_use_the_same_angle_convention(ours, seth):
+    """The thorax-fixed sequence placed on Seth's model means the pilotsim angles: the anterior and
+    middle deltoids, whose lines are Seth's own path points (tools/transcribe_pennestri.py), have
+    the same moment arms in both models to 3 mm or 20 % at every raised posture (a sign or axis
+    mix-up of the posture mapping would flip or swap them)."""
+    for post in GRID:
+        p, o = ours[post], seth[post]
+        for pm, sm, angle in (("DeltoidAnterior", "DeltoideusClavicle_A", "shoulder_flexion"),
+                              ("DeltoidMiddle", "DeltoideusScapula_M", "shoulder_flexion"),
+                              ("DeltoidMiddle", "DeltoideusScapula_M", "shoulder_abduction")):
+            r_p = p.arms[p.muscle_names.index(pm), p.angle_names.index(angle)]
+            r_o = o.arms[o.muscle_names.index(sm), o.angle_names.index(angle)]
+            assert abs(r_p - r_o) <= max(3e-3, 0.2 * abs(r_o)), \
+                f"{post} {pm} about {angle}: pilotsim {1e3 * r_p:+.1f} mm, Seth 2019 {1e3 * r_o:+.1f} mm"
