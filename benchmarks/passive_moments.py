@@ -1,9 +1,11 @@
 """Numbers of docs/validation.md "Passive shoulder moments": the default arm's passive joint moments
 (every muscle at a = 0, no gravity) over a posture grid, per muscle, against the Seth et al. 2019
 thoracoscapular model in OpenSim (the opensim wheel; shoulder girdle at its default pose, the
-humerus placed by the same thorax-fixed angles; pilotsim/stages/passive.py).
+humerus placed by the same thorax-fixed angles; pilotsim/stages/passive.py), and at the elbow
+against OpenSim's arm26 (Holzbaur 2005 elbow muscles).
 Usage: python benchmarks/passive_moments.py [CASE] (default cases/collective_left_p50.yaml; needs
-../shared/reference/opensim/ThoracoscapularShoulderModel.osim for the OpenSim columns)."""
+../shared/reference/opensim/ThoracoscapularShoulderModel.osim and arm26.osim for the OpenSim
+columns). About 15 s on the 2-core machine under load."""
 from __future__ import annotations
 
 import sys
@@ -89,4 +91,10 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from pilotsim.errors import PilotsimError
+
+    try:
+        main()
+    except PilotsimError as e:  # one line, the CLI's exit codes
+        print(f"Error: {e}", file=sys.stderr)
+        sys.exit(getattr(e, "exit_code", 2))
