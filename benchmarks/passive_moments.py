@@ -19,9 +19,10 @@ SETH = ROOT.parent / "shared" / "reference" / "opensim" / "ThoracoscapularShould
 ARM26 = ROOT.parent / "shared" / "reference" / "opensim" / "arm26.osim"
 ELBOW_DEG = (0, 20, 45, 90, 130)
 #: (flexion, abduction, rotation, elbow) deg; the other angles at the reference posture (abduction
-#: below 90 deg: the Cardan sequence is singular there)
-GRID = ([(f, 0, 0, 90) for f in (0, 30, 60, 90, 120, 150)] + [(0, a, 0, 90) for a in (30, 60, 80)]
-        + [(0, 0, r, 90) for r in (-45, 45)] + [(90, 0, r, 90) for r in (-45, 45)]
+#: below 90 deg: the Cardan sequence is singular there; rotations that Seth's axial_rot range
+#: [-90, 90] deg reaches: no external rotation with the arm raised, internal up to ~25 deg hanging)
+GRID = ([(f, 0, 0, 90) for f in (0, 30, 60, 90, 120, 140)] + [(0, a, 0, 90) for a in (30, 60, 80)]
+        + [(0, 0, r, 90) for r in (-45, 20)] + [(90, 0, r, 90) for r in (20, 45)]
         + [(45, 45, 0, 90)] + [(0, 0, 0, e) for e in (20, 130)])
 ANG = ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion")
 

@@ -241,8 +241,13 @@ def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
     # the chain along the recorded lever reproduces the generating run's activations
     for k, i in enumerate(top):
         np.testing.assert_allclose(tr.activation[f"M{k}"], res.activation[:, i], atol=1e-6)
+    # r of a noise carrier's envelope against its activation: 0.85 held for the muscles the arm
+    # modulated most until the latissimus dorsi L0 correction (docs/validation.md, 2026-12-17)
+    # made the trapezius the second (cv 0.55, activation 0.002-0.014): its carrier envelopes
+    # correlate at r 0.76-0.86 over 30 carrier seeds (median 0.81; 0.79 with this one). 0.75 keeps
+    # the check that matters: a wrong channel mapping or time base gives r near 0 (lag checked below)
     for ch, a in tr.agreement.items():
-        assert a.r > 0.85, (ch, a)
+        assert a.r > 0.75, (ch, a)
         assert abs(a.lag_s) <= 0.08
     # tau(t) of the recorded lever motion 50 - 40 cos(w t): on the rise, -cot(w t / 2) / w
     w = 2 * np.pi / 2.0

@@ -15,8 +15,8 @@ Every muscle at a = 0, no gravity, the case's left arm posed by its motor angles
 Tolerances and why:
 - total moment about each shoulder angle within 10 N m of Seth's: the 4-body arm has no teres
   major or minor and no subscapularis, and Seth's scapula stays in its default abducted pose; the
-  measured differences at the raised postures are up to 6.6 N m (rotation at 90 deg of flexion,
-  45 deg external rotation), and 6-10 N m with the arm hanging (Seth's stretched supraspinatus;
+  measured differences at the raised postures are up to 6.1 N m (abduction at 90 deg of flexion
+  and 45 deg of internal rotation), and 4.5-10 N m with the arm hanging (Seth's stretched supraspinatus;
   not in GRID). 10 N m is about the arm's gravity moment held horizontal (7.6 N m), so a passive
   moment this far off changes what the arm can hold. The transcribed L0 was up to 49 N m off (38
   about flexion at 90 deg);
@@ -41,17 +41,16 @@ SETH = ROOT.parent / "shared/reference/opensim/ThoracoscapularShoulderModel.osim
 ANG = ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion")
 SHOULDER = ANG[:3]
 #: (flexion, abduction, rotation, elbow) deg: the raised postures of the benchmark's grid
-GRID = [(f, 0, 0, 90) for f in (60, 90, 120, 150)] + [(0, a, 0, 90) for a in (60, 80)] + \
-       [(90, 0, -45, 90), (90, 0, 45, 90), (45, 45, 0, 90)]
+#: (rotations Seth's axial_rot range reaches; benchmarks/passive_moments.py)
+GRID = [(f, 0, 0, 90) for f in (60, 90, 120, 140)] + [(0, a, 0, 90) for a in (60, 80)] + \
+       [(90, 0, 20, 90), (90, 0, 45, 90), (45, 45, 0, 90)]
 TOTAL_TOL_N_M = 10.0
 MUSCLE_TOL_N_M = 5.0
-#: infraspinatus about abduction with the arm raised: the straight line passes below the abduction
-#: axis (moment arm -14 mm at 90 deg of flexion) where Seth's path, wrapped over the humeral head,
-#: passes above it (+15 to +19 mm), and it is stretched further (l/L0 1.26-1.29 vs Seth's
-#: compartments 1.14-1.37 at lower force): -4 to -6 N m against Seth's +2 to +2.5 N m. A path
-#: defect (no wrap surface on the 4-body arm), not corrected here.
-KNOWN_MUSCLE = {((150, 0, 0, 90), "Infraspinatus", "shoulder_abduction"),
-                ((90, 0, 45, 90), "Infraspinatus", "shoulder_abduction")}
+#: infraspinatus about abduction with the arm raised and rotated internally: the straight line
+#: passes below the abduction axis (moment arm -14 mm) where Seth's path, wrapped over the humeral
+#: head, passes above it (+15 to +19 mm), and it is stretched further (l/L0 1.29): -4.1 N m against
+#: Seth's +2.0 N m. A path defect (no wrap surface on the 4-body arm), not corrected here.
+KNOWN_MUSCLE = {((90, 0, 45, 90), "Infraspinatus", "shoulder_abduction")}
 #: l/L0 of the latissimus dorsi with the arm hanging under the transcribed L0 (0.11275 m; the
 #: model file's source note of the muscle)
 OLD_LD_X_REF = 1.153

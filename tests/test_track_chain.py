@@ -340,7 +340,9 @@ def test_track_chain_command_and_bad_input(truth):
     # the TLAM variant adds the requested weighted co-contraction sum_i g_i (a_i - a0_i) = K_TLAM
     g = np.array([3.0 if m.group == "forearm" else 1.0 for m in truth["model"].muscles])
     np.testing.assert_allclose((a1 - a0) @ g, 0.2, atol=1e-6)
-    assert np.asarray(ch["min_norm"]["r"])[0] > 0.85                    # the most modulated muscle
+    # the most modulated muscle, every 2nd frame: r 0.81 since the latissimus dorsi L0 correction
+    # (2026-12-17; 0.85 held before) changed the free arm's activations; a wrong mapping gives ~0
+    assert np.asarray(ch["min_norm"]["r"])[0] > 0.75
     # bad input: one line naming the file and the item, exit 2, nothing written
     bad = d / "bad.h5"
     r = _cli("track", str(cf), "--chain", "--set", "recording.emg={Nope: [Deltoid]}", "--out", str(bad))

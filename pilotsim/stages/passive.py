@@ -12,7 +12,7 @@ flexion-abduction-rotation sequence the pilotsim arm uses: R = Rz(flexion) Rx(-a
 Ry(rotation) in the OpenSim thorax frame (x anterior, y superior, z right), from the neutral
 posture in which the humerus frame is aligned with the thorax frame (arm hanging, right arm). The
 model's three glenohumeral coordinates (plane_elv, shoulder_elv, axial_rot) are solved for R by
-least squares. Muscles at minimum activation, fibres equilibrated
+least squares within their ranges (a posture outside them is a SolveError). Muscles at minimum activation, fibres equilibrated
 (``Model.equilibrateMuscles``); the passive force is ``getPassiveFiberForceAlongTendon``; the
 moment about an angle is -dl/dtheta (central difference of the path lengths between two re-solved
 postures) times that force, so both models' moments are about the same thorax-fixed angles.
@@ -125,9 +125,16 @@ class SethShoulder:
             self._set(v)
             return (self._R(self.thorax).T @ self._R(self.humerus) - target).ravel()
 
+        lo = np.array([c.getRangeMin() for c in self.coords])
+        hi = np.array([c.getRangeMax() for c in self.coords])
         best = None
-        for start in (self._last, np.array([0.0, 0.5, 0.0]), np.array([1.5, 1.0, 0.0]), np.array([-1.0, 1.0, 0.5])):
-            sol = least_squares(res, start, xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        # within the model's coordinate ranges: the YZY sequence has a second branch (negative
+        # shoulder_elv) with the same rotation, but Seth's latissimus path points move with
+        # shoulder_elv, so only the in-range branch is the model's posture
+        for start in (self._last, np.array([0.0, 0.5, 0.0]), np.array([1.5, 1.0, 0.0]), np.array([-1.0, 1.0, 0.5]),
+                      np.array([1.0, 1.5, -1.0]), np.array([0.5, 0.2, 1.0])):
+            sol = least_squares(res, np.clip(start, lo + 1e-9, hi - 1e-9), bounds=(lo, hi),
+                                xtol=1e-14, ftol=1e-14, gtol=1e-14)
             if best is None or sol.cost < best.cost:
                 best = sol
             if best.cost < 1e-16:
@@ -168,7 +175,7 @@ class SethShoulder:
             from pilotsim.errors import SolveError
 
             raise SolveError(f"Seth 2019 shoulder: thorax-humerus angles {flexion_deg, abduction_deg, rotation_deg} deg "
-                             f"not reached by plane_elv/shoulder_elv/axial_rot (residual {resid:.1e})")
+                             f"not reached by plane_elv/shoulder_elv/axial_rot within their ranges (residual {resid:.1e})")
         for m in self.muscles:
             m.setActivation(self.state, m.getMinControl())
         self.model.equilibrateMuscles(self.state)
