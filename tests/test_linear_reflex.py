@@ -202,13 +202,14 @@ def _least_damped_pole(lm):
 def test_delayed_default_arm_stability_direct_matches_linear(tau):
     """Default arm, reflex on (kp 0.8, kd 0.08): the delayed reflex destabilises its 4.1 Hz mode
     (the lever mode, 2.97 Hz, stays damped). Pade (order 6) state space: least damped pole
-    4.08 Hz / -0.57 1/s at 6 ms, 4.06 Hz / +0.55 1/s at 10 ms (boundary 8.0 ms), so with 10 ms
+    4.03 Hz / -0.24 1/s at 6 ms, 4.01 Hz / +0.87 1/s at 10 ms (boundary 6.9 ms; before the
+    latissimus dorsi L0 correction of 2026-12-17: 4.08 / -0.57, 4.06 / +0.55, 8.0 ms), so with 10 ms
     there is no steady sine response to compare (the old 6 Hz sine check could not settle). The
     check is the pole itself: a step of 1e-4 in the baseline activation of the most active muscle
     (FDS, a0 0.25: no muscle crosses a clip bound at this amplitude), matrix-pencil fit of the
     lever angle over 1-6 s (pilotsim.stages.coupled.dominant_mode), against the linear pole with
     the co-simulation tolerances of tests/test_coupled.py (frequency 1 %, rate 0.2 1/s, sign right).
-    Measured: 4.051 Hz / +0.535 1/s at 10 ms; -0.547 1/s at 6 ms (frequency 2 % low there: the
+    Measured (before that correction): 4.051 Hz / +0.535 1/s at 10 ms; -0.547 1/s at 6 ms (frequency 2 % low there: the
     decaying 4.1 Hz and 3.0 Hz modes are closer in amplitude, so only the rate is compared)."""
     from pilotsim.stages.coupled import dominant_mode
     from pilotsim.stages.direct import ActivationRamp, ramp_run
