@@ -1154,6 +1154,17 @@ class ExudynSystem:
             self.joint_items["grip" + sfx] = mbs.CreateGenericJoint(itemNumbers=[gb_, ib], position=gp,
                                                                     constrainedAxes=[1] * 6, useGlobalFrame=True,
                                                                     show=False)
+        elif inc.grip == "planar":
+            # the hand's point moves along the lever's hinge axis only (x of the joint frame fixed in
+            # the lever, which turns about that axis): 2 constraints, hand rotation free
+            d = np.asarray(inc.axes[0], float)
+            d = d / np.linalg.norm(d)
+            e2 = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e2 /= np.linalg.norm(e2)
+            Rj = np.column_stack([d, e2, np.cross(d, e2)])
+            self.joint_items["grip" + sfx] = mbs.CreateGenericJoint(
+                itemNumbers=[ib, gb_], position=gp, rotationMatrixAxes=Rj.tolist(),
+                constrainedAxes=[0, 1, 1, 0, 0, 0], useGlobalFrame=True, show=False)
         else:
             self.joint_items["grip" + sfx] = mbs.CreateSphericalJoint(itemNumbers=[gb_, ib], position=gp,
                                                                       show=False)

@@ -95,7 +95,10 @@ class CollectiveSpec(Strict):
     spring_neutral_pct: float = Field(50.0, ge=0, le=100, description="lever position where the spring is unloaded")
     travel_deg: TravelDeg = [-10.0, 15.0]
     position_pct: float = Field(50.0, ge=0, le=100)
-    grip: Literal["weld", "spherical"] = "weld"
+    grip: Literal["weld", "spherical", "planar"] = Field(
+        "weld", description="hand-lever constraint: weld (6), spherical (the grip points coincide, 3) or "
+        "planar (the hand's grip point slides on the line through the lever's grip point along the hinge "
+        "axis, hand rotation free: 2; for a limb that moves in the lever's plane, e.g. a 2-DOF planar arm)")
     hand: str | None = Field(None, description="name of the model's grip (model 'grips:') holding this "
                              "inceptor; default: the model's single 'grip'")
     hand_rotation_deg: Vec3 = Field([0.0, 0.0, 0.0], description="hand orientation on the grip: intrinsic XYZ "

@@ -23,9 +23,16 @@ from pilotsim.errors import ModelError
               help="muscle law of the Hill muscles: thelen2003 keeps fibre, pennation and tendon")
 @click.option("--tendon", type=click.Choice(["auto", "rigid", "compliant"]), default="auto", show_default=True,
               help="thelen2003 tendon: auto follows the source (compliant unless ignore_tendon_compliance)")
-def command(file, out, straight_lines, base, origin, coords, side, grip, law, tendon):
+@click.option("--case-out", default=None, metavar="FILE",
+              help="also write a runnable case: the shipped light collective placed at the hand of the import "
+                   "posture, the grip's constraints chosen from the limb's freedom (needs --grip)")
+@click.option("--case-positions", default="10,50,90", show_default=True, metavar="PCT,...",
+              help="lever positions [% of travel] the case analyses; each must be reachable")
+def command(file, out, straight_lines, base, origin, coords, side, grip, law, tendon, case_out, case_positions):
     """Convert an OpenSim 4 model (.osim) into a pilotsim model file at one posture."""
     import yaml
+
+    from pilotsim.commands._common import parse_range
 
     from pilotsim.model.osim_import import import_osim
 
@@ -38,6 +45,10 @@ def command(file, out, straight_lines, base, origin, coords, side, grip, law, te
             values[key.strip()] = float(val)
         except ValueError:
             raise ModelError(f"--coord {c!r}: expected NAME=VALUE with a number") from None
+    positions = parse_range(case_positions, "--case-positions", lo=0.0, hi=100.0, unit="%")
+    if case_out is not None and grip is None:
+        raise ModelError(f"--case-out {case_out}: needs --grip BODY:x,y,z or BODY:MARKER (the hand's point on "
+                         f"the lever)")
     model, rep = import_osim(file, coords=values, straight_lines=straight_lines, base=base, origin=origin,
                              side=side, grip=grip, law=law, tendon=tendon)
     args = (" --straight-lines" if straight_lines else "") + (f" --side {side}" if side else "") \
@@ -53,4 +64,11 @@ def command(file, out, straight_lines, base, origin, coords, side, grip, law, te
                f"{len(model['muscles'])} muscles -> {out}")
     for line in rep.lines():
         if not line.startswith("mapped"):
+            click.echo(f"  {line}")
+    if case_out is not None:
+        from pilotsim.stages.osim_case import write_case
+
+        lines = write_case(out, case_out, positions_pct=positions)
+        click.echo(f"case -> {case_out}")
+        for line in lines:
             click.echo(f"  {line}")

@@ -147,7 +147,7 @@ class Inceptor:
     spring_neutral: list[float]  # spring-unloaded angle per axis [rad]
     travel: list[tuple[float, float]]
     grip_point: np.ndarray       # at the operating position
-    grip: str                    # 'weld' | 'spherical'
+    grip: str                    # 'weld' | 'spherical' | 'planar' (collective only)
     hand_rotation: np.ndarray    # target hand orientation (seat frame) at the operating position (angles0)
     spec: object = None
     name: str = "inceptor"       # body name in the multibody system (the first inceptor: 'inceptor')

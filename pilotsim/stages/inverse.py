@@ -221,13 +221,16 @@ def inverse_potential(system, q) -> float:
 @dataclass
 class GripTarget:
     point: np.ndarray
-    R: np.ndarray | None  # None: position only (spherical grip)
+    R: np.ndarray | None  # None: position only (spherical or planar grip)
+    #: planar grip: 2 x 3 rows spanning the plane normal to the hinge axis; the grip point is held in
+    #: that plane's two directions only (it slides along the hinge axis). None: all three.
+    plane: np.ndarray | None = None
 
 
 def grip_residual(system, q, target: GripTarget) -> np.ndarray:
     model = system.model
     p = system.point(q, model.grip_body, model.grip_point)
-    r = [p - target.point]
+    r = [p - target.point if target.plane is None else target.plane @ (p - target.point)]
     if target.R is not None:
         _, Rh = system.pose(q, model.grip_body)
         E = target.R.T @ Rh
@@ -246,6 +249,8 @@ def grip_jacobian(system, q, target: GripTarget) -> np.ndarray:
     J = np.zeros((3 if target.R is None else 6, system.n))
     J[:3, idx[:3]] = np.eye(3)
     J[:3, idx[3:7]] = (dR @ system.local(b, model.grip_point)).T
+    if target.plane is not None:
+        return target.plane @ J
     if target.R is not None:
         dE = target.R.T @ dR
         J[3:, idx[3:7]] = 0.5 * np.array([dE[:, 2, 1] - dE[:, 1, 2], dE[:, 0, 2] - dE[:, 2, 0],
@@ -343,7 +348,7 @@ def solve_posture(system, target: GripTarget, q0=None, *, tol=1e-9, max_iter=60)
         for k in range(1, n_steps + 1):
             s_ = k / n_steps
             Rk = None if rv is None else Rotation.from_rotvec(s_ * rv).as_matrix() @ R0
-            tk = GripTarget(p0 + s_ * (target.point - p0), Rk)
+            tk = GripTarget(p0 + s_ * (target.point - p0), Rk, target.plane)
             q, _ = kin.project(q, tk)
             if k % 5 == 0 or k == n_steps:
                 q, _ = _descend(system, kin, tk, q, tol=1e-6, max_iter=5)
@@ -465,7 +470,17 @@ def _descend(system, kin, target, q, *, tol, max_iter):
 def grip_target(model, inceptor_angles) -> GripTarget:
     inc = model.inceptor
     p, R = inc.grip_pose(inceptor_angles)
+    if inc.grip == "planar":
+        return GripTarget(p, None, plane_rows(inc.axes[0]))
     return GripTarget(p, R if inc.grip == "weld" else None)
+
+
+def plane_rows(axis) -> np.ndarray:
+    """2 x 3: two orthonormal rows normal to ``axis`` (the directions a planar grip holds)."""
+    d = np.asarray(axis, float) / np.linalg.norm(axis)
+    e2 = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e2 /= np.linalg.norm(e2)
+    return np.vstack([e2, np.cross(d, e2)])
 
 
 def lever_path_angles(model, pct) -> list[float]:
