@@ -1162,8 +1162,11 @@ class ExudynSystem:
             e2 = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
             e2 /= np.linalg.norm(e2)
             Rj = np.column_stack([d, e2, np.cross(d, e2)])
+            # at the hand's grip point (which may lie off the lever's point along the hinge axis in a
+            # posture the case turns the lever to): the reaction acts where the inverse chain puts it
+            hp = list(map(float, self.now(inc.grip_body, inc.hand_point)))
             self.joint_items["grip" + sfx] = mbs.CreateGenericJoint(
-                itemNumbers=[ib, gb_], position=gp, rotationMatrixAxes=Rj.tolist(),
+                itemNumbers=[ib, gb_], position=hp, rotationMatrixAxes=Rj.tolist(),
                 constrainedAxes=[0, 1, 1, 0, 0, 0], useGlobalFrame=True, show=False)
         else:
             self.joint_items["grip" + sfx] = mbs.CreateSphericalJoint(itemNumbers=[gb_, ib], position=gp,
