@@ -28,7 +28,10 @@ from pilotsim.errors import ModelError
                    "posture, the grip's constraints chosen from the limb's freedom (needs --grip)")
 @click.option("--case-positions", default="10,50,90", show_default=True, metavar="PCT,...",
               help="lever positions [% of travel] the case analyses; each must be reachable")
-def command(file, out, straight_lines, base, origin, coords, side, grip, law, tendon, case_out, case_positions):
+@click.option("--case-grip", type=click.Choice(["auto", "planar", "spherical", "weld"]), default="auto",
+              show_default=True, help="the case's grip; auto: planar for a planar limb, else spherical")
+def command(file, out, straight_lines, base, origin, coords, side, grip, law, tendon, case_out, case_positions,
+            case_grip):
     """Convert an OpenSim 4 model (.osim) into a pilotsim model file at one posture."""
     import yaml
 
@@ -68,7 +71,7 @@ def command(file, out, straight_lines, base, origin, coords, side, grip, law, te
     if case_out is not None:
         from pilotsim.stages.osim_case import write_case
 
-        lines = write_case(out, case_out, positions_pct=positions)
+        lines = write_case(out, case_out, positions_pct=positions, grip=case_grip)
         click.echo(f"case -> {case_out}")
         for line in lines:
             click.echo(f"  {line}")

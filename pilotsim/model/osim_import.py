@@ -895,6 +895,15 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                            "child": bname(c["body2"]), "position_m": _r(P(0.5 * (p1 + p2)))})
             rep.mapped.append(f"constraint {c['name']} (PointConstraint {c['body1']}-{c['body2']}) -> spherical "
                               f"(gap at the pose {gap * 1000:.2f} mm, joint at the midpoint)")
+            # the joint's 3 rotations have no coordinate in the source; the inverse dynamics needs an
+            # angle for each (as the shipped 6-body limb's ac_rot_x/y/z): Cardan XYZ about the model
+            # axes from the pose, weight 0 (no ergonomy term, only the flat regularisation)
+            for k, ax in enumerate("xyz"):
+                angles.append({"name": f"{c['name']}_rot_{ax}", "parent": bname(c["body1"]),
+                               "child": bname(c["body2"]), "sequence": "XYZ", "index": k,
+                               "range_deg": [-90.0, 90.0], "weight": 0.0, "comfort_deg": 0.0})
+            rep.approximated.append(f"constraint {c['name']}: angles {c['name']}_rot_x/y/z added (Cardan XYZ "
+                                    f"about the model axes from the pose, weight 0; not OpenSim coordinates)")
         else:
             rep.not_mapped.append(f"constraint {c['name']} ({c['type']}): ignored")
 

@@ -735,6 +735,12 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
     if model.inceptor is None or model.grip_body is None:
         raise CaseError(f"{case.path}: inverse analysis needs an inceptor and a model with a grip")
     posed = {b for a in model.angles for b in (a.parent, a.child)}
+    grown = True
+    while grown:  # a body welded to a posed one is posed with it (imported limbs with locked joints)
+        new = {j.child for j in model.joints if j.type == "weld" and j.parent in posed} \
+            | {j.parent for j in model.joints if j.type == "weld" and j.child in posed}
+        grown = bool(new - posed)
+        posed |= new
     loose = [b.name for b in model.bodies if b.name not in posed]
     if loose:
         raise CaseError(f"{case.path}: model '{model.name}' has bodies outside the motor-joint chain "

@@ -12,8 +12,13 @@ The rule (docs/osim_import.md "A case for the imported limb"):
   reference orientation): the import posture holds the lever there by construction;
 * the grip's constraints match the limb's freedom (``grip_kind``): ``planar`` for a limb whose
   joints are all revolute about axes within ``PLANAR_AXIS_DEG`` of the hinge axis (a planar
-  arm such as arm26: 2 DOF and 2 constraints leave the lever's 1 DOF); ``weld`` for >= 6 DOF;
-  ``spherical`` for 3-5 DOF; fewer is an error;
+  arm such as arm26: 2 DOF and 2 constraints leave the lever's 1 DOF); ``spherical`` (the hand
+  point) for any other limb with >= 3 DOF; fewer is an error. ``weld`` only when asked
+  (``--case-grip weld``): an imported limb often has its wrist or elbow locked (Seth 2019), so
+  its hand cannot follow the lever's orientation over the travel;
+* ``activation.shoulder_reserve`` is true when the model has weight-0 angles (rotations without a
+  source coordinate, e.g. the AC joint the importer makes of Seth 2019's PointConstraint), as in
+  the shipped 6-body case; else false (the shipped 4-body case);
 * the grip must be reachable at every analysed position (``positions_pct``; the inverse
   kinematics of ``pilotsim check``), else one-line error (exit 2) and no case file.
 """
@@ -47,9 +52,18 @@ def limb_dof(model) -> int:
         s.close_solver()
 
 
-def grip_kind(model) -> tuple[str, str]:
-    """(grip, why) for a limb without inceptor, by the rule of the module docstring."""
+def grip_kind(model, asked: str = "auto") -> tuple[str, str]:
+    """(grip, why) for a limb without inceptor, by the rule of the module docstring (``asked``:
+    'auto' or a grip type to use when the limb's DOF allow it)."""
     dof = limb_dof(model)
+    need = {"planar": 2, "spherical": 3, "weld": 6}
+    if asked != "auto":
+        if asked not in need:
+            raise ModelError(f"--case-grip {asked!r}: expected auto, planar, spherical or weld")
+        if dof < need[asked] or (asked == "planar" and dof != 2):
+            raise ModelError(f"--case-grip {asked}: the limb has {dof} DOF; a {asked} grip on a 1-DOF lever "
+                             f"needs {'exactly 2' if asked == 'planar' else f'>= {need[asked]}'}")
+        return asked, f"{asked} as asked ({dof} DOF)"
     hinge = np.array([0.0, 1.0, 0.0])
     moving = [j for j in model.joints if j.type not in ("weld",)]
     if moving and all(j.type == "revolute" for j in moving):
@@ -58,16 +72,14 @@ def grip_kind(model) -> tuple[str, str]:
         if max(tilt) <= PLANAR_AXIS_DEG and dof == len(moving):
             return "planar", (f"{dof} revolute joints within {max(tilt):.1f} deg of the hinge axis: the hand "
                               f"point moves in the lever's plane; 2 constraints leave the lever's 1 DOF")
-    if dof >= 6:
-        return "weld", f"{dof} DOF >= 6: the hand can follow the lever's position and orientation"
     if dof >= 3:
-        return "spherical", f"{dof} DOF (3-5): the hand point only"
+        return "spherical", f"{dof} DOF (>= 3): the hand point on the lever's grip point, the hand's rotation free"
     raise ModelError(f"{model.source}: the limb has {dof} DOF and is not planar about the lever's hinge "
                      f"axis: it cannot hold a lever (expected >= 3 DOF, or revolute joints within "
                      f"{PLANAR_AXIS_DEG:g} deg of the seat's lateral axis)")
 
 
-def case_dict(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0)) -> tuple[dict, str]:
+def case_dict(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0), grip="auto") -> tuple[dict, str]:
     """The case (a plain dict) for the model file, by the rule of the module docstring, and a
     one-line description of the grip choice."""
     from pilotsim.model.assembly import build_model, load_model_file
@@ -80,7 +92,7 @@ def case_dict(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0)) -> tup
     sy = 1.0 if side == "left" else -1.0
     origin = [SHOULDER_LEFT_M[0], sy * SHOULDER_LEFT_M[1], SHOULDER_LEFT_M[2]]
     model = build_model(str(path), side=side, origin=origin)
-    kind, why = grip_kind(model)
+    kind, why = grip_kind(model, grip)
     grip = np.asarray(model.grip_point, float)   # seat frame, reference posture
     from pilotsim.case.schema import COLLECTIVE_PRESETS
 
@@ -91,6 +103,10 @@ def case_dict(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0)) -> tup
     # CollectiveSpec: the lever turns about -y by th from the direction (cos e, 0, sin e)
     d = np.array([math.cos(e + th), 0.0, math.sin(e + th)])
     pivot = grip - L * d
+    # joints whose rotations the source gives no coordinate (the import's weight-0 angles, e.g. Seth
+    # 2019's AC joint) have no muscle set known to balance them: reserve torques there, as the
+    # shipped 6-body case (cases/collective_left_p50_6body.yaml) does
+    reserve = any(a.weight == 0 for a in mf.angles)
     rel = os.path.relpath(Path(path).resolve(), Path(case_path).resolve().parent)
     name = Path(case_path).stem
     case = {
@@ -103,14 +119,14 @@ def case_dict(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0)) -> tup
         "shoulder_position_m": [round(x, 6) for x in origin],
         "inceptor": dict(COLLECTIVE, pivot_m=[round(float(x), 6) for x in pivot], grip=kind,
                          hand_rotation_deg=[0.0, 0.0, 0.0]),
-        "activation": {"objective": "min_norm", "shoulder_reserve": False},
+        "activation": {"objective": "min_norm", "shoulder_reserve": reserve},
         "reflex": {"enabled": True, "kp": 0.8, "kd": 0.08},
         "impedance": {"positions_pct": [float(p) for p in positions_pct]},
     }
     return case, f"grip {kind}: {why}"
 
 
-def write_case(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0)) -> list[str]:
+def write_case(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0), grip="auto") -> list[str]:
     """Write the case for ``model_file`` to ``case_path`` and test the grip's reach at every
     position (as ``pilotsim check``); an unreachable position removes the file and raises a
     one-line :class:`ModelError`. Returns report lines."""
@@ -119,7 +135,7 @@ def write_case(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0)) -> li
     from pilotsim.case.load import load_case
     from pilotsim.stages.inverse import grip_reachability
 
-    case, why = case_dict(model_file, case_path, positions_pct=positions_pct)
+    case, why = case_dict(model_file, case_path, positions_pct=positions_pct, grip=grip)
     header = ("# GENERATED by pilotsim import-osim --case-out (pilotsim.stages.osim_case): the limb's origin at the\n"
               "# shipped 4-body case's shoulder position, the shipped light collective placed so that its grip at\n"
               f"# 50% is the model's grip point in the import posture; {why}.\n"
