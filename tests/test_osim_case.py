@@ -85,6 +85,7 @@ def test_arm26_inverse_holds_the_lever_by_virtual_work(arm26_case):
         assert np.abs(work).sum() > 1.0  # the muscles do work along the lever's DOF (not a vacuous sum)
 
 
+@pytest.mark.slow
 def test_arm26_operating_points_are_equilibria_and_the_impedance_is_stated(arm26_case):
     from pilotsim.case.load import load_case
     from pilotsim.stages.impedance import equilibrium_multipliers, impedance_at
@@ -102,6 +103,27 @@ def test_arm26_operating_points_are_equilibria_and_the_impedance_is_stated(arm26
     # the lever's own inertia about the hinge (light preset, m L^2 / 3) is a lower bound of J
     assert J > op.model.inceptor.spec.inertia and R > 0
     assert K > 0 and np.isfinite(imp.f_hz[0])
+
+
+def test_planar_grip_jacobian_is_the_derivative_of_its_residual(arm26_case):
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.inverse import _free_arm, grip_jacobian, grip_residual, grip_target, solve_posture
+
+    model = model_at(load_case(str(arm26_case)), 10.0)
+    s = _free_arm(model)
+    t = grip_target(model, model.inceptor.angles0)
+    assert t.plane.shape == (2, 3) and np.allclose(t.plane @ model.inceptor.axes[0], 0)
+    q, _ = solve_posture(s, t)
+    assert np.abs(grip_residual(s, q, t)).max() < 1e-12
+    # the hand point is held in the lever's plane only: off the lever's point along the hinge axis
+    p = s.point(q, model.grip_body, model.grip_point)
+    off = (p - t.point) @ model.inceptor.axes[0]
+    assert 1e-5 < abs(off) < 0.02  # arm26's axes are 3.4-3.7 deg off the hinge axis
+    h = 1e-7
+    Jfd = np.column_stack([(grip_residual(s, q + h * e, t) - grip_residual(s, q - h * e, t)) / (2 * h)
+                           for e in np.eye(s.n)])
+    np.testing.assert_allclose(grip_jacobian(s, q, t), Jfd, atol=1e-7)
 
 
 def test_case_out_bad_input_is_one_line(tmp_path):
@@ -128,7 +150,7 @@ def test_seth2019_case_runs_inverse_with_a_spherical_grip(tmp_path):
     from pilotsim.backend.exudyn_backend import ExudynSystem
     from pilotsim.case.load import load_case
     from pilotsim.model.assembly import build_from_case
-    from pilotsim.stages.impedance import equilibrium_multipliers
+    from pilotsim.stages.impedance import equilibrium_multipliers, impedance_at
     from pilotsim.stages.inverse import operating_point
 
     r, _, case_file = _import(tmp_path, SETH, "--base", "thorax", "--straight-lines", "--grip", "hand:0,-0.07,0")
@@ -146,3 +168,6 @@ def test_seth2019_case_runs_inverse_with_a_spherical_grip(tmp_path):
     q = s.get_q()
     lam = equilibrium_multipliers(s, q)
     assert np.abs(s.residual(q, lam=lam)[0]).max() < 1e-6 * max(1.0, np.abs(s.residual(q)[0]).max())
+    _, imp, _ = impedance_at(op, freqs_hz=np.array([1.0]), kp=0.8, kd=0.08)
+    assert float(imp.J[0, 0]) > model.inceptor.spec.inertia and float(imp.R[0, 0]) > 0
+    assert float(imp.K[0, 0]) > 0 and np.isfinite(imp.f_hz[0])

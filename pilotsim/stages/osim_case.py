@@ -83,7 +83,6 @@ def case_dict(model_file, case_path, *, positions_pct=(10.0, 50.0, 90.0), grip="
     """The case (a plain dict) for the model file, by the rule of the module docstring, and a
     one-line description of the grip choice."""
     from pilotsim.model.assembly import build_model, load_model_file
-    from pilotsim.model.spec import ModelFile  # noqa: F401  (type of load_model_file's result)
 
     mf, path = load_model_file(str(model_file), None)
     if mf.grip is None:
