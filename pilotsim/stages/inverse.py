@@ -226,13 +226,16 @@ def inverse_potential(system, q) -> float:
 @dataclass
 class GripTarget:
     point: np.ndarray
-    R: np.ndarray | None  # None: position only (spherical grip)
+    R: np.ndarray | None  # None: position only (spherical or planar grip)
+    #: planar grip: 2 x 3 rows spanning the plane normal to the hinge axis; the grip point is held in
+    #: that plane's two directions only (it slides along the hinge axis). None: all three.
+    plane: np.ndarray | None = None
 
 
 def grip_residual(system, q, target: GripTarget) -> np.ndarray:
     model = system.model
     p = system.point(q, model.grip_body, model.grip_point)
-    r = [p - target.point]
+    r = [p - target.point if target.plane is None else target.plane @ (p - target.point)]
     if target.R is not None:
         _, Rh = system.pose(q, model.grip_body)
         E = target.R.T @ Rh
@@ -251,6 +254,8 @@ def grip_jacobian(system, q, target: GripTarget) -> np.ndarray:
     J = np.zeros((3 if target.R is None else 6, system.n))
     J[:3, idx[:3]] = np.eye(3)
     J[:3, idx[3:7]] = (dR @ system.local(b, model.grip_point)).T
+    if target.plane is not None:
+        return target.plane @ J
     if target.R is not None:
         dE = target.R.T @ dR
         J[3:, idx[3:7]] = 0.5 * np.array([dE[:, 2, 1] - dE[:, 1, 2], dE[:, 0, 2] - dE[:, 2, 0],
@@ -348,7 +353,7 @@ def solve_posture(system, target: GripTarget, q0=None, *, tol=1e-9, max_iter=60)
         for k in range(1, n_steps + 1):
             s_ = k / n_steps
             Rk = None if rv is None else Rotation.from_rotvec(s_ * rv).as_matrix() @ R0
-            tk = GripTarget(p0 + s_ * (target.point - p0), Rk)
+            tk = GripTarget(p0 + s_ * (target.point - p0), Rk, target.plane)
             q, _ = kin.project(q, tk)
             if k % 5 == 0 or k == n_steps:
                 q, _ = _descend(system, kin, tk, q, tol=1e-6, max_iter=5)
@@ -470,7 +475,17 @@ def _descend(system, kin, target, q, *, tol, max_iter):
 def grip_target(model, inceptor_angles) -> GripTarget:
     inc = model.inceptor
     p, R = inc.grip_pose(inceptor_angles)
+    if inc.grip == "planar":
+        return GripTarget(p, None, plane_rows(inc.axes[0]))
     return GripTarget(p, R if inc.grip == "weld" else None)
+
+
+def plane_rows(axis) -> np.ndarray:
+    """2 x 3: two orthonormal rows normal to ``axis`` (the directions a planar grip holds)."""
+    d = np.asarray(axis, float) / np.linalg.norm(axis)
+    e2 = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e2 /= np.linalg.norm(e2)
+    return np.vstack([e2, np.cross(d, e2)])
 
 
 def lever_path_angles(model, pct) -> list[float]:
@@ -725,6 +740,12 @@ def run_inverse(case, model, lever_angles, t=None, *, progress=None, q0=None) ->
     if model.inceptor is None or model.grip_body is None:
         raise CaseError(f"{case.path}: inverse analysis needs an inceptor and a model with a grip")
     posed = {b for a in model.angles for b in (a.parent, a.child)}
+    grown = True
+    while grown:  # a body welded to a posed one is posed with it (imported limbs with locked joints)
+        new = {j.child for j in model.joints if j.type == "weld" and j.parent in posed} \
+            | {j.parent for j in model.joints if j.type == "weld" and j.child in posed}
+        grown = bool(new - posed)
+        posed |= new
     loose = [b.name for b in model.bodies if b.name not in posed]
     if loose:
         raise CaseError(f"{case.path}: model '{model.name}' has bodies outside the motor-joint chain "
