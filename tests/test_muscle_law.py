@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 from pilotsim.backend.exudyn_backend import ExudynSystem, matrix_to_quat
 from pilotsim.case.load import load_case
 from pilotsim.model.assembly import build_from_case
-from pilotsim.model.muscle_law import d_force, f1, f2, f3, muscle_force, reflex_activation
+from pilotsim.model.muscle_law import d_force, f1, f2, f3, make_law_lean, muscle_force, reflex_activation
 
 
 def test_curve_values():
@@ -19,6 +19,17 @@ def test_curve_values():
     assert f1(0.95) == 1.0
     # removable singularity of f2 at v = 1: the floored value is the limit 1.6
     assert abs(float(f2(1.0)) - 1.6) < 1e-12
+
+
+def test_lean_form_equals_the_law():
+    # the symbolic user functions use make_law_lean (completed squares, one power); over the whole
+    # range incl. the floored f2 near v = 1 and the steep passive f3 it is the published form
+    law = make_law_lean(np, np_mode=True)
+    x = np.linspace(0.3, 1.9, 321)[:, None]
+    v = np.concatenate([np.linspace(-1.2, 1.5, 271), [0.995, 1.0, 1.005]])[None, :]
+    for a in (0.0, 0.37, 1.0):
+        ref = f1(x) * f2(v) * a + f3(x)
+        np.testing.assert_allclose(law(x - 1.0, v, a), ref, rtol=1e-13, atol=1e-15)
 
 
 @pytest.fixture

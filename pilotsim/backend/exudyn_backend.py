@@ -110,7 +110,7 @@ from exudyn.utilities import (  # noqa: E402
 )
 
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
-from pilotsim.model.muscle_law import LawSet, law_of, make_law, thelen_rigid_symbolic  # noqa: E402
+from pilotsim.model.muscle_law import LawSet, law_of, make_law, make_law_lean, thelen_rigid_symbolic  # noqa: E402
 from pilotsim.model.muscle_law import evaluate as law_evaluate  # noqa: E402
 from pilotsim.model.wrapping import surface_wrap  # noqa: E402
 
@@ -193,23 +193,23 @@ def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None,
     if law is not None and law.kind != "pennestri2007":
         return _hill_uf(law, L0, V0, symbolic, off, delayed, gains, index)
     if symbolic:
+        # the lean tree (make_law_lean: each argument once per factor; the plain f1 f2 a + f3 tree
+        # is ~3x larger and Exudyn evaluates every repeated subexpression again)
+        lean = make_law_lean(esym, np_mode=False)
+        iL0, iV0 = 1.0 / L0, 1.0 / V0
         if delayed:
             def uf_d(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
-                x = 1.0 + deltaL / L0
-                v = deltaL_t / V0
                 a = esym.min(esym.max(force + damping - DELAY_OFFSET, esym.Real(0.0)), esym.Real(1.0))
-                return stiffness * (f1(x) * f2(v) * a + f3(x))
+                return stiffness * lean(deltaL * iL0, deltaL_t * iV0, a)
             return uf_d
         kp, kd = gains.sym_kp[index], gains.sym_kd[index]
         kdt, tt = gains.sym["kd_transient"], gains.sym["t_transient"]
 
         def uf(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):
-            x = 1.0 + deltaL / L0
-            v = deltaL_t / V0
             kde = esym.IfThenElse(t < tt, kdt, kd)
-            a = force + kp * (deltaL / L0 - off) + kde * v
+            a = force + kp * (deltaL * iL0 - off) + kde * (deltaL_t * iV0)
             a = esym.min(esym.max(a, esym.Real(0.0)), esym.Real(1.0))
-            return stiffness * (f1(x) * f2(v) * a + f3(x))
+            return stiffness * lean(deltaL * iL0, deltaL_t * iV0, a)
         return uf
 
     def uf_py(mbs, t, itemNumber, deltaL, deltaL_t, stiffness, damping, force):

@@ -58,6 +58,44 @@ def make_law(m, *, np_mode: bool):
 f1, f2, f3 = make_law(np, np_mode=True)
 
 
+def make_law_lean(m, *, np_mode: bool):
+    """The Pennestri law as one function ``law(xi, vn, a) = f1 f2 a + f3`` of xi = l/L0 - 1 and
+    vn = ldot/V0, written so that each argument enters each factor once (for Exudyn's symbolic
+    math ``m``, whose expression trees are evaluated without common-subexpression sharing: the
+    plain :func:`make_law` tree has ~150 nodes, this one ~50; issue 15, docs/methods.md 5.2).
+
+    Algebraically identical to :func:`make_law` by completing the squares:
+    d^2 - 40 d^4 = 1/160 - 40 (d^2 - 1/80)^2 (d = x - 0.95) and, with w = 1/d2,
+    0.1 w - 1.1 w^2 = 1/440 - 1.1 (w - 1/22)^2; (x - 0.22)^10 as one power. The rounding
+    differs only at the 1e-16 level (a test compares them)."""
+    if np_mode:
+        def pw(y, k):
+            return np.power(y, k)
+
+        def atan(y):
+            return np.arctan(y)
+
+        def floor(y):
+            return np.maximum(y, D2_FLOOR)
+    else:
+        def pw(y, k):
+            return m.pow(y, m.Real(float(k)))
+
+        def atan(y):
+            return m.atan(y)
+
+        def floor(y):
+            return m.max(y, m.Real(D2_FLOOR))
+
+    def law(xi, vn, a):
+        f1 = m.exp(1.0 / 160.0 - 40.0 * pw(pw(xi + 0.05, 2) - 1.0 / 80.0, 2))
+        w = 1.0 / floor(pw(vn - 1.0, 2))
+        f2 = 1.6 - 1.6 * m.exp(1.0 / 440.0 - 1.1 * pw(w - 1.0 / 22.0, 2))
+        f3 = 1.3 * atan(0.1 * pw(xi + 0.78, 10))
+        return f1 * f2 * a + f3
+    return law
+
+
 def muscle_force(l, ldot, a, F0, L0, V0):
     """Muscle tension [N] (numpy reference)."""
     x, v = np.asarray(l) / L0, np.asarray(ldot) / V0
