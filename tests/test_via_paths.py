@@ -161,3 +161,48 @@ def test_linear_model_matches_direct_run_with_via_points():
     L = r.history.muscle_length if hasattr(r.history, "muscle_length") else None
     if L is not None:
         assert np.all(L > 0.39)
+
+
+def test_symbolic_path_force_equals_python_function():
+    """The direct runs' C++ symbolic path force (ExudynSystem._symbolic_path_function) is the
+    Python force function (-sum F b, incl. the reflex and the activation clip) on the via-point
+    lever, off the reference posture and moving; activations changed afterwards reach it."""
+    s = ExudynSystem(build_from_case(load_case(VIA_CASE)), reflex_lengths=[0.39, 0.41])
+    rng = np.random.default_rng(3)
+    s.set_activations([0.2, 0.1])
+    s.set_reflex(2.0, 0.2, 0.6, 0.5)
+    sf = s._symbolic_path_function()
+    assert sf is not None
+    force_uf, _, _ = s._path_uf
+    n = s._path_sym["n_loc"]
+    for t in (0.2, 1.0):   # transient and steady reflex damping gain
+        for _ in range(3):
+            q, qd = rng.normal(0.0, 0.03, n), rng.normal(0.0, 0.8, n)
+            fp = np.asarray(force_uf(s.mbs, t, 0, q, qd))
+            fs = np.asarray(sf.Evaluate(s.mbs, t, 0, list(q), list(qd)))
+            assert np.abs(fp).max() > 1.0
+            np.testing.assert_allclose(fs, fp, rtol=0, atol=1e-12 * np.abs(fp).max())
+    s.set_activations([0.6, 0.0])
+    s._sync_path_variables()
+    fp = np.asarray(force_uf(s.mbs, 1.0, 0, q, qd))
+    np.testing.assert_allclose(sf.Evaluate(s.mbs, 1.0, 0, list(q), list(qd)), fp, rtol=0,
+                               atol=1e-12 * np.abs(fp).max())
+
+
+def test_paths_on_several_bodies_keep_the_python_force(arm):
+    # Exudyn 1.13.6 symbolic vectors longer than 7 crash: the arm's path object (4 bodies) stays Python
+    s, _, _ = arm
+    assert s._path_sym is None and s._symbolic_path_function() is None
+
+
+def test_symbolic_and_python_path_forces_give_the_same_direct_run():
+    """dt 5 ms, 4 s on the via-point lever: the symbolic and the Python path force give the same
+    response (to the Newton tolerance) and the run reports which one it used."""
+    op = fixed_activation_point(load_case(VIA_CASE))
+    H = {}
+    for mode in ("symbolic", "python"):
+        r = direct.sine_run(op, "z", 3.0, 0.4, duration_s=4.0, settle_s=2.0, dt_s=5e-3,
+                            solver={"path_forces": mode, "newton_rel_tol": 1e-8})
+        assert r.history.solver_stats["path_forces"] == mode
+        H[mode] = r.H[0]
+    assert abs(H["symbolic"] / H["python"] - 1) < 1e-6

@@ -171,6 +171,27 @@ def _frame_from(x: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
+def _symbolic_generic_force(mbs, fn, item, n: int):
+    """Exudyn symbolic ``forceUserFunction`` of the ObjectGenericODE2 ``item`` recorded from ``fn``
+    (mbs, t, itemNumber, q, q_t) with q, q_t symbolic vectors of length ``n``: Exudyn's
+    CreateSymbolicUserFunction records vector arguments with length 0, and indexing them beyond
+    that crashes the recording (1.13.6, fast build without range checks)."""
+    args = {"mbs": mbs, "t": esym.Real("t", 0.0), "itemNumber": esym.Real("itemNumber", 0),
+            "q": esym.Vector("q", [0.0] * n), "q_t": esym.Vector("q_t", [0.0] * n)}
+    rec = esym.GetRecording()
+    esym.SetRecording(True)
+    try:
+        ret = fn(**args)
+    finally:
+        esym.SetRecording(rec)
+    fd = {"functionName": fn.__name__, "argList": list(args.values()),
+          "argTypeList": ["MainSystem", "Real", "Index", "StdVector", "StdVector"],
+          "returnValue": ret, "returnType": "StdVector"}
+    sf = esym.UserFunction()
+    sf.SetUserFunctionFromDict(mbs, fd, "forceUserFunction", item, "None")
+    return sf
+
+
 def _muscle_uf(L0: float, V0: float, symbolic: bool, l_ref: float | None = None, delayed: bool = False,
                gains=None, index: int = 0, law=None):
     """Spring-force user function of one muscle (``law``: its pilotsim.model.muscle_law law; None
@@ -1243,6 +1264,7 @@ class ExudynSystem:
                 if b != "base" and b not in bodies:
                     bodies.append(b)
         nodes = [self.nodes[b] for b in bodies]
+        self._path_bodies = list(bodies)
         n_loc = 7 * len(nodes)
         col = {b: np.arange(7 * k, 7 * k + 7) for k, b in enumerate(bodies)}
         paths = []
@@ -1321,6 +1343,133 @@ class ExudynSystem:
             nodeNumbers=nodes, massMatrix=z, stiffnessMatrix=z, dampingMatrix=z,
             forceUserFunction=force_uf, jacobianUserFunction=jac_uf))
         self._path_uf = (force_uf, jac_uf, pk)
+        # Exudyn 1.13.6's symbolic vectors longer than 7 entries crash (indexing or any operation:
+        # 'free(): invalid pointer' / segfault), so the symbolic path force is limited to paths on
+        # one body besides the base (n_loc = 7)
+        sym_ok = (n_loc <= 7 and not any(self._muscle_geo[i][4] for i in via) and not dmask.any()
+                  and all(lw.kind == "pennestri2007" for lw in laws.laws))
+        self._path_sym = {"paths": paths, "n_loc": n_loc, "l_ref": l_ref, "L0": L0, "V0": V0, "cos": cos,
+                          "via": list(via), "fn": None} if sym_ok else None
+
+    def _symbolic_path_function(self):
+        """The path object's force as ONE Exudyn symbolic vector function (C++; issue 15), the same
+        quantity as the Python ``force_uf`` (-sum_m F_m dl_m/dq): per muscle the path points
+        p = c + A(e) s (Exudyn's unnormalised A), segment vectors d, length l = sum |d|, rate
+        ldot = sum u . (pdot_b - pdot_a), the Pennestri force with the reflex (lean tree,
+        make_law_lean) and the generalised force -F sum_i E_i g_i (g_i = dl/dp_i, E_i = dp_i/dq^T),
+        built from vector and matrix nodes so that each muscle's force is evaluated once. F0 and a0
+        are named symbolic variables, synchronised from the holder connectors' parameters by
+        :meth:`_sync_path_variables`. Only for paths on one body besides the base (Exudyn 1.13.6
+        crashes on symbolic vectors longer than 7), without wrap surfaces, without a reflex delay
+        and with the Pennestri law (else None: the Python function stays). No Jacobian function:
+        Exudyn differentiates it numerically (with modified Newton: rarely)."""
+        d = self._path_sym
+        if d is None:
+            return None
+        if d["fn"] is not None:
+            return d["fn"]
+        paths, n_loc = d["paths"], d["n_loc"]
+        g = self.reflex
+        lean = make_law_lean(esym, np_mode=False)
+        R = esym.Real
+        d["F0"] = [R("F0", 0.0) for _ in paths]
+        d["a0"] = [R("a0", 0.0) for _ in paths]
+        kdt, tt = g.sym["kd_transient"], g.sym["t_transient"]
+
+        def const_matrix(rows):
+            return esym.Matrix([[float(x) for x in r] for r in rows])
+
+        def point_terms(q, q_t, idx, ref, loc):
+            """(p, pdot, gen) of a path point: position and velocity Vector(3) and gen(f), the
+            generalised force Vector(n_loc) of a point force f, in Exudyn's marker convention
+            (pdot = cdot - A S G edot, EP force G^T S A^T f, S = skew(s), G the local EP matrix)."""
+            if idx is None:
+                return esym.Vector([float(x) for x in loc]), None, None
+            ix = [int(k) for k in idx]
+            e0, e1, e2, e3 = (q[ix[3 + k]] + float(ref[3 + k]) for k in range(4))
+            A = [[1.0 - 2.0 * (e2 * e2 + e3 * e3), 2.0 * (e1 * e2 - e0 * e3), 2.0 * (e1 * e3 + e0 * e2)],
+                 [2.0 * (e1 * e2 + e0 * e3), 1.0 - 2.0 * (e1 * e1 + e3 * e3), 2.0 * (e2 * e3 - e0 * e1)],
+                 [2.0 * (e1 * e3 - e0 * e2), 2.0 * (e2 * e3 + e0 * e1), 1.0 - 2.0 * (e1 * e1 + e2 * e2)]]
+            G = [[-2.0 * e1, 2.0 * e0, 2.0 * e3, -2.0 * e2], [-2.0 * e2, -2.0 * e3, 2.0 * e0, 2.0 * e1],
+                 [-2.0 * e3, 2.0 * e2, -2.0 * e1, 2.0 * e0]]
+            MA, MAT = esym.Matrix(A), esym.Matrix([[A[r][c] for r in range(3)] for c in range(3)])
+            MG, MGT = esym.Matrix(G), esym.Matrix([[G[r][c] for r in range(3)] for c in range(4)])
+            S = const_matrix(_skew(np.asarray(loc, float)))
+            c = esym.Vector([q[ix[k]] + float(ref[k]) for k in range(3)])
+            # p = c + A(e) s with A(e) s = s + 2 e0 (w x s) + 2 w x (w x s), w = (e1, e2, e3): fewer
+            # nodes than the matrix (each use of p evaluates it again)
+            w = esym.Vector([e1, e2, e3])
+            W = esym.Matrix([[R(0.0), -1.0 * e3, e2], [e3, R(0.0), -1.0 * e1], [-1.0 * e2, e1, R(0.0)]])
+            t = const_matrix(-_skew(np.asarray(loc, float))) * w  # w x s = -S w
+            p = c + esym.Vector([float(x) for x in loc]) + (2.0 * e0) * t + 2.0 * (W * t)
+            pd = esym.Vector([q_t[ix[k]] for k in range(3)]) - MA * (S * (MG * esym.Vector([q_t[ix[3 + k]] for k in range(4)])))
+            Pt, Pe = np.zeros((n_loc, 3)), np.zeros((n_loc, 4))
+            Pt[ix[:3], range(3)] = 1.0
+            Pe[ix[3:], range(4)] = 1.0
+            Pt, Pe = const_matrix(Pt), const_matrix(Pe)
+
+            def gen(f):
+                return Pt * f + Pe * (MGT * (S * (MAT * f)))
+            return p, pd, gen
+
+        def fn(mbs, t, itemNumber, q, q_t):
+            total = None
+            for m, path in enumerate(paths):
+                i = d["via"][m]
+                pts = [point_terms(q, q_t, ix, rf, lc) for ix, rf, lc in path]
+                segs = [pts[k + 1][0] - pts[k][0] for k in range(len(pts) - 1)]
+                us = [(1.0 / dv.NormL2()) * dv for dv in segs]
+                L = None
+                for dv in segs:
+                    L = dv.NormL2() if L is None else L + dv.NormL2()
+                Lt = None
+                for k, u in enumerate(us):
+                    va, vb = pts[k][1], pts[k + 1][1]
+                    if va is None and vb is None:
+                        continue
+                    dvel = vb if va is None else ((-1.0) * va if vb is None else vb - va)
+                    term = u * dvel
+                    Lt = term if Lt is None else Lt + term
+                Lt = R(0.0) if Lt is None else Lt
+                xi = L * (1.0 / float(d["L0"][m])) - 1.0
+                vn = Lt * (1.0 / float(d["V0"][m]))
+                kde = esym.IfThenElse(t < tt, kdt, g.sym_kd[i])
+                a = d["a0"][m] + g.sym_kp[i] * ((L - float(d["l_ref"][m])) * (1.0 / float(d["L0"][m]))) + kde * vn
+                a = esym.min(esym.max(a, R(0.0)), R(1.0))
+                F = d["F0"][m] * lean(xi, vn, a)
+                B = None
+                for k, (p, pd, gen) in enumerate(pts):
+                    if gen is None:
+                        continue
+                    gk = None  # dl/dp_k = u_in - u_out
+                    if k > 0:
+                        gk = us[k - 1]
+                    if k < len(pts) - 1:
+                        gk = (-1.0) * us[k] if gk is None else gk - us[k]
+                    term = gen(gk)
+                    B = term if B is None else B + term
+                if B is None:
+                    continue
+                fm = (-1.0 * F) * B
+                total = fm if total is None else total + fm
+            return total if total is not None else esym.Vector([0.0] * n_loc)
+
+        sf = _symbolic_generic_force(self.mbs, fn, self.path_object, n_loc)
+        d["fn"] = sf
+        self._keep.append(sf)
+        self._sync_path_variables()
+        return sf
+
+    def _sync_path_variables(self):
+        """Copy F0 (``stiffness``) and a0 (``force``) of the multi-point muscles' holder connectors
+        into the symbolic path function's variables (set_activations, ramps, muscles_off write
+        the connectors)."""
+        d = self._path_sym
+        if d is None or d.get("fn") is None:
+            return
+        for co, vF, va in zip(d["cos"], d["F0"], d["a0"]):
+            vF.SetValue(float(self.mbs.GetObjectParameter(co, "stiffness")))
+            va.SetValue(float(self.mbs.GetObjectParameter(co, "force")))
 
     # ------------------------------------------------------------------ state access
     @property
@@ -1780,7 +1929,7 @@ class ExudynSystem:
     def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
                  integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
                  jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None,
-                 channels="coordinates"):
+                 channels="coordinates", path_forces="symbolic"):
         """Fixed-step implicit run from the initial state; returns stored channels.
 
         Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
@@ -1796,7 +1945,12 @@ class ExudynSystem:
 
         ``linear_solver``: 'dense', 'sparse' (Exudyn's EigenSparse) or 'auto' (sparse above 80
         coordinates: the 134-coordinate full pilot runs 3.4x faster sparse with the same
-        trajectory to 1e-12 rad; the 35-coordinate arm is faster dense)."""
+        trajectory to 1e-12 rad; the 35-coordinate arm is faster dense).
+
+        ``path_forces``: how the multi-point muscles' forces are evaluated in the run: 'symbolic'
+        (default; Exudyn's C++ symbolic vector function, :meth:`_symbolic_path_function`, where the
+        paths allow it: no wrap surfaces, no reflex delay, Pennestri law; else Python) or 'python'
+        (the numpy user function with its analytic Jacobian, as statics and linearisation use)."""
         mbs = self.mbs
         self.close_solver()
         if channels not in ("coordinates", "sensors"):
@@ -1838,6 +1992,14 @@ class ExudynSystem:
         cockpit_s = (mbs.AddSensor(SensorBody(bodyNumber=self.cockpit["body"], storeInternal=True, writeToFile=False,
                                               outputVariableType=exu.OutputVariableType.RotationMatrix))
                      if self.cockpit is not None else None)
+        if path_forces not in ("symbolic", "python"):
+            raise ModelError(f"direct.path_forces: expected 'symbolic' or 'python', got {path_forces!r}")
+        sym_path = self._symbolic_path_function() if (self.path_object is not None
+                                                      and path_forces == "symbolic") else None
+        if sym_path is not None:
+            self._sync_path_variables()
+            mbs.SetObjectParameter(self.path_object, "forceUserFunction", sym_path)
+            mbs.SetObjectParameter(self.path_object, "jacobianUserFunction", 0)  # numerical
         mbs.Assemble()
         if self.cockpit is not None:
             self._set_rigid_rotation_rate(self.excitation.rate0())
@@ -1899,6 +2061,9 @@ class ExudynSystem:
             hooks.append(self._delayed_reflex_hook(dt))
         if progress is not None:
             hooks.append(progress)
+        if sym_path is not None:
+            if hooks:  # a hook may change activations (ramps): the variables follow each step
+                hooks.append(lambda t: self._sync_path_variables())
         if hooks:
             def pre(mbs_, t):
                 for h in hooks:
@@ -1921,7 +2086,11 @@ class ExudynSystem:
                              f"({str(exc_).splitlines()[0][:120]}); try a smaller dt_s") from None
         finally:
             self._seat["dyn"].SetValue(0.0)
-        counters = {"wall_s": time.perf_counter() - t_start}
+            if sym_path is not None:  # statics and linearisation keep the Python function
+                mbs.SetObjectParameter(self.path_object, "forceUserFunction", self._path_uf[0])
+                mbs.SetObjectParameter(self.path_object, "jacobianUserFunction", self._path_uf[1])
+        counters = {"wall_s": time.perf_counter() - t_start, "path_forces": "symbolic" if sym_path is not None
+                    else ("python" if self.path_object is not None else "none")}
         dsol = mbs.sys.get("dynamicSolver")
         if dsol is not None:
             it = dsol.it

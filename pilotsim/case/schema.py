@@ -331,6 +331,10 @@ class DirectSpec(Strict):
     newton_abs_tol: float | None = Field(None, gt=0, le=1.0, description="Exudyn's absolute Newton tolerance "
                                          "(None: Exudyn's default)")
     modified_newton: bool = Field(True, description="keep the Jacobian over steps (updated when Newton stalls)")
+    path_forces: Literal["symbolic", "python"] = Field(
+        "symbolic", description="forces of multi-point (via-point) muscle paths in direct runs: Exudyn's C++ symbolic "
+        "vector function (paths without wrap surfaces or reflex delay, Pennestri law; others fall back to "
+        "python) or the numpy user function")
     rotation_point_m: Vec3 = Field([0.0, 0.0, 0.0], description="seat point [m, seat frame] the rotational axes "
                                    "(roll, pitch, yaw) turn about; default the seat-frame origin, the point the "
                                    "linear stage's rotational inputs use")
