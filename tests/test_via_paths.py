@@ -178,6 +178,10 @@ def test_symbolic_path_force_equals_python_function():
     for t in (0.2, 1.0):   # transient and steady reflex damping gain
         for _ in range(3):
             q, qd = rng.normal(0.0, 0.03, n), rng.normal(0.0, 0.8, n)
+            # unit Euler parameters (the normalisation constraint; the symbolic function takes a
+            # segment within the lever at its constant length)
+            e = s._path_sym["paths"][0][-1][1][3:7] + q[3:7]
+            q[3:7] = e / np.linalg.norm(e) - s._path_sym["paths"][0][-1][1][3:7]
             fp = np.asarray(force_uf(s.mbs, t, 0, q, qd))
             fs = np.asarray(sf.Evaluate(s.mbs, t, 0, list(q), list(qd)))
             assert np.abs(fp).max() > 1.0

@@ -1355,7 +1355,9 @@ class ExudynSystem:
         """The path object's force as ONE Exudyn symbolic vector function (C++; issue 15), the same
         quantity as the Python ``force_uf`` (-sum_m F_m dl_m/dq): per muscle the path points
         p = c + A(e) s (Exudyn's unnormalised A), segment vectors d, length l = sum |d|, rate
-        ldot = sum u . (pdot_b - pdot_a), the Pennestri force with the reflex (lean tree,
+        ldot = sum u . (pdot_b - pdot_a) (a segment within one rigid body: its constant length only,
+        it applies no net force to that body; with unit Euler parameters, which the normalisation
+        constraint holds, exactly what the Python function computes), the Pennestri force with the reflex (lean tree,
         make_law_lean) and the generalised force -F sum_i E_i g_i (g_i = dl/dp_i, E_i = dp_i/dq^T),
         built from vector and matrix nodes so that each muscle's force is evaluated once. F0 and a0
         are named symbolic variables, synchronised from the holder connectors' parameters by
@@ -1412,25 +1414,30 @@ class ExudynSystem:
                 return Pt * f + Pe * (MGT * (S * (MAT * f)))
             return p, pd, gen
 
+        def body_key(ix):
+            return None if ix is None else tuple(int(k) for k in ix)
+
         def fn(mbs, t, itemNumber, q, q_t):
             total = None
             for m, path in enumerate(paths):
                 i = d["via"][m]
                 pts = [point_terms(q, q_t, ix, rf, lc) for ix, rf, lc in path]
-                segs = [pts[k + 1][0] - pts[k][0] for k in range(len(pts) - 1)]
-                us = [(1.0 / dv.NormL2()) * dv for dv in segs]
-                L = None
-                for dv in segs:
-                    L = dv.NormL2() if L is None else L + dv.NormL2()
-                Lt = None
-                for k, u in enumerate(us):
+                keys = [body_key(ix) for ix, _, _ in path]
+                # a segment between two points of one body (or of the base) has a constant length
+                # and applies no net force to that rigid body: it enters only as its length
+                L_fixed = sum(float(np.linalg.norm(np.asarray(path[k + 1][2], float) - np.asarray(path[k][2], float)))
+                              for k in range(len(path) - 1) if keys[k] == keys[k + 1])
+                free = [k for k in range(len(path) - 1) if keys[k] != keys[k + 1]]
+                segs = {k: pts[k + 1][0] - pts[k][0] for k in free}
+                us = {k: (1.0 / segs[k].NormL2()) * segs[k] for k in free}
+                L = R(L_fixed)
+                for k in free:
+                    L = L + segs[k].NormL2()
+                Lt = R(0.0)
+                for k in free:
                     va, vb = pts[k][1], pts[k + 1][1]
-                    if va is None and vb is None:
-                        continue
                     dvel = vb if va is None else ((-1.0) * va if vb is None else vb - va)
-                    term = u * dvel
-                    Lt = term if Lt is None else Lt + term
-                Lt = R(0.0) if Lt is None else Lt
+                    Lt = Lt + us[k] * dvel
                 xi = L * (1.0 / float(d["L0"][m])) - 1.0
                 vn = Lt * (1.0 / float(d["V0"][m]))
                 kde = esym.IfThenElse(t < tt, kdt, g.sym_kd[i])
@@ -1441,11 +1448,13 @@ class ExudynSystem:
                 for k, (p, pd, gen) in enumerate(pts):
                     if gen is None:
                         continue
-                    gk = None  # dl/dp_k = u_in - u_out
-                    if k > 0:
+                    gk = None  # dl/dp_k = u_in - u_out (segments to other bodies only)
+                    if k - 1 in us:
                         gk = us[k - 1]
-                    if k < len(pts) - 1:
+                    if k in us:
                         gk = (-1.0) * us[k] if gk is None else gk - us[k]
+                    if gk is None:
+                        continue
                     term = gen(gk)
                     B = term if B is None else B + term
                 if B is None:
