@@ -4,6 +4,8 @@
 * 10 s runs of ``cases/collective_left_p50.yaml`` (3 Hz vertical) with the integrator settings of
   :data:`ARM_SETTINGS` (best of :data:`REPEAT`), incl. the output path before 2026-12-17 (Exudyn
   sensors per body and muscle) for comparison;
+* 10 s runs of the via-point lever ``tests/cases/lever_via.yaml`` (3 Hz vertical) with the path
+  forces in Python (before) and as Exudyn symbolic function (:data:`VIA_SETTINGS`);
 * a 15-frequency sweep (1-8 Hz, 10 s runs) of the lever_antagonist with 2 worker processes.
 
 Prints wall and CPU times, Newton iterations per step and real-time factors (simulated time / wall
@@ -38,6 +40,15 @@ ARM_SETTINGS = [
     ("dt 1 ms, rtol 1e-6 (default)", 1e-3, {}, "coordinates"),
     ("dt 5 ms, rtol 1e-4", 5e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
     ("dt 4 ms, rtol 1e-4", 4e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
+    ("dt 8 ms, rtol 1e-4 (fastest within 0.1 dB / 1 deg at 3 Hz)", 8e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
+]
+
+#: (label, dt [s], case ``direct:`` settings) of the via-point lever runs (tests/cases/lever_via.yaml;
+#: accuracy: benchmarks/bench_direct_accuracy.py --via)
+VIA_SETTINGS = [
+    ("dt 1 ms, Python path forces (before)", 1e-3, {"path_forces": "python"}),
+    ("dt 1 ms, symbolic path forces (default)", 1e-3, {}),
+    ("dt 10 ms, symbolic path forces", 1e-2, {}),
 ]
 
 
@@ -99,6 +110,9 @@ def main():
                 single(arm, f"collective_left_p50, {label}", dt, solver, channels, repeat=REPEAT)
             except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
                 print(f"collective_left_p50 {label}: skipped ({type(exc).__name__}: {exc})")
+    via = ROOT / "tests" / "cases" / "lever_via.yaml"
+    for label, dt, solver in VIA_SETTINGS:
+        single(via, f"lever_via, {label}", dt, solver, repeat=REPEAT)
     sweep15()
     return 0
 

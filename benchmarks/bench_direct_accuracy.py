@@ -1,8 +1,8 @@
 """Accuracy and speed of the direct runs' integrator settings (run on demand; issue 15):
 ``python benchmarks/bench_direct_accuracy.py [--quick] [--axis z] [--freq 3]``.
 
-The default arm (``cases/collective_left_p50.yaml``, inverse-chain operating point, reflex on) is
-run 10 s with a 3 Hz seat sine (z: the docs/methods.md 5 amplitude 0.399 m/s^2; roll/pitch/yaw:
+The default arm (``cases/collective_left_p50.yaml``, inverse-chain operating point, reflex on; or
+with ``--via`` the via-point lever ``tests/cases/lever_via.yaml``, no reflex) is run 10 s with a 3 Hz seat sine (z: the docs/methods.md 5 amplitude 0.399 m/s^2; roll/pitch/yaw:
 1 rad/s^2), settle 4 s, for each integrator setting of :data:`SETTINGS`; the response H (lever
 rotation per seat acceleration, harmonic fit over 4-10 s) is compared with a converged reference
 (generalized-alpha, rho_inf 1, dt 0.125 ms, Newton relative tolerance 1e-10; its own convergence
@@ -46,24 +46,34 @@ SETTINGS = [
     ("GA rho 0.8, dt 5 ms, full Newton", 5e-3, {"modified_newton": False}),
     ("GA rho 0.8, dt 2 ms, Newton rtol 1e-4", 2e-3, {"newton_rel_tol": 1e-4}),
     ("GA rho 0.8, dt 4 ms, Newton rtol 1e-4", 4e-3, {"newton_rel_tol": 1e-4}),
+    ("GA rho 0.8, dt 8 ms, Newton rtol 1e-4", 8e-3, {"newton_rel_tol": 1e-4}),
+    ("GA rho 0.8, dt 8 ms, Newton rtol 2e-4", 8e-3, {"newton_rel_tol": 2e-4}),
+    ("GA rho 0.8, dt 9 ms, Newton rtol 1e-4", 9e-3, {"newton_rel_tol": 1e-4}),
+    ("GA rho 0.8, dt 8 ms", 8e-3, {}),
+    ("GA rho 0.8, dt 20 ms", 2e-2, {}),
+    ("GA rho 0.8, dt 5 ms, Python path forces", 5e-3, {"path_forces": "python"}),
 ]
-QUICK = [0, 3, 11, 16, 17]
+QUICK = [0, 3, 11, 16, 17, 18]
+#: the settings of --via (tests/cases/lever_via.yaml: no reflex, Newton 1e-4 is too loose there)
+VIA = [0, 3, 4, 11, 21, 22, 23]
 
 
 def main(argv=None):
     from pilotsim.case.load import load_case
     from pilotsim.stages.direct import sine_run, sweep_amplitude
-    from pilotsim.stages.inverse import operating_point
+    from pilotsim.commands.sweep import operating_point_for
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="only a few settings")
+    ap.add_argument("--via", action="store_true", help="the via-point lever tests/cases/lever_via.yaml instead "
+                    "of the default arm (its own settings list)")
     ap.add_argument("--axis", default="z")
     ap.add_argument("--freq", type=float, default=3.0)
     ap.add_argument("--no-reference", action="store_true", help="reference = the first setting")
     ap.add_argument("--reference-dt", type=float, default=1.25e-4, help="step of the reference run [s]")
     a = ap.parse_args(argv)
-    case = load_case(ROOT / "cases" / "collective_left_p50.yaml")
-    op = operating_point(case)
+    case = load_case(ROOT / ("tests/cases/lever_via.yaml" if a.via else "cases/collective_left_p50.yaml"))
+    op = operating_point_for(case, None)
     amp = 1.0 if a.axis in ("roll", "pitch", "yaw") else sweep_amplitude(case.spec.sweep)
     r = case.spec.reflex
     kw = dict(kd_transient=r.transient_kd, t_transient=r.transient_s) if r.enabled else {}
@@ -86,7 +96,7 @@ def main(argv=None):
               f"{20 * math.log10(abs(d)):+.4f} dB, {math.degrees(np.angle(d)):+.4f} deg", flush=True)
     print(f"{'setting':44s} {'dB':>8} {'deg':>8} {'newton/step':>11} {'wall s':>7} {'cpu s':>6} {'RTF wall (cpu)':>15}")
     for i, (label, dt, solver) in enumerate(SETTINGS):
-        if a.quick and i not in QUICK:
+        if (a.quick and i not in QUICK) or (a.via and i not in VIA):
             continue
         try:
             res, w, c = run(dt, solver)
