@@ -277,3 +277,18 @@ def test_solver_failure_names_stage_time_and_frequency():
     assert "\n" not in msg
     assert "3 Hz" in msg and "t = " in msg and "try" in msg
     assert "SOLVER FAILED" not in buf.getvalue()
+
+
+def test_jacobian_refresh_after_the_reflex_transient(op):
+    """direct.jacobian_refresh: one more Jacobian (at the end of the reflex start-up transient), no
+    more Newton iterations (on the default arm 28 % fewer, docs/methods.md 5.2), the same converged
+    response."""
+    opr = dataclasses.replace(op, kp=0.8, kd=0.08)
+    out = {}
+    for refresh in (False, True):
+        r = direct.sine_run(opr, "z", 3.0, 0.4, duration_s=4.0, settle_s=2.0, dt_s=5e-3, kd_transient=0.5,
+                            t_transient=1.0, solver={"newton_rel_tol": 1e-9, "jacobian_refresh": refresh})
+        out[refresh] = (r.H[0], r.history.solver_stats)
+    assert out[True][1]["jacobians"] == out[False][1]["jacobians"] + 1
+    assert out[True][1]["newton_iterations"] <= out[False][1]["newton_iterations"]
+    assert abs(out[True][0] / out[False][0] - 1) < 1e-6

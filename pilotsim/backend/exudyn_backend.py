@@ -1938,7 +1938,7 @@ class ExudynSystem:
     def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
                  integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
                  jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None,
-                 channels="coordinates", path_forces="symbolic"):
+                 channels="coordinates", path_forces="symbolic", jacobian_refresh=False):
         """Fixed-step implicit run from the initial state; returns stored channels.
 
         Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
@@ -1959,7 +1959,9 @@ class ExudynSystem:
         ``path_forces``: how the multi-point muscles' forces are evaluated in the run: 'symbolic'
         (default; Exudyn's C++ symbolic vector function, :meth:`_symbolic_path_function`, where the
         paths allow it: no wrap surfaces, no reflex delay, Pennestri law; else Python) or 'python'
-        (the numpy user function with its analytic Jacobian, as statics and linearisation use)."""
+        (the numpy user function with its analytic Jacobian, as statics and linearisation use).
+        ``jacobian_refresh``: with modified Newton, a new Jacobian at the first step after the
+        reflex's start-up transient (t_transient) ends."""
         mbs = self.mbs
         self.close_solver()
         if channels not in ("coordinates", "sensors"):
@@ -2068,6 +2070,22 @@ class ExudynSystem:
             hooks.append(seat)
         if self._delayed.any() and self.muscle_items:
             hooks.append(self._delayed_reflex_hook(dt))
+        if jacobian_refresh and modified_newton and self.muscle_items and self.reflex.t_transient > 0.0:
+            # the reflex's start-up damping gain switches off at t_transient: the kept Jacobian
+            # (from t = 0, with the transient gain in the muscle damping) is then stale; ask Exudyn
+            # for a new one at the first step after the switch (default arm, dt 8 ms: 3.60 -> 2.57
+            # Newton iterations per step at rtol 1e-4, 5.5 -> 4.1 at 1e-6; docs/methods.md 5.2: with
+            # it, a loose tolerance's iteration error changes, so it is opt-in)
+            t_sw = self.reflex.t_transient
+            state = {"done": False}
+
+            def refresh_jacobian(t):
+                if not state["done"] and t - dt >= t_sw:
+                    state["done"] = True
+                    dsol_ = mbs.sys.get("dynamicSolver")
+                    if dsol_ is not None:
+                        dsol_.conv.jacobianUpdateRequested = True
+            hooks.append(refresh_jacobian)
         if progress is not None:
             hooks.append(progress)
         if sym_path is not None:

@@ -331,6 +331,10 @@ class DirectSpec(Strict):
     newton_abs_tol: float | None = Field(None, gt=0, le=1.0, description="Exudyn's absolute Newton tolerance "
                                          "(None: Exudyn's default)")
     modified_newton: bool = Field(True, description="keep the Jacobian over steps (updated when Newton stalls)")
+    jacobian_refresh: bool = Field(False, description="with modified_newton: a new Newton Jacobian at the first "
+                                   "step after the reflex start-up transient (reflex.transient_s) ends; fewer "
+                                   "Newton iterations, but a loose newton_rel_tol then gives other errors "
+                                   "(docs/methods.md 5.2)")
     path_forces: Literal["symbolic", "python"] = Field(
         "symbolic", description="forces of multi-point (via-point) muscle paths in direct runs: Exudyn's C++ symbolic "
         "vector function (paths without wrap surfaces or reflex delay, Pennestri law; others fall back to "

@@ -256,7 +256,7 @@ def solver_kwargs(solver) -> dict:
         return {}
     d = solver.model_dump() if hasattr(solver, "model_dump") else dict(solver)
     keys = ("integrator", "spectral_radius", "newton_rel_tol", "newton_abs_tol", "modified_newton",
-            "jacobian_updates", "max_newton_iterations", "channels", "path_forces")
+            "jacobian_updates", "max_newton_iterations", "channels", "path_forces", "jacobian_refresh")
     out = {k: d[k] for k in keys if k in d and d[k] is not None}
     if "newton_rel_tol" in out:
         out["rel_tol"] = out.pop("newton_rel_tol")
