@@ -40,7 +40,9 @@ ARM_SETTINGS = [
     ("dt 1 ms, rtol 1e-6 (default)", 1e-3, {}, "coordinates"),
     ("dt 5 ms, rtol 1e-4", 5e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
     ("dt 4 ms, rtol 1e-4", 4e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
-    ("dt 8 ms, rtol 1e-4 (fastest within 0.1 dB / 1 deg at 3 Hz)", 8e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
+    ("dt 8 ms, rtol 1e-4", 8e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
+    ("dt 8 ms, rtol 1e-4, Jacobian refresh", 8e-3, {"newton_rel_tol": 1e-4, "jacobian_refresh": True}, "coordinates"),
+    ("dt 8 ms, rtol 1e-5, Jacobian refresh", 8e-3, {"newton_rel_tol": 1e-5, "jacobian_refresh": True}, "coordinates"),
 ]
 
 #: (label, dt [s], case ``direct:`` settings) of the via-point lever runs (tests/cases/lever_via.yaml;

@@ -52,8 +52,11 @@ SETTINGS = [
     ("GA rho 0.8, dt 8 ms", 8e-3, {}),
     ("GA rho 0.8, dt 20 ms", 2e-2, {}),
     ("GA rho 0.8, dt 5 ms, Python path forces", 5e-3, {"path_forces": "python"}),
+    ("GA rho 0.8, dt 8 ms, rtol 1e-4, Jacobian refresh", 8e-3, {"newton_rel_tol": 1e-4, "jacobian_refresh": True}),
+    ("GA rho 0.8, dt 8 ms, rtol 1e-5, Jacobian refresh", 8e-3, {"newton_rel_tol": 1e-5, "jacobian_refresh": True}),
+    ("GA rho 0.8, dt 5 ms, rtol 1e-4, Jacobian refresh", 5e-3, {"newton_rel_tol": 1e-4, "jacobian_refresh": True}),
 ]
-QUICK = [0, 3, 11, 16, 17, 18]
+QUICK = [0, 3, 11, 16, 17, 18, 24, 25]
 #: the settings of --via (tests/cases/lever_via.yaml: no reflex, Newton 1e-4 is too loose there)
 VIA = [0, 3, 4, 11, 21, 22, 23]
 
