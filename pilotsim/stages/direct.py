@@ -234,13 +234,23 @@ def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
 
     (The backend's ``muscle_force`` channel, a SensorObject ``Force`` of the spring-damper,
     does not include the spring-force user function in Exudyn 1.13.6 and reads ~0.)"""
-    from pilotsim.model.muscle_law import evaluate, law_of
+    from pilotsim.model.muscle_law import evaluate, law_derivatives, law_of
 
     L = np.asarray(lengths, float)
     Ld = np.gradient(L, np.asarray(t, float), axis=0) if L.shape[0] > 1 else np.zeros_like(L)
+    act = np.asarray(activation, float)
     F = np.empty_like(L)
-    for i, m in enumerate(muscles):  # each muscle's own law (pilotsim.model.muscle_law)
-        F[:, i] = m.F0 * evaluate(law_of(m), L[:, i], Ld[:, i], activation[:, i], derivatives=False)
+    laws = [law_of(m) for m in muscles]
+    pen = [i for i, lw in enumerate(laws) if lw.kind == "pennestri2007"]
+    if pen:  # all Pennestri muscles at once (the same arithmetic as evaluate(), one call)
+        L0 = np.array([laws[i].L0 for i in pen])
+        V0 = np.array([laws[i].V0 for i in pen])
+        F0 = np.array([muscles[i].F0 for i in pen], float)
+        F1, F2, F3, _, _, _ = law_derivatives(L[:, pen] / L0, Ld[:, pen] / V0)
+        F[:, pen] = F0 * (F1 * F2 * act[:, pen] + F3)
+    for i, m in enumerate(muscles):  # the other laws, each muscle's own (pilotsim.model.muscle_law)
+        if laws[i].kind != "pennestri2007":
+            F[:, i] = m.F0 * evaluate(laws[i], L[:, i], Ld[:, i], act[:, i], derivatives=False)
     return F
 
 
