@@ -442,9 +442,18 @@ class SegmentPairSpec(Strict):
 class ScalingSpec(Strict):
     """Subject scaling from marker distances: the uniform length factor k minimising
     sum (d_recorded - k d_model)^2 over ``segments``, applied as pilot.stature_m = k x the model's
-    reference stature (the case's anthropometric scaling, docs/methods.md 1.5)."""
+    reference stature (the case's anthropometric scaling, docs/methods.md 1.5); or
+    (``mode: per_segment``) one factor per arm segment (docs/recordings.md)."""
 
     segments: list[SegmentPairSpec] = Field(min_length=1)
+    mode: Literal["uniform", "per_segment"] = Field(
+        "uniform", description="uniform: one length factor applied as the stature (every segment and the "
+        "trunk); per_segment: one factor per arm segment (upper arm, forearm, hand) along its long axis "
+        "about its proximal joint, fitted to the pairs (pilotsim.model.segment_scaling; a segment no pair "
+        "bounds keeps the uniform factor)")
+    window_s: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="[t0, t1] s: the static window whose mean marker distances are used (default: "
+        "the whole trial)")
 
 
 class MvcSpec(Strict):

@@ -53,7 +53,16 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
         ik = track_markers(c, ergonomy_weight_m2=w, every=every, for_chain=chain,
                            progress=lambda k: prog.update(task, completed=k + 1))
     reg, sc = ik.info["registration"], ik.info["scaling"]
-    if sc is not None:
+    if sc is not None and hasattr(sc, "factors"):
+        u = sc.uniform
+        click.echo(f"{c.path}: per-segment scaling from {len(sc.pairs)} marker distance(s): length factors " +
+                   ", ".join(f"{s} {k:.3f}{'' if sc.observed[s] else ' (no pair: uniform factor)'}"
+                             for s, k in sc.factors.items()) + f" (uniform fit: {u.k:.3f})")
+        click.echo(f"  {'pair (recorded / model)':<44}{'recorded':>9}{'model':>9}{'uniform':>9}{'segments':>9}  mm")
+        for (a, b, ma, mb, dr, dm), du, ds in zip(sc.pairs, sc.d_uniform, sc.d_scaled):
+            click.echo(f"  {a + '-' + b + ' / ' + ma + '-' + mb:<44}{1e3 * dr:>9.1f}{1e3 * dm:>9.1f}"
+                       f"{1e3 * du:>9.1f}{1e3 * ds:>9.1f}")
+    elif sc is not None:
         click.echo(f"{c.path}: subject scaling from {len(sc.pairs)} marker distance(s): length factor "
                    f"{sc.k:.3f} -> stature {sc.stature_m:.3f} m")
         for a, b, ma, mb, dr, dm in sc.pairs:
@@ -80,9 +89,7 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
     ch = runs = None
     if chain:
         cs = ik.info["case"]
-        from pilotsim.stages.equilibrium import model_at
-
-        model = model_at(cs, None)
+        model = ik.info["model"]           # the tracked model (per-segment scaling is not in the case)
         objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or None)
         with Progress(transient=True) as prog:
             task = prog.add_task("inverse dynamics + activations", total=len(ik.t))
@@ -137,7 +144,10 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
                 "point": list(reg.points),
                 "residual": Dataset(reg.residual, "m", (), "|s R x + t - seat point| per registration point"),
                 "_attrs": {"method": reg.method, "scale": float(reg.s), "per_frame": int(reg.per_frame)}}
-        if sc is not None:
+        if sc is not None and hasattr(sc, "factors"):
+            attrs.update({"scaling_mode": "per_segment", "uniform_length_factor": float(sc.uniform.k)})
+            attrs.update({f"length_factor_{s}": float(k) for s, k in sc.factors.items()})
+        elif sc is not None:
             attrs.update({"length_factor": float(sc.k), "scaled_stature_m": float(sc.stature_m)})
         stages = {"marker_ik": (data, attrs)}
         if ch is not None:

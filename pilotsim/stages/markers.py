@@ -241,7 +241,11 @@ def case_extra_markers(case, model) -> dict:
 
 def prepare_case(case, rec, *, where=None):
     """The case scaled to the subject (``recording.scaling``), its model, and the registration
-    (``recording.registration``, or None) of recording ``rec``."""
+    (``recording.registration``, or None) of recording ``rec``. Uniform scaling changes the case's
+    stature (the returned case builds the returned model); per-segment scaling
+    (``mode: per_segment``) leaves the case as it is and returns the model with its segments scaled
+    (:func:`pilotsim.model.segment_scaling.scale_segments`, a free arm without the inceptor): use
+    the returned model, not one rebuilt from the case."""
     from pilotsim.model.assembly import load_model_file
     from pilotsim.stages.equilibrium import model_at
     from pilotsim.stages.registration import register, subject_scale
@@ -253,15 +257,30 @@ def prepare_case(case, rec, *, where=None):
         mf, _ = load_model_file(case.spec.model, case.path.parent)
         ref = mf.reference_subject
         stature = case.spec.pilot.stature_m or (ref.stature_m if ref else None)
-        scaling = subject_scale(spec.scaling, model, rec, stature, where=f"{case.path}: recording.scaling")
-        if not 1.3 <= scaling.stature_m <= 2.2:
-            raise CaseError(f"{case.path}: recording.scaling: the marker distances give a length factor "
-                            f"{scaling.k:.3f}, i.e. stature {scaling.stature_m:.3f} m, outside 1.3-2.2 m "
-                            f"(wrong marker pairs, or markers in another unit?)")
-        pilot = case.spec.pilot.model_copy(update={"stature_m": float(scaling.stature_m)})
-        case = type(case)(spec=case.spec.model_copy(update={"pilot": pilot}), path=case.path,
-                          resolved_text=case.resolved_text)
-        model = model_at(case, None)
+        where = f"{case.path}: recording.scaling"
+        table = {**model.markers, **case_extra_markers(case, model)}
+        if spec.scaling.mode == "per_segment":
+            from pilotsim.model.segment_scaling import scale_segments
+            from pilotsim.stages.registration import segment_scale
+
+            scaling = segment_scale(spec.scaling, model, rec, stature, markers=table, where=where)
+            bad = {s: k for s, k in scaling.factors.items() if not 1.3 <= k * stature <= 2.2}
+            if bad:
+                s, k = next(iter(bad.items()))
+                raise CaseError(f"{where}: the marker distances give segment '{s}' a length factor {k:.3f} "
+                                f"(as a stature {k * stature:.3f} m, outside 1.3-2.2 m: wrong marker pairs, or "
+                                f"markers in another unit?)")
+            model = scale_segments(model, scaling.factors, where=where)
+        else:
+            scaling = subject_scale(spec.scaling, model, rec, stature, markers=table, where=where)
+            if not 1.3 <= scaling.stature_m <= 2.2:
+                raise CaseError(f"{where}: the marker distances give a length factor "
+                                f"{scaling.k:.3f}, i.e. stature {scaling.stature_m:.3f} m, outside 1.3-2.2 m "
+                                f"(wrong marker pairs, or markers in another unit?)")
+            pilot = case.spec.pilot.model_copy(update={"stature_m": float(scaling.stature_m)})
+            case = type(case)(spec=case.spec.model_copy(update={"pilot": pilot}), path=case.path,
+                              resolved_text=case.resolved_text)
+            model = model_at(case, None)
     reg = None
     if spec.registration is not None:
         reg = register(spec.registration, model, rec, where=f"{case.path}: recording.registration")
@@ -347,7 +366,8 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         raise DataError(f"{f}: marker '{empty[0]}' has no sample in the tracked frames")
     out = marker_ik(model, t, x, dict(spec.markers), extra_markers=case_extra_markers(case, model),
                     ergonomy_weight_m2=ergonomy_weight_m2, progress=progress, where=f"{case.path}: recording.markers")
-    out.info.update({"source": f, "registration": reg, "scaling": scaling, "case": case, "recording": rec})
+    out.info.update({"source": f, "registration": reg, "scaling": scaling, "case": case, "recording": rec,
+                     "model": model})
     return out
 
 

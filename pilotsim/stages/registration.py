@@ -18,7 +18,9 @@ with one point it is zero by construction (the fit has no redundancy), which the
 Subject scaling: k = sum(d_rec d_mod) / sum(d_mod^2) over the segment pairs (least squares of
 d_rec = k d_mod), d_rec the mean recorded distance of a marker pair over the frames, d_mod the
 model's distance of the corresponding model markers in the reference posture; each pair's own
-ratio is reported.
+ratio is reported. ``mode: per_segment``: one factor per arm segment instead
+(:func:`segment_scale`, :mod:`pilotsim.model.segment_scaling`). ``window_s``: the distances are
+the means over that (static) window instead of the whole trial.
 """
 from __future__ import annotations
 
@@ -176,26 +178,108 @@ class Scaling:
     pairs: list                     # [(recorded a, b, model a, b, d_rec [m], d_mod [m])]
 
 
-def subject_scale(spec, model, rec, reference_stature_m, *, where="recording.scaling") -> Scaling:
-    """Uniform length factor from marker distances (module docstring)."""
+def subject_scale(spec, model, rec, reference_stature_m, *, markers=None, where="recording.scaling") -> Scaling:
+    """Uniform length factor from marker distances (module docstring). ``markers``: {name: (body,
+    point)} (default ``model.markers``; the case's extra markers may be added)."""
     if reference_stature_m is None:
         raise CaseError(f"{where}: the model has no reference_subject stature to scale")
-    rows = []
-    for i, sp in enumerate(spec.segments):
-        for m in sp.model:
-            if m not in model.markers:
-                raise CaseError(f"{where}.segments[{i}].model: unknown model marker '{m}' (model markers: "
-                                f"{', '.join(model.markers)})")
-        a, b = (rec.marker(n) for n in sp.recorded)
-        d = np.linalg.norm(a - b, axis=1)
-        if not np.isfinite(d).any():
-            raise DataError(f"{rec.path}: {where}.segments[{i}]: markers {sp.recorded} have no common sample")
-        pa, pb = (np.asarray(model.markers[m][1], float) for m in sp.model)
-        dm = float(np.linalg.norm(pa - pb))
-        if dm <= 0:
-            raise CaseError(f"{where}.segments[{i}].model: the two model markers coincide")
-        rows.append((*sp.recorded, *sp.model, float(np.nanmean(d)), dm))
+    table = dict(model.markers if markers is None else markers)
+    rows, _ = _pair_distances(rec, spec, table, where, getattr(spec, "window_s", None))
     dr = np.array([r[4] for r in rows])
     dm = np.array([r[5] for r in rows])
     k = float(dr @ dm / (dm @ dm))
     return Scaling(k, k * reference_stature_m, rows)
+
+
+@dataclass
+class SegmentScaling:
+    """Per-segment length factors from marker distances (:func:`segment_scale`)."""
+
+    factors: dict                   # {segment: k} (pilotsim.model.segment_scaling.SEGMENT_NAMES)
+    observed: dict                  # {segment: True when a pair's distance depends on its factor}
+    uniform: Scaling                # the uniform fit on the same pairs (reported next to it)
+    pairs: list                     # as Scaling.pairs
+    d_scaled: np.ndarray            # (P,) model distances [m] after the per-segment scaling
+    d_uniform: np.ndarray           # (P,) model distances [m] under the uniform factor
+
+    @property
+    def k(self) -> float:           # for the stature-range check and printing
+        return float(np.mean(list(self.factors.values())))
+
+
+def _pair_distances(rec, spec, table, where, window_s=None):
+    """[(recorded a, b, model a, b, d_rec [m], d_mod [m])] of the pairs and the model markers'
+    (body, point) pairs; d_rec the mean over the frames (of ``window_s``: a static window)."""
+    rows, pts = [], []
+    t = rec.marker_times
+    keep = np.ones(len(t), bool) if window_s is None else (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
+    if not keep.any():
+        raise CaseError(f"{where}.window_s: {list(window_s)} holds no marker frame "
+                        f"({t[0]:g}-{t[-1]:g} s in {rec.path})")
+    for i, sp in enumerate(spec.segments):
+        for m in sp.model:
+            if m not in table:
+                raise CaseError(f"{where}.segments[{i}].model: unknown model marker '{m}' (model markers: "
+                                f"{', '.join(table)})")
+        a, b = (rec.marker(n)[keep] for n in sp.recorded)
+        d = np.linalg.norm(a - b, axis=1)
+        if not np.isfinite(d).any():
+            raise DataError(f"{rec.path}: {where}.segments[{i}]: markers {sp.recorded} have no common sample")
+        (ba, pa), (bb, pb) = (table[m] for m in sp.model)
+        dm = float(np.linalg.norm(np.asarray(pa, float) - np.asarray(pb, float)))
+        if dm <= 0:
+            raise CaseError(f"{where}.segments[{i}].model: the two model markers coincide")
+        rows.append((*sp.recorded, *sp.model, float(np.nanmean(d)), dm))
+        pts.append(((ba, np.asarray(pa, float)), (bb, np.asarray(pb, float))))
+    return rows, pts
+
+
+def segment_scale(spec, model, rec, reference_stature_m, *, markers=None,
+                  where="recording.scaling") -> SegmentScaling:
+    """Per-segment length factors (upper arm, forearm, hand; :mod:`pilotsim.model.segment_scaling`)
+    minimising sum_p (d_rec,p - d_p(k))^2, d_p(k) the distance of pair p's model markers in the
+    reference posture of the model scaled by k (nonlinear: a pair across a joint, e.g. acromion on
+    the trunk - lateral elbow, depends on its segment's factor through the joint geometry). A
+    segment no pair depends on keeps the uniform factor of all pairs (``observed`` False). Pairs
+    that do not determine the observed factors (a rank-deficient Jacobian) are a CaseError.
+    ``markers``: {name: (body, point)} (default ``model.markers``; the case's extra markers may be
+    added)."""
+    from scipy.optimize import least_squares
+
+    from pilotsim.model.segment_scaling import SEGMENT_NAMES, segment_maps
+
+    table = dict(model.markers if markers is None else markers)
+    rows, pts = _pair_distances(rec, spec, table, where, getattr(spec, "window_s", None))
+    dr = np.array([r[4] for r in rows])
+    dm = np.array([r[5] for r in rows])
+    k_u = float(dr @ dm / (dm @ dm))
+    uniform = Scaling(k_u, k_u * reference_stature_m if reference_stature_m else float("nan"), rows)
+
+    def dist(k):
+        maps = segment_maps(model, dict(zip(SEGMENT_NAMES, k)), where=where)
+        out = []
+        for (ba, pa), (bb, pb) in pts:
+            xa = maps[ba](pa) if ba in maps else pa
+            xb = maps[bb](pb) if bb in maps else pb
+            out.append(np.linalg.norm(xa - xb))
+        return np.array(out)
+
+    n = len(SEGMENT_NAMES)
+    k0 = np.full(n, k_u)
+    J = np.array([(dist(k0 + 1e-6 * e) - dist(k0 - 1e-6 * e)) / 2e-6 for e in np.eye(n)]).T
+    obs = np.abs(J).max(axis=0) > 1e-9
+    if np.linalg.matrix_rank(J[:, obs], tol=1e-6 * max(np.abs(J).max(), 1e-12)) < obs.sum():
+        names = [s for s, o in zip(SEGMENT_NAMES, obs) if o]
+        raise CaseError(f"{where}: the marker pairs do not determine the factors of {', '.join(names)} "
+                        f"separately (mode per_segment: give a pair bounding each segment)")
+
+    def res(kobs):
+        k = k0.copy()
+        k[obs] = kobs
+        return dist(k) - dr
+
+    sol = least_squares(res, k0[obs], bounds=(0.2, 5.0), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    k = k0.copy()
+    k[obs] = sol.x
+    return SegmentScaling(dict(zip(SEGMENT_NAMES, map(float, k))), dict(zip(SEGMENT_NAMES, map(bool, obs))),
+                          uniform, rows, dist(k), k_u * dm)
