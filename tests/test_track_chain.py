@@ -423,3 +423,74 @@ def test_emg_spm_trials_of_different_lengths(tmp_path):
     r = _cli("emg-spm", str(f), "--out", str(out))
     assert r.exit_code == 0, r.output
     assert out.exists()
+
+
+def test_reflex_along_the_motion(truth):
+    """recording.reflex: on a static model-made recording the reflex term is zero; on the true
+    motion it is the reflex law evaluated by hand (own path lengths, delay by interpolation, the
+    reference posture between two frames, a per-muscle gain scale), and the '+reflex' variant is
+    clip(a0 + a_r, 0, 1)."""
+    import yaml
+
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.equilibrium import model_at
+    from pilotsim.stages.markers import chain_along, track_markers
+
+    # (a) static: the first posture held for 10 frames
+    X0 = np.broadcast_to(truth["X"][0], (10,) + truth["X"].shape[1:])
+    _write_c3d(truth["dir"] / "static.c3d", X0, list(MARKERS) + list(TRUNK), RATE)
+    p = _case_file(truth, "static.yaml", file="static.c3d", emg={}, reflex=True)
+    case = load_case(str(p))
+    ik = track_markers(case, for_chain=True)
+    ch = chain_along(ik.info["case"], ik.info["model"], ik.t, ik.q)
+    rx = ch.info["reflex"]
+    assert rx is not None and np.abs(rx.term).max() < 1e-6       # the IK's warm start moves q by < 1e-9
+    assert np.abs(ch.activation["min_norm+reflex"] - ch.activation["min_norm"]).max() < 1e-6
+    # (b) the true motion, delay 30 ms (between the 50 ms frames), reference at 0.325 s, one muscle's
+    # gains scaled [1.5, 0.5]
+    p = _case_file(truth, "rx.yaml", reflex=True, reflex_reference_s=0.325)
+    raw = yaml.safe_load(p.read_text())
+    raw["reflex"] = {"enabled": True, "kp": 0.8, "kd": 0.08, "delay_s": 0.03,
+                     "scale": {"BicepsBrachii1": [1.5, 0.5]}}
+    p.write_text(yaml.safe_dump(raw))
+    case = load_case(str(p))
+    model = model_at(case, None)
+    t, Q = truth["t"], truth["Q"]
+    ch = chain_along(case, model, t, Q, objectives=["min_norm"])
+    assert set(ch.activation) == {"min_norm", "min_norm+reflex"}
+    rx = ch.info["reflex"]
+    from pilotsim.stages.inverse import _free_arm
+
+    s = _free_arm(model)
+
+    def lengths(q):        # polyline path length, computed here from the body points
+        out = []
+        for m in model.muscles:
+            P = np.array([s.point(q, b, pt) for b, pt in m.path])
+            out.append(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
+        return np.array(out)
+
+    Lh = {k: lengths(Q[k]) for k in (6, 7, 10, 11, 12, 13)}
+    s.close_solver()
+    l_ref = 0.5 * (Lh[6] + Lh[7])                                  # t = 0.325 s: halfway 0.30 / 0.35
+    k, dt = 12, 1 / RATE                                            # t = 0.60 s, delayed to 0.57 s
+    w = (t[k] - 0.03 - t[k - 1]) / dt                               # 0.4
+    l_d = (1 - w) * Lh[11] + w * Lh[12]
+    ld11, ld12 = (Lh[12] - Lh[10]) / (2 * dt), (Lh[13] - Lh[11]) / (2 * dt)
+    ld_d = (1 - w) * ld11 + w * ld12
+    sc = np.ones((len(model.muscles), 2))
+    sc[model.muscle_names.index("BicepsBrachii1")] = [1.5, 0.5]
+    L0 = np.array([m.L0 for m in model.muscles])
+    V0 = np.array([m.V0 for m in model.muscles])
+    by_hand = 0.8 * sc[:, 0] * (l_d - l_ref) / L0 + 0.08 * sc[:, 1] * ld_d / V0
+    np.testing.assert_allclose(rx.term[k], by_hand, rtol=1e-9, atol=1e-12)
+    assert np.abs(by_hand).max() > 0.01                             # a real contribution at that frame
+    np.testing.assert_allclose(ch.activation["min_norm+reflex"][k],
+                               np.clip(ch.activation["min_norm"][k] + by_hand, 0, 1), atol=1e-12)
+    # the reflex disabled in the case: one line
+    raw["reflex"]["enabled"] = False
+    p.write_text(yaml.safe_dump(raw))
+    from pilotsim.errors import CaseError
+
+    with pytest.raises(CaseError, match="reflex is disabled"):
+        chain_along(load_case(str(p)), model, t[:4], Q[:4], objectives=["min_norm"])

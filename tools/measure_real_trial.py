@@ -19,6 +19,13 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
+UPPER = {"recorded": ["ACRO_tip", "EPICl"], "model": ["acromion", "lateral_elbow"]}   # the upper-arm pair
+
+
+def scale_text(s):
+    if hasattr(s, "factors"):
+        return ", ".join(f"{k} {v:.3f}{'' if s.observed[k] else ' (uniform)'}" for k, v in s.factors.items())
+    return f"{s.k:.3f} ({s.stature_m:.3f} m)"
 
 
 def main():
@@ -30,7 +37,6 @@ def main():
         print(f"skip: {SHARED} not present")
         return 0
     from pilotsim.case.load import load_case
-    from pilotsim.stages.equilibrium import model_at
     from pilotsim.stages.markers import chain_along, compare_with_emg, track_markers
 
     base = yaml.safe_load((ROOT / "tools" / "pyomeca_trial_case.yaml").read_text())
@@ -42,7 +48,12 @@ def main():
         "ISB thorax, one transform (whole trial)": {"registration": {**reg, "per_frame": False}},
         "ISB thorax, per frame": {"registration": reg},
         "ISB thorax, per frame + scaling": {"registration": reg, "scaling": sc},
+        "ISB thorax, per frame + uniform scaling, 3 pairs (+ ACRO_tip-EPICl)": {
+            "registration": reg, "scaling": {**sc, "segments": [UPPER] + sc["segments"]}},
+        "ISB thorax, per frame + per-segment scaling, 3 pairs": {
+            "registration": reg, "scaling": {**sc, "segments": [UPPER] + sc["segments"], "mode": "per_segment"}},
     }
+    chain_variant = "ISB thorax, per frame + scaling"
     d = Path(tempfile.mkdtemp())
     last = None
     for name, extra in variants.items():
@@ -51,14 +62,19 @@ def main():
         (d / "c.yaml").write_text(yaml.safe_dump(raw))
         case = load_case(str(d / "c.yaml"))
         t0 = time.perf_counter()
-        ik = track_markers(case, every=a.every, for_chain=a.chain and extra is variants[list(variants)[-1]])
+        ik = track_markers(case, every=a.every, for_chain=a.chain and name == chain_variant)
         dt = time.perf_counter() - t0
         r = ik.info["registration"]
         s = ik.info["scaling"]
         print(f"| {name} | " + " | ".join(f"{v:.1f}" for v in ik.rms_mm) +
               f" | {'' if r is None else ', '.join(f'{v:.1f}' for v in r.rms_mm)} | "
-              f"{'' if s is None else f'{s.k:.3f} ({s.stature_m:.3f} m)'} | {len(ik.t)} frames, {dt:.0f} s |")
-        last = (case, ik)
+              f"{'' if s is None else scale_text(s)} | {len(ik.t)} frames, {dt:.0f} s |")
+        if hasattr(s, "factors"):
+            for (ra, rb, ma, mb, dr, dm), du, ds in zip(s.pairs, s.d_uniform, s.d_scaled):
+                print(f"    pair {ra}-{rb}: recorded {1e3 * dr:.1f} mm, model {1e3 * dm:.1f}, uniform {1e3 * du:.1f}, "
+                      f"per segment {1e3 * ds:.1f}")
+        if name == chain_variant:
+            last = (case, ik)
     print("markers:", ", ".join(f"{k} -> {v}" for k, v in zip(last[1].recorded, last[1].model_markers)))
     th = np.degrees(last[1].theta)
     print("angle ranges [deg]:", ", ".join(f"{n} {lo:.0f}..{hi:.0f}" for n, lo, hi in
@@ -67,7 +83,7 @@ def main():
         return 0
     case, ik = last
     cs = ik.info["case"]
-    model = model_at(cs, None)
+    model = ik.info["model"]
     t0 = time.perf_counter()
     ch = chain_along(cs, model, ik.t, ik.q, objectives=["min_norm", "min_total_activation", "metabolic", "min_force"])
     print(f"chain: {len(ik.t)} frames, {time.perf_counter() - t0:.0f} s; peak |torque| [N m]: " +

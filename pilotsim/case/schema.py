@@ -508,6 +508,13 @@ class RecordingSpec(Strict):
     tlam_variants: dict[str, TlamVariantSpec] = Field(
         default_factory=dict, description="TLAM weighting variants compared with the EMG (emg-compare, "
         "track --chain), each run for every objective")
+    reflex: bool = Field(False, description="also the activations with the reflex term along the motion "
+                         "(track --chain, emg-compare): a = clip(a0 + TLAM + a_r, 0, 1), a_r the case's reflex "
+                         "law (reflex.kp, kd, scale, delay_s, delays_s) on the muscle lengths relative to the "
+                         "posture at reflex_reference_s; variants '<label>+reflex'")
+    reflex_reference_s: float | None = Field(
+        None, description="time [s] of the reflex reference posture (its muscle lengths are l_ref); default "
+        "the first frame of the motion")
 
 
 class OutputSpec(Strict):

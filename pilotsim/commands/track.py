@@ -24,6 +24,9 @@ OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
               "compared with the recording's mapped EMG channels (recording.emg)")
 @click.option("--objective", "objectives", multiple=True, type=click.Choice(OBJECTIVES + ("all",)),
               help="with --chain: activation objective(s) (repeatable; 'all': the four; default: the case's)")
+@click.option("--reflex/--no-reflex", default=None,
+              help="with --chain: also the activations with the case's reflex term along the motion "
+                   "(variants '<label>+reflex'; default: the case's recording.reflex)")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="figure: joint angles and marker residuals over time (PNG/SVG/PDF by suffix)")
 @click.option("--emg-plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -31,7 +34,7 @@ OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="write the result to this HDF5 file (stages 'marker_ik', with --chain 'marker_chain')")
 @set_option
-def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out, overrides):
+def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_plot, out, overrides):
     """Joint angles of the free arm from the recorded markers (recording.markers of the case)."""
     from rich.progress import Progress
 
@@ -43,8 +46,12 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
     for p, where in ((out, "--out"), (plot, "--plot"), (emg_plot, "--emg-plot")):
         if p is not None:
             check_output(p, where)
-    if (objectives or emg_plot) and not chain:
-        raise CaseError("--objective/--emg-plot: need --chain")
+    if (objectives or emg_plot or reflex is not None) and not chain:
+        raise CaseError("--objective/--emg-plot/--reflex: need --chain")
+    if chain and (reflex or (reflex is None and c.spec.recording and c.spec.recording.reflex)) \
+            and not c.spec.reflex.enabled:
+        raise CaseError(f"{c.path}: reflex.enabled: false, but the reflex along the motion is asked "
+                        f"(--reflex or recording.reflex): no reflex gains to apply")
     if chain and not (c.spec.recording and c.spec.recording.emg) and emg_plot:
         raise CaseError(f"{c.path}: recording.emg: --emg-plot needs mapped EMG channels")
     w = ERGONOMY_WEIGHT_M2 if ergonomy_weight is None else ergonomy_weight
@@ -93,7 +100,7 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
         objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or None)
         with Progress(transient=True) as prog:
             task = prog.add_task("inverse dynamics + activations", total=len(ik.t))
-            ch = chain_along(cs, model, ik.t, ik.q, objectives=objs,
+            ch = chain_along(cs, model, ik.t, ik.q, objectives=objs, reflex=reflex,
                              progress=lambda k: prog.update(task, completed=k + 1))
         click.echo("  inverse dynamics: peak |torque| [N m] " +
                    ", ".join(f"{n} {v:.2f}" for n, v in zip(ch.angle_names, np.abs(ch.torque).max(axis=0))))
@@ -101,6 +108,13 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
             if nf:
                 click.echo(f"  {lb}: the muscles cannot produce the torques in {nf} of {len(ch.t)} frames "
                            f"(NaN there; activation.shoulder_reserve: true adds reserve torques)")
+        rx = ch.info["reflex"]
+        if rx is not None:
+            fin = np.isfinite(rx.term)
+            click.echo(f"  reflex along the motion (kp {cs.spec.reflex.kp:g}, kd {cs.spec.reflex.kd:g}, delay "
+                       f"{rx.delay_s.min():g}-{rx.delay_s.max():g} s, reference posture t = {rx.t_ref:.2f} s): "
+                       f"|a_r| max {np.abs(rx.term[fin]).max():.3f}, RMS over muscles and frames "
+                       f"{np.sqrt(np.mean(rx.term[fin] ** 2)):.3f}")
         tau = ch.info["tau"]
         click.echo(f"  tau(t) of the hand's grip-point path: {len(tau.movements)} movement(s)" +
                    (f", tau_dot median {np.nanmedian(tau.tau_dot):.2f}" if np.isfinite(tau.tau_dot).any() else ""))
@@ -108,11 +122,19 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
             runs = compare_with_emg(cs, model, ch, ik.info["recording"], where=ik.info["source"])
             click.echo(f"  EMG envelopes normalised to {'the MVC trial' if runs[0].normalisation == 'mvc' else 'their peak'}")
             click.echo(f"  {'channel':<16}{'variant':<30}{'r':>7}{'RMS':>7}{'lag s':>8}{'onset model/EMG s':>20}"
-                       f"{'offset model/EMG s':>20}")
+                       f"{'offset model/EMG s':>20}" + (f"{'reflex mean/max':>18}" if rx is not None else ""))
+            by_label = {tr.objective: tr for tr in runs}
             for tr in runs:
+                base = by_label.get(tr.objective[:-len("+reflex")]) if tr.objective.endswith("+reflex") else None
                 for chn, a in tr.agreement.items():
+                    extra = ""
+                    if base is not None:      # the reflex's share of the channel activation
+                        d = tr.activation[chn] - base.activation[chn]
+                        d = d[np.isfinite(d)]
+                        extra = f"{d.mean():>10.3f} / {np.abs(d).max():<6.3f}" if d.size else f"{'':>18}"
                     click.echo(f"  {chn:<16}{tr.objective:<30}{a.r:>7.3f}{a.rms:>7.3f}{a.lag_s:>8.3f}"
-                               f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}{a.offset_s[0]:>10.2f} / {a.offset_s[1]:<7.2f}")
+                               f"{a.onset_s[0]:>10.2f} / {a.onset_s[1]:<7.2f}{a.offset_s[0]:>10.2f} / "
+                               f"{a.offset_s[1]:<7.2f}{extra}")
     if plot is not None:
         from pilotsim.viz.plots import save_figure
         from pilotsim.viz.recordings import marker_ik_figure
@@ -175,6 +197,15 @@ def command(case, ergonomy_weight, every, chain, objectives, plot, emg_plot, out
                               "offset_s": Dataset(np.array([a.offset_s for a in tr.agreement.values()]), "s", (),
                                                   "(model, EMG)")})
                 cd[lb.replace("+", "__")] = g
+            rx = ch.info["reflex"]
+            if rx is not None:
+                cd["reflex"] = {
+                    "term": Dataset(rx.term, "1", ("time", "muscle"), "unclipped reflex activation a_r"),
+                    "length": Dataset(rx.lengths, "m", ("time", "muscle"), "musculotendon lengths"),
+                    "reference_length": Dataset(rx.l_ref, "m", ("muscle",), "l_ref (posture at reference_time_s)"),
+                    "kp": Dataset(rx.kp, "1", ("muscle",)), "kd": Dataset(rx.kd, "1", ("muscle",)),
+                    "delay_s": Dataset(rx.delay_s, "s", ("muscle",)),
+                    "_attrs": {"reference_time_s": float(rx.t_ref)}}
             stages["marker_chain"] = (cd, {"variants": list(ch.activation)})
         write_stages(out, stages, case_text=c.resolved_text, command_line=command_line())
         click.echo(f"results: {out}")

@@ -211,10 +211,24 @@ def reconstruct_activation(t, lengths, a0, l_ref, L0, V0, *, kp, kd, kd_transien
     ``a0`` is (nm,) or (T, nm) (ramped baselines); ``kp``, ``kd``: scalars or per muscle (nm,);
     ``delay_s`` (scalar or per muscle, the system's ``reflex_delays_s``): the reflex term uses the
     length and rate at t - delay_s (linear interpolation; the initial values before the start)."""
-    t = np.asarray(t, float)
     L = np.asarray(lengths, float)
     if L.shape[0] < 2:
         return np.clip(np.broadcast_to(a0, L.shape), 0.0, 1.0)
+    r = reflex_term(t, L, l_ref, L0, V0, kp=kp, kd=kd, kd_transient=kd_transient, t_transient=t_transient,
+                    delay_s=delay_s)
+    return np.clip(np.asarray(a0, float) + r, 0.0, 1.0)
+
+
+def reflex_term(t, lengths, l_ref, L0, V0, *, kp, kd, kd_transient=None, t_transient=-1.0,
+                delay_s=0.0) -> np.ndarray:
+    """The unclipped reflex term r (T, nm) = kp (l(t - tau) - l_ref)/L0 + kd ldot(t - tau)/V0 of
+    :func:`reconstruct_activation` (ldot by np.gradient of the sampled lengths; the delayed values by
+    linear interpolation, the initial values before the start; kd_transient while t < t_transient).
+    The applied activation is clip(a0 + r, 0, 1) (the muscle user function's)."""
+    t = np.asarray(t, float)
+    L = np.asarray(lengths, float)
+    if L.shape[0] < 2:
+        return np.zeros_like(L)
     Ld = np.gradient(L, t, axis=0)
     taus = np.broadcast_to(np.asarray(delay_s, float), (L.shape[1],))
     if np.any(taus > 0):
@@ -224,8 +238,7 @@ def reconstruct_activation(t, lengths, a0, l_ref, L0, V0, *, kp, kd, kd_transien
             L[:, i], Ld[:, i] = np.interp(td, t, L[:, i]), np.interp(td, t, Ld[:, i])
     kdt = kd if kd_transient is None else kd_transient
     kde = np.where((t < t_transient)[:, None], kdt, np.asarray(kd, float))
-    a = np.asarray(a0, float) + kp * (L - l_ref) / L0 + kde * Ld / V0
-    return np.clip(a, 0.0, 1.0)
+    return kp * (L - l_ref) / L0 + kde * Ld / V0
 
 
 def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
