@@ -249,11 +249,27 @@ def test_model_on_its_own_recording_agrees_with_its_emg(tmp_path):
     rise = (tr.t > 0.3) & (tr.t < 0.8)
     np.testing.assert_allclose(tr.tau.tau_s[rise], -1 / np.tan(w * tr.t[rise] / 2) / w, rtol=0.05)
     assert len(tr.tau.movements) == 2 and tr.normalisation == "peak"
+    # the reflex along the lever motion: the case's law (kp 0.8, kd 0.08, no delay) evaluated here
+    # on the chain's muscle lengths, reference = the first frame
+    case = load_case(str(case_file))
+    rt = emg.reflex_tracking(case, tr)
+    model, A, L = tr.info["chain"]
+    k, dt = 20, float(tr.t[1] - tr.t[0])
+    L0 = np.array([m.L0 for m in model.muscles])
+    V0 = np.array([m.V0 for m in model.muscles])
+    by_hand = 0.8 * (L[k] - L[0]) / L0 + 0.08 * (L[k + 1] - L[k - 1]) / (2 * dt) / V0
+    np.testing.assert_allclose(rt.info["reflex"].term[k], by_hand, rtol=1e-9, atol=1e-12)
+    assert np.abs(by_hand).max() > 0.01 and rt.objective == "min_norm+reflex"
+    i = top[0]
+    assert rt.activation["M0"][k] == pytest.approx(np.clip(A[k, i] + by_hand[i], 0, 1), abs=1e-12)
+    # at the reference frame only the velocity part is left (one-sided difference at the start)
+    np.testing.assert_allclose(rt.info["reflex"].term[0], 0.08 * (L[1] - L[0]) / dt / V0, rtol=1e-9, atol=1e-12)
     # the command: table, figure, HDF5; bad mapping -> one line, exit 2, nothing written
     out = tmp_path / "cmp.h5"
-    r = _cli("emg-compare", str(case_file), "--out", str(out), "--plot", str(tmp_path / "cmp.png"))
+    r = _cli("emg-compare", str(case_file), "--out", str(out), "--plot", str(tmp_path / "cmp.png"), "--reflex")
     assert r.exit_code == 0, r.output
     assert "M0" in r.output and out.exists() and (tmp_path / "cmp.png").exists()
+    assert "min_norm+reflex" in r.output and "reflex mean/max" in r.output, r.output
     # the report's section (pilotsim report on a case with a recording) from the stage read back
     from pilotsim.io.hdf5 import read_stage
     from pilotsim.orchestration.report import emg_markdown

@@ -32,6 +32,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--every", type=int, default=5)
     ap.add_argument("--chain", action="store_true")
+    ap.add_argument("--only", default=None, help="run only the variants whose name contains this text "
+                    "(e.g. 'scaling')")
     a = ap.parse_args()
     if not SHARED.is_file():
         print(f"skip: {SHARED} not present")
@@ -57,6 +59,8 @@ def main():
     d = Path(tempfile.mkdtemp())
     last = None
     for name, extra in variants.items():
+        if a.only and a.only not in name:
+            continue
         raw = yaml.safe_load(yaml.safe_dump(base))
         raw["recording"].update(extra)
         (d / "c.yaml").write_text(yaml.safe_dump(raw))
@@ -75,6 +79,8 @@ def main():
                       f"per segment {1e3 * ds:.1f}")
         if name == chain_variant:
             last = (case, ik)
+    if last is None:
+        return 0
     print("markers:", ", ".join(f"{k} -> {v}" for k, v in zip(last[1].recorded, last[1].model_markers)))
     th = np.degrees(last[1].theta)
     print("angle ranges [deg]:", ", ".join(f"{n} {lo:.0f}..{hi:.0f}" for n, lo, hi in

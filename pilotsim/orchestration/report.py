@@ -300,6 +300,10 @@ def run_report(c, out: Path, *, quick: bool = False, workers: int | None = None,
 
         t0 = begin("model vs EMG on the recording")
         runs = [track_collective(c)] + [track_collective(c, tlam_variant=v) for v in c.spec.recording.tlam_variants]
+        if c.spec.recording.reflex:          # the reflex term along the motion (docs/recordings.md)
+            from pilotsim.stages.emg import reflex_tracking
+
+            runs = [r for tr in runs for r in (tr, reflex_tracking(c, tr))]
         data, attrs = emg_compare_stage(runs)
         write_stage(result, "emg_compare", data, attrs, case_text=c.resolved_text, command_line=command_line)
         for p in save_figure(emg_compare_figure(runs, f"{c.name}: model activation vs EMG"), out / "emg.png",

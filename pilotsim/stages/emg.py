@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pilotsim.errors import DataError
+from pilotsim.errors import CaseError, DataError
 
 
 @dataclass(frozen=True)
@@ -389,5 +389,81 @@ def track_collective(case, *, objective: str | None = None, tlam_variant: str | 
         agr[ch] = compare(t, act[ch], env[ch], absolute=norm == "mvc")
     return Tracking(t, lever, act, env, agr, case.spec.activation.objective + label,
                     {"source": f, "max_constraint_residual_m": float(res.constraint_residual.max()),
-                     "max_torque_residual_n_m": float(res.torque_residual.max())},
+                     "max_torque_residual_n_m": float(res.torque_residual.max()),
+                     "chain": (model, res.activation, res.muscle_length)},
                     norm, time_to_closure(t, lever, where=f"{f}: lever"))
+
+
+#: label suffix of the activation variants with the reflex term
+REFLEX_SUFFIX = "+reflex"
+
+
+@dataclass
+class ReflexAlong:
+    """The reflex term along a motion (rows = frames; :func:`reflex_along`)."""
+
+    term: np.ndarray          # (T, nm) unclipped a_r
+    lengths: np.ndarray       # (T, nm) musculotendon lengths [m]
+    l_ref: np.ndarray         # (nm,) reference lengths [m] (posture at t_ref)
+    t_ref: float              # s
+    kp: np.ndarray            # (nm,) per-muscle gains (reflex.kp x scale)
+    kd: np.ndarray
+    delay_s: np.ndarray       # (nm,)
+
+
+def reflex_along(case, model, t, lengths) -> ReflexAlong:
+    """The case's reflex law along a sampled motion, the law of the direct runs
+    (:func:`pilotsim.stages.direct.reflex_term`, the muscle user function of the backend; docs/methods.md
+    3): a_r,i = kp_i (l_i(t - tau_i) - l_ref,i) / L0_i + kd_i ldot_i(t - tau_i) / V0_i, with
+    kp_i = reflex.kp x scale_kp,i, kd_i = reflex.kd x scale_kd,i (``reflex.scale``), tau_i from
+    ``reflex.delay_s`` / ``delays_s`` (before the first frame: the first frame's values, as a direct
+    run's initial state), ldot by central differences of the sampled lengths, and l_ref the lengths
+    at ``recording.reflex_reference_s`` (linear interpolation between frames; default the first
+    frame). The start transient of direct runs (transient_kd) belongs to their gravity ramp and is
+    not applied. The applied activation is clip(a_base + a_r, 0, 1). A modelling choice to keep in
+    mind: the reflex of the direct runs regulates a fixed posture; along a voluntary motion its
+    reference would be the intended trajectory, which a recording does not give, so a fixed
+    reference posture makes a_r the stretch reflex of the lengthening relative to that posture."""
+    from pilotsim.stages.direct import reflex_term
+    from pilotsim.stages.equilibrium import reflex_delay, reflex_delays
+
+    r = case.spec.reflex
+    where = f"{case.path}: recording.reflex"
+    if not r.enabled:
+        raise CaseError(f"{where}: the case's reflex is disabled (reflex.enabled: false): no reflex gains "
+                        f"to apply along the motion")
+    t = np.asarray(t, float)
+    L = np.asarray(lengths, float)
+    t_ref = case.spec.recording.reflex_reference_s
+    t_ref = float(t[0]) if t_ref is None else float(t_ref)
+    if not t[0] - 1e-9 <= t_ref <= t[-1] + 1e-9:
+        raise CaseError(f"{case.path}: recording.reflex_reference_s: {t_ref:g} s is outside the motion "
+                        f"{t[0]:g}-{t[-1]:g} s")
+    l_ref = np.array([np.interp(t_ref, t, L[:, i]) for i in range(L.shape[1])])
+    sc = np.array([getattr(m, "reflex_scale", (1.0, 1.0)) for m in model.muscles], float).reshape(-1, 2)
+    kp, kd = r.kp * sc[:, 0], r.kd * sc[:, 1]
+    d = reflex_delays(case, model)
+    delays = np.full(L.shape[1], reflex_delay(case)) if d is None else np.asarray(d, float)
+    L0 = np.array([m.L0 for m in model.muscles])
+    V0 = np.array([m.V0 for m in model.muscles])
+    term = reflex_term(t, L, l_ref, L0, V0, kp=kp, kd=kd, delay_s=delays)
+    return ReflexAlong(term, L, l_ref, t_ref, kp, kd, delays)
+
+
+
+def reflex_tracking(case, tr: Tracking) -> Tracking:
+    """The run ``tr`` of :func:`track_collective` with the case's reflex term along its motion
+    (:func:`reflex_along` on the chain's muscle lengths): activation clip(a + a_r, 0, 1), label
+    '<label>+reflex', compared with the same envelopes; ``info['reflex']`` holds the term."""
+    model, A, L = tr.info["chain"]
+    rx = reflex_along(case, model, tr.t, L)
+    A = np.clip(A + rx.term, 0.0, 1.0)
+    F0 = np.array([m.F0 for m in model.muscles])
+    act, agr = {}, {}
+    for ch, muscles in case.spec.recording.emg.items():
+        idx = [model.muscle_names.index(m) for m in muscles]
+        act[ch] = A[:, idx] @ F0[idx] / F0[idx].sum()
+        agr[ch] = compare(tr.t, act[ch], tr.envelope[ch], absolute=tr.normalisation == "mvc")
+    info = {**tr.info, "reflex": rx, "chain": (model, A, L)}
+    return Tracking(tr.t, tr.lever_angle, act, tr.envelope, agr, tr.objective + REFLEX_SUFFIX, info,
+                    tr.normalisation, tr.tau)

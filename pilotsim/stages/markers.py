@@ -417,7 +417,8 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     (default: the case's) and every TLAM variant (:func:`pilotsim.stages.emg.activation_variants`).
     A frame whose torques the muscles cannot produce is NaN in that variant (counted in ``failed``).
     ``reflex`` (default: the case's ``recording.reflex``): also every variant with the reflex term
-    added, label '<label>+reflex' (:func:`reflex_along`); the term is in ``info['reflex']``."""
+    added, label '<label>+reflex' (:func:`pilotsim.stages.emg.reflex_along`); the term is in
+    ``info['reflex']``."""
     from pilotsim.stages.emg import activation_variants
     from pilotsim.stages.inverse import (_free_arm, activation_matrix, reserve_bodies, reserve_matrix,
                                          solve_activations, tlam, torque_map)
@@ -469,6 +470,8 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     rx = None
     if use_reflex:
         L = np.array([s.muscle_lengths(q) for q in Q])
+        from pilotsim.stages.emg import REFLEX_SUFFIX, reflex_along
+
         rx = reflex_along(case, model, t, L)
         if any(lb.endswith(REFLEX_SUFFIX) for lb in act):
             raise CaseError(f"{case.path}: recording.tlam_variants: a variant named 'reflex' collides with the "
@@ -481,62 +484,6 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     return MarkerChain(t, Qd, Qdd, np.array(torq), act, failed, list(model.muscle_names), list(model.angle_names),
                        np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
                                         "grip_path": grip, "reflex": rx})
-
-
-#: label suffix of the activation variants with the reflex term
-REFLEX_SUFFIX = "+reflex"
-
-
-@dataclass
-class ReflexAlong:
-    """The reflex term along a motion (rows = frames; :func:`reflex_along`)."""
-
-    term: np.ndarray          # (T, nm) unclipped a_r
-    lengths: np.ndarray       # (T, nm) musculotendon lengths [m]
-    l_ref: np.ndarray         # (nm,) reference lengths [m] (posture at t_ref)
-    t_ref: float              # s
-    kp: np.ndarray            # (nm,) per-muscle gains (reflex.kp x scale)
-    kd: np.ndarray
-    delay_s: np.ndarray       # (nm,)
-
-
-def reflex_along(case, model, t, lengths) -> ReflexAlong:
-    """The case's reflex law along a sampled motion, the law of the direct runs
-    (:func:`pilotsim.stages.direct.reflex_term`, the muscle user function of the backend; docs/methods.md
-    3): a_r,i = kp_i (l_i(t - tau_i) - l_ref,i) / L0_i + kd_i ldot_i(t - tau_i) / V0_i, with
-    kp_i = reflex.kp x scale_kp,i, kd_i = reflex.kd x scale_kd,i (``reflex.scale``), tau_i from
-    ``reflex.delay_s`` / ``delays_s`` (before the first frame: the first frame's values, as a direct
-    run's initial state), ldot by central differences of the sampled lengths, and l_ref the lengths
-    at ``recording.reflex_reference_s`` (linear interpolation between frames; default the first
-    frame). The start transient of direct runs (transient_kd) belongs to their gravity ramp and is
-    not applied. The applied activation is clip(a_base + a_r, 0, 1). A modelling choice to keep in
-    mind: the reflex of the direct runs regulates a fixed posture; along a voluntary motion its
-    reference would be the intended trajectory, which a recording does not give, so a fixed
-    reference posture makes a_r the stretch reflex of the lengthening relative to that posture."""
-    from pilotsim.stages.direct import reflex_term
-    from pilotsim.stages.equilibrium import reflex_delay, reflex_delays
-
-    r = case.spec.reflex
-    where = f"{case.path}: recording.reflex"
-    if not r.enabled:
-        raise CaseError(f"{where}: the case's reflex is disabled (reflex.enabled: false): no reflex gains "
-                        f"to apply along the motion")
-    t = np.asarray(t, float)
-    L = np.asarray(lengths, float)
-    t_ref = case.spec.recording.reflex_reference_s
-    t_ref = float(t[0]) if t_ref is None else float(t_ref)
-    if not t[0] - 1e-9 <= t_ref <= t[-1] + 1e-9:
-        raise CaseError(f"{case.path}: recording.reflex_reference_s: {t_ref:g} s is outside the motion "
-                        f"{t[0]:g}-{t[-1]:g} s")
-    l_ref = np.array([np.interp(t_ref, t, L[:, i]) for i in range(L.shape[1])])
-    sc = np.array([getattr(m, "reflex_scale", (1.0, 1.0)) for m in model.muscles], float).reshape(-1, 2)
-    kp, kd = r.kp * sc[:, 0], r.kd * sc[:, 1]
-    d = reflex_delays(case, model)
-    delays = np.full(L.shape[1], reflex_delay(case)) if d is None else np.asarray(d, float)
-    L0 = np.array([m.L0 for m in model.muscles])
-    V0 = np.array([m.V0 for m in model.muscles])
-    term = reflex_term(t, L, l_ref, L0, V0, kp=kp, kd=kd, delay_s=delays)
-    return ReflexAlong(term, L, l_ref, t_ref, kp, kd, delays)
 
 
 def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):
