@@ -133,6 +133,11 @@ def emg_compare_stage(runs) -> tuple[dict, dict]:
             "r": Dataset(np.array([a.r for a in tr.agreement.values()]), "1"),
             "rms": Dataset(np.array([a.rms for a in tr.agreement.values()]), "1"),
             "lag_s": Dataset(np.array([a.lag_s for a in tr.agreement.values()]), "s")}
+        rx = tr.info.get("reflex")
+        if rx is not None:      # a '+reflex' run (pilotsim.stages.emg.reflex_tracking)
+            g = data[tr.objective.replace("+", "__")]
+            g["reflex_term"] = Dataset(rx.term, "1", (), "(time, muscle) unclipped reflex activation a_r")
+            g["_attrs"] = {"reflex_reference_time_s": float(rx.t_ref)}
     return data, {"source": tr0.info["source"], "normalisation": tr0.normalisation,
                   "runs": [tr.objective for tr in runs]}
 
