@@ -329,13 +329,17 @@ def test_track_chain_command_and_bad_input(truth):
                                                                   "tlam_weights": {"forearm": 3.0}}})
     out = d / "track.h5"
     r = _cli("track", str(cf), "--chain", "--every", "2", "--out", str(out), "--emg-plot", str(d / "emg.png"),
-             "--set", "recording.mvc={file: mvc.c3d}")
+             "--set", "recording.mvc={file: mvc.c3d}", "--reflex")
     assert r.exit_code == 0, r.output
     assert "registration (points)" in r.output and "min_norm+forearm" in r.output and (d / "emg.png").exists()
     assert "normalised to the MVC trial" in r.output
+    assert "min_norm+forearm+reflex" in r.output and "reflex mean/max" in r.output and "|a_r| max" in r.output
     ik = read_stage(out, "marker_ik")
     assert "registration" in ik
     ch = read_stage(out, "marker_chain")
+    rx = ch["reflex"]
+    a_rx = np.clip(np.asarray(ch["min_norm"]["activation"]) + np.asarray(rx["term"]), 0, 1)
+    np.testing.assert_allclose(np.asarray(ch["min_norm__reflex"]["activation"]), a_rx, atol=1e-12)
     a0, a1 = np.asarray(ch["min_norm"]["activation"]), np.asarray(ch["min_norm__forearm"]["activation"])
     # the TLAM variant adds the requested weighted co-contraction sum_i g_i (a_i - a0_i) = K_TLAM
     g = np.array([3.0 if m.group == "forearm" else 1.0 for m in truth["model"].muscles])
@@ -343,6 +347,8 @@ def test_track_chain_command_and_bad_input(truth):
     assert np.asarray(ch["min_norm"]["r"])[0] > 0.85                    # the most modulated muscle
     # bad input: one line naming the file and the item, exit 2, nothing written
     bad = d / "bad.h5"
+    r = _cli("track", str(cf), "--chain", "--reflex", "--set", "reflex.enabled=false", "--out", str(bad))
+    _one_line_error(r, bad, "cli.yaml", "reflex.enabled")
     r = _cli("track", str(cf), "--chain", "--set", "recording.emg={Nope: [Deltoid]}", "--out", str(bad))
     _one_line_error(r, bad, "task.c3d", "Nope")
     r = _cli("track", str(cf), "--set", "recording.registration.points={ACRO: acromion, ZZZ: [0, 0, 1], "

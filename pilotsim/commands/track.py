@@ -200,11 +200,11 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
             rx = ch.info["reflex"]
             if rx is not None:
                 cd["reflex"] = {
-                    "term": Dataset(rx.term, "1", ("time", "muscle"), "unclipped reflex activation a_r"),
-                    "length": Dataset(rx.lengths, "m", ("time", "muscle"), "musculotendon lengths"),
-                    "reference_length": Dataset(rx.l_ref, "m", ("muscle",), "l_ref (posture at reference_time_s)"),
-                    "kp": Dataset(rx.kp, "1", ("muscle",)), "kd": Dataset(rx.kd, "1", ("muscle",)),
-                    "delay_s": Dataset(rx.delay_s, "s", ("muscle",)),
+                    "term": Dataset(rx.term, "1", (), "(time, muscle) unclipped reflex activation a_r"),
+                    "length": Dataset(rx.lengths, "m", (), "(time, muscle) musculotendon lengths"),
+                    "reference_length": Dataset(rx.l_ref, "m", (), "(muscle) l_ref, posture at reference_time_s"),
+                    "kp": Dataset(rx.kp, "1", (), "(muscle)"), "kd": Dataset(rx.kd, "1", (), "(muscle)"),
+                    "delay_s": Dataset(rx.delay_s, "s", (), "(muscle)"),
                     "_attrs": {"reference_time_s": float(rx.t_ref)}}
             stages["marker_chain"] = (cd, {"variants": list(ch.activation)})
         write_stages(out, stages, case_text=c.resolved_text, command_line=command_line())
