@@ -19,6 +19,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
+STATIC = [0.0, 0.3]     # the subject at rest (elbow marker speed < 0.02 m/s) before the task
 UPPER = {"recorded": ["ACRO_tip", "EPICl"], "model": ["acromion", "lateral_elbow"]}   # the upper-arm pair
 
 
@@ -54,6 +55,11 @@ def main():
             "registration": reg, "scaling": {**sc, "segments": [UPPER] + sc["segments"]}},
         "ISB thorax, per frame + per-segment scaling, 3 pairs": {
             "registration": reg, "scaling": {**sc, "segments": [UPPER] + sc["segments"], "mode": "per_segment"}},
+        "ISB thorax, per frame + uniform scaling, 3 pairs, static window 0-0.3 s": {
+            "registration": reg, "scaling": {**sc, "segments": [UPPER] + sc["segments"], "window_s": STATIC}},
+        "ISB thorax, per frame + per-segment scaling, 3 pairs, static window 0-0.3 s": {
+            "registration": reg, "scaling": {**sc, "segments": [UPPER] + sc["segments"], "mode": "per_segment",
+                                             "window_s": STATIC}},
     }
     chain_variant = "ISB thorax, per frame + scaling"
     d = Path(tempfile.mkdtemp())
