@@ -241,7 +241,11 @@ def case_extra_markers(case, model) -> dict:
 
 def prepare_case(case, rec, *, where=None):
     """The case scaled to the subject (``recording.scaling``), its model, and the registration
-    (``recording.registration``, or None) of recording ``rec``."""
+    (``recording.registration``, or None) of recording ``rec``. Uniform scaling changes the case's
+    stature (the returned case builds the returned model); per-segment scaling
+    (``mode: per_segment``) leaves the case as it is and returns the model with its segments scaled
+    (:func:`pilotsim.model.segment_scaling.scale_segments`, a free arm without the inceptor): use
+    the returned model, not one rebuilt from the case."""
     from pilotsim.model.assembly import load_model_file
     from pilotsim.stages.equilibrium import model_at
     from pilotsim.stages.registration import register, subject_scale
@@ -253,15 +257,30 @@ def prepare_case(case, rec, *, where=None):
         mf, _ = load_model_file(case.spec.model, case.path.parent)
         ref = mf.reference_subject
         stature = case.spec.pilot.stature_m or (ref.stature_m if ref else None)
-        scaling = subject_scale(spec.scaling, model, rec, stature, where=f"{case.path}: recording.scaling")
-        if not 1.3 <= scaling.stature_m <= 2.2:
-            raise CaseError(f"{case.path}: recording.scaling: the marker distances give a length factor "
-                            f"{scaling.k:.3f}, i.e. stature {scaling.stature_m:.3f} m, outside 1.3-2.2 m "
-                            f"(wrong marker pairs, or markers in another unit?)")
-        pilot = case.spec.pilot.model_copy(update={"stature_m": float(scaling.stature_m)})
-        case = type(case)(spec=case.spec.model_copy(update={"pilot": pilot}), path=case.path,
-                          resolved_text=case.resolved_text)
-        model = model_at(case, None)
+        where = f"{case.path}: recording.scaling"
+        table = {**model.markers, **case_extra_markers(case, model)}
+        if spec.scaling.mode == "per_segment":
+            from pilotsim.model.segment_scaling import scale_segments
+            from pilotsim.stages.registration import segment_scale
+
+            scaling = segment_scale(spec.scaling, model, rec, stature, markers=table, where=where)
+            bad = {s: k for s, k in scaling.factors.items() if not 1.3 <= k * stature <= 2.2}
+            if bad:
+                s, k = next(iter(bad.items()))
+                raise CaseError(f"{where}: the marker distances give segment '{s}' a length factor {k:.3f} "
+                                f"(as a stature {k * stature:.3f} m, outside 1.3-2.2 m: wrong marker pairs, or "
+                                f"markers in another unit?)")
+            model = scale_segments(model, scaling.factors, where=where)
+        else:
+            scaling = subject_scale(spec.scaling, model, rec, stature, markers=table, where=where)
+            if not 1.3 <= scaling.stature_m <= 2.2:
+                raise CaseError(f"{where}: the marker distances give a length factor "
+                                f"{scaling.k:.3f}, i.e. stature {scaling.stature_m:.3f} m, outside 1.3-2.2 m "
+                                f"(wrong marker pairs, or markers in another unit?)")
+            pilot = case.spec.pilot.model_copy(update={"stature_m": float(scaling.stature_m)})
+            case = type(case)(spec=case.spec.model_copy(update={"pilot": pilot}), path=case.path,
+                              resolved_text=case.resolved_text)
+            model = model_at(case, None)
     reg = None
     if spec.registration is not None:
         reg = register(spec.registration, model, rec, where=f"{case.path}: recording.registration")
@@ -347,7 +366,8 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         raise DataError(f"{f}: marker '{empty[0]}' has no sample in the tracked frames")
     out = marker_ik(model, t, x, dict(spec.markers), extra_markers=case_extra_markers(case, model),
                     ergonomy_weight_m2=ergonomy_weight_m2, progress=progress, where=f"{case.path}: recording.markers")
-    out.info.update({"source": f, "registration": reg, "scaling": scaling, "case": case, "recording": rec})
+    out.info.update({"source": f, "registration": reg, "scaling": scaling, "case": case, "recording": rec,
+                     "model": model})
     return out
 
 
@@ -391,11 +411,14 @@ def _tangent_kinematics(s, t, Q):
     return Qd, np.array(qdd_all)
 
 
-def chain_along(case, model, t, Q, *, objectives=None, progress=None) -> MarkerChain:
+def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=None) -> MarkerChain:
     """Inverse dynamics of the free arm (gravity, passive muscle forces; no external load on the
     hand) along the IK motion Q(t), then the activations of every objective in ``objectives``
     (default: the case's) and every TLAM variant (:func:`pilotsim.stages.emg.activation_variants`).
-    A frame whose torques the muscles cannot produce is NaN in that variant (counted in ``failed``)."""
+    A frame whose torques the muscles cannot produce is NaN in that variant (counted in ``failed``).
+    ``reflex`` (default: the case's ``recording.reflex``): also every variant with the reflex term
+    added, label '<label>+reflex' (:func:`pilotsim.stages.emg.reflex_along`); the term is in
+    ``info['reflex']``."""
     from pilotsim.stages.emg import activation_variants
     from pilotsim.stages.inverse import (_free_arm, activation_matrix, reserve_bodies, reserve_matrix,
                                          solve_activations, tlam, torque_map)
@@ -443,11 +466,24 @@ def chain_along(case, model, t, Q, *, objectives=None, progress=None) -> MarkerC
     from pilotsim.stages.tau import time_to_closure
 
     grip = np.array([s.point(q, model.grip_body, model.grip_point) for q in Q]) if model.grip_body else None
+    use_reflex = case.spec.recording.reflex if (reflex is None and case.spec.recording) else bool(reflex)
+    rx = None
+    if use_reflex:
+        L = np.array([s.muscle_lengths(q) for q in Q])
+        from pilotsim.stages.emg import REFLEX_SUFFIX, reflex_along
+
+        rx = reflex_along(case, model, t, L)
+        if any(lb.endswith(REFLEX_SUFFIX) for lb in act):
+            raise CaseError(f"{case.path}: recording.tlam_variants: a variant named 'reflex' collides with the "
+                            f"reflex variants' label '{REFLEX_SUFFIX}': rename it")
+        for lb in list(act):
+            act[lb + REFLEX_SUFFIX] = np.clip(act[lb] + rx.term, 0.0, 1.0)
+            failed[lb + REFLEX_SUFFIX] = failed[lb]
     s.close_solver()
     tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
     return MarkerChain(t, Qd, Qdd, np.array(torq), act, failed, list(model.muscle_names), list(model.angle_names),
                        np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
-                                        "grip_path": grip})
+                                        "grip_path": grip, "reflex": rx})
 
 
 def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):
