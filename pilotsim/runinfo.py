@@ -25,3 +25,41 @@ def command_chain() -> list[dict]:
         return list(provider())
     except Exception:  # noqa: BLE001 - provenance must never break a write
         return []
+
+
+#: attribute of a stage group naming the input files a command read besides the case and its
+#: model files (a result file, a recording, a data table, a second case), for ``pilotsim rerun``
+RERUN_INPUTS_ATTR = "rerun_inputs_json"
+
+
+def _sha256(path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return ""
+    return h.hexdigest()
+
+
+def rerun_inputs(**files) -> str:
+    """JSON for :data:`RERUN_INPUTS_ATTR`: ``parameter -> [absolute path, sha256]`` (a list of such
+    pairs for a repeatable parameter, nothing for None). ``pilotsim rerun`` checks every file and
+    passes its absolute path as that parameter; a name starting with ``_`` is checked only (e.g.
+    the model files of a second case)."""
+    import json
+    from pathlib import Path
+
+    def one(p):
+        p = Path(p).resolve()
+        return [str(p), _sha256(p)]
+
+    out = {}
+    for k, v in files.items():
+        if v is None or v == () or v == []:
+            continue
+        out[k] = [one(x) for x in v] if isinstance(v, (list, tuple)) else one(v)
+    return json.dumps(out, sort_keys=True)

@@ -1083,7 +1083,12 @@ def write_summary(tasks: list[CaseTask], out_dir) -> tuple[Path, Path]:
 
     data: dict[str, Any] = {"case_index": Dataset(np.arange(len(rows)), "1", description="case (row) index"),
                             "case": [r["case"] for r in rows], "status": [r["status"] for r in rows],
-                            "stage": [r["stage"] for r in rows], "error": [r["error"] for r in rows]}
+                            "stage": [r["stage"] for r in rows], "error": [r["error"] for r in rows],
+                            # what each case was run from (pilotsim rerun summary.h5 repeats the batch)
+                            "task_base": [t.base for t in tasks],
+                            "task_overrides": [json.dumps(list(t.overrides)) for t in tasks],
+                            "task_params": [json.dumps(t.params, sort_keys=True, default=str) for t in tasks],
+                            "task_analysis": [t.analysis for t in tasks]}
     col_names = {}
     for p in params:
         key = p[6:]
