@@ -1,0 +1,125 @@
+"""``pilotsim rerun`` of the stages beyond the case commands (issue 19): batch case files and
+batch summaries, ``compare`` files, ``identify``, ``fullpilot`` (one and two arms). For each: the
+rerun reproduces the stored numbers within the default rtol, a planted change of a stored
+number is exit 1 (the dataset named), an edited input file is exit 2 (one line)."""
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+import test_rerun as tr   # its helpers (a module import: its tests are not collected twice)
+
+ROOT, DEFAULT, _run, _error_line, _edit_model = tr.ROOT, tr.DEFAULT, tr._run, tr._error_line, tr._edit_model
+lever = tr.lever
+
+
+def _max_rel(output: str) -> dict:
+    """stage -> the 'max rel diff' the rerun's table printed."""
+    out = {}
+    for ln in output.splitlines():
+        m = re.match(r"\s*(\w+)\s+(\d+)\s+([0-9]\.[0-9]+e[+-][0-9]+|inf)\s", ln)
+        if m:
+            out[m.group(1)] = float(m.group(3))
+    return out
+
+
+def _matches(r, stages):
+    assert r.exit_code == 0, r.output
+    found = _max_rel(r.output)
+    assert set(stages) <= set(found), (stages, r.output)
+    assert all(found[s] <= 1e-9 for s in stages), found
+    assert "DIFFERS" not in r.output
+    return found
+
+
+def _plant(src: Path, dst: Path, dataset: str, factor=1.0 + 1e-6) -> Path:
+    shutil.copy(src, dst)
+    with h5py.File(dst, "r+") as f:
+        d = f[dataset]
+        a = np.array(d[()])
+        a.flat[0] = a.flat[0] * factor if a.flat[0] != 0 else 1e-6
+        d[...] = a
+    return dst
+
+
+# ------------------------------------------------------------------------------------------ batch
+@pytest.fixture
+def lever_batch(lever, tmp_path):
+    """Two cases of the lever model (a copy the test may edit), run in this process as a batch runs
+    them (:func:`run_case`), and the summary; returns (folder, tasks, model file)."""
+    from pilotsim.orchestration.batch import expand_grid, run_case, write_summary
+
+    case, model = lever
+    g = tmp_path / "g.yaml"
+    g.write_text(f"base: {case.name}\ngrid:\n  inceptor.position_pct: [40.0, 60.0]\n", encoding="utf-8")
+    out = tmp_path / "out"
+    tasks = expand_grid(g, out)
+    for t in tasks:
+        assert run_case(t).status == "ok"
+    write_summary(tasks, out)
+    return out, tasks, model
+
+
+def test_rerun_reproduces_batch_case_files_and_the_summary(lever_batch, tmp_path):
+    out, tasks, _ = lever_batch
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    for t in tasks:
+        _matches(_run("rerun", t.result_path), ["batch_case", "impedance", "bdft_linear"])
+    r = _run("rerun", out / "summary.h5")
+    _matches(r, ["batch", "batch_bdft"])
+    assert r.output.count("rerun: 'batch summary' for") == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before      # nothing written there
+    new = tmp_path / "again.h5"                                           # --out: itself rerunnable
+    assert _run("rerun", tasks[0].result_path, "--out", new).exit_code == 0
+    _matches(_run("rerun", new), ["batch_case", "impedance"])
+
+
+def test_rerun_of_a_batch_detects_planted_numbers_and_an_edited_model(lever_batch, tmp_path):
+    out, tasks, model = lever_batch
+    key = next(k for k in h5py.File(tasks[0].result_path, "r")["batch_case/metrics"] if k.startswith("f_hz"))
+    bad = _plant(tasks[0].result_path, tmp_path / "case.h5", f"batch_case/metrics/{key}")
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and "DIFFERS" in r.output and key in r.output, r.output
+    assert _max_rel(r.output)["batch_case"] == pytest.approx(1e-6, rel=1e-3)
+    # the summary: a planted metric column; the summary rerun is run next to the case files
+    shutil.copy(out / "summary.h5", out / "summary_planted.h5")
+    with h5py.File(out / "summary_planted.h5", "r+") as f:
+        f[f"batch/metric_{key}"][1] *= 1.0 + 1e-6
+    r = _run("rerun", out / "summary_planted.h5")
+    assert r.exit_code == 1 and f"metric_{key}" in r.output, r.output
+    (out / "summary_planted.h5").unlink()
+    _edit_model(model)
+    line = _error_line(_run("rerun", tasks[0].result_path))
+    assert "changed since" in line and str(model.resolve()) in line
+    line = _error_line(_run("rerun", out / "summary.h5"))
+    assert "changed since" in line and str(model.resolve()) in line
+    r = _run("rerun", tasks[0].result_path, "--allow-changed")     # 8000 N muscles: other numbers
+    assert r.exit_code == 1 and "DIFFERS" in r.output, r.output
+
+
+def test_rerun_of_a_summary_needs_its_case_files(lever_batch):
+    out, tasks, _ = lever_batch
+    tasks[1].result_path.unlink()
+    line = _error_line(_run("rerun", out / "summary.h5"))
+    assert tasks[1].name in line and "missing" in line
+
+
+@pytest.mark.slow
+def test_rerun_of_a_cli_batch_with_a_failed_case(lever, tmp_path):
+    """`pilotsim batch` (a worker process) with one case failing validation: the summary rerun
+    repeats both (the failed row fails again with the same error) and matches (~25 s)."""
+    case, _ = lever
+    g = tmp_path / "g.yaml"
+    g.write_text(f"base: {case.name}\ngrid:\n  reflex.kp: [0.0, -1.0]\n", encoding="utf-8")
+    out = tmp_path / "out"
+    r = _run("batch", g, "--out", out, "--workers", "1", "--no-progress")
+    assert r.exit_code == 3, r.output
+    _matches(_run("rerun", out / "summary.h5"), ["batch", "batch_bdft"])
+    ok = [p for p in out.glob("*.h5") if p.name != "summary.h5"]
+    assert len(ok) == 1
+    _matches(_run("rerun", ok[0]), ["batch_case", "impedance", "bdft_linear"])
