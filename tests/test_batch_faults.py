@@ -156,3 +156,32 @@ def test_dry_run_does_not_take_the_lock(tmp_path):
     r = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--dry-run"])
     assert r.exit_code == 0 and "2 cases" in r.output
     assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("target", ["group", "parent"])
+def test_sigint_to_a_running_batch(tmp_path, target):
+    """Ctrl-C of a running batch with two workers (``group``: the terminal's SIGINT to the whole
+    process group; ``parent``: ``kill -INT`` of the batch process alone): exit 130 and exactly one
+    line on stderr (no traceback, no "Exception ignored" of the pool's threads), no worker left
+    alive, every result file that exists complete and valid, no temporary or partial file."""
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 8, "seed": 11})
+    out = tmp_path / "out"
+    tasks = expand_grid(g, out)
+    proc = _start_batch(g, out)
+    _wait_first_result(proc, out)
+    workers = _worker_pids(out, proc.pid)
+    assert workers and all(_alive(p) for p in workers), workers   # the batch is running on its workers
+    if target == "group":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 130, (proc.returncode, stdout, stderr)
+    assert lines == ["Interrupted: no result file was written for the unfinished stage."], stderr
+    assert _wait_gone(workers, timeout=10), "workers outlived the interrupted batch"
+    done = _check_no_corrupt(out, tasks)
+    assert 1 <= len(done) < len(tasks), done   # interrupted after the first result, before the last
+    assert not list(out.glob(".*.tmp")) and not list(out.glob(".*.partial.h5")), sorted(out.iterdir())
+    assert not (out / "summary.h5").exists()
