@@ -123,3 +123,89 @@ def test_rerun_of_a_cli_batch_with_a_failed_case(lever, tmp_path):
     ok = [p for p in out.glob("*.h5") if p.name != "summary.h5"]
     assert len(ok) == 1
     _matches(_run("rerun", ok[0]), ["batch_case", "impedance", "bdft_linear"])
+
+
+# ---------------------------------------------------------------------------- compare, identify
+def test_rerun_reproduces_a_compare_file(lever, tmp_path):
+    case, _ = lever
+    res = tmp_path / "imp.h5"
+    assert _run("impedance", case, "--out", res).exit_code == 0
+    r = _run("compare", res)
+    assert r.exit_code == 0, r.output
+    cmp = tmp_path / "imp_compare.h5"
+    _matches(_run("rerun", cmp), ["comparison", "bdft_linear", "impedance"])
+    with h5py.File(cmp, "r") as f:
+        names = []
+        f["comparison"].visit(lambda n: names.append(n) if isinstance(f["comparison"][n], h5py.Dataset) else None)
+        metric = next(n for n in names if n.startswith("metrics/") and f["comparison"][n].dtype.kind == "f")
+    bad = _plant(cmp, tmp_path / "planted_compare.h5", f"comparison/{metric}")
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and "DIFFERS" in r.output, r.output
+    with h5py.File(res, "r+") as f:    # the compared result file changed since
+        f["impedance/K_n_m_rad"][0] *= 2.0
+    line = _error_line(_run("rerun", cmp))
+    assert str(res.resolve()) in line and "changed since" in line
+
+
+def _write_run_csv(path: Path, seed=4):
+    """A test signal through a damped second-order filter (numbers of no physiological meaning)."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(seed)
+    dt = 0.005
+    u = rng.standard_normal(4000)
+    y = lfilter([0.0, 2e-4, 1.8e-4], [1.0, -1.9, 0.91], u)
+    t = np.arange(u.size) * dt
+    with open(path, "w") as fh:
+        fh.write("time,platform_acceleration,lever_rotation\n")
+        for row in zip(t, u, y):
+            fh.write(",".join(f"{v:.12g}" for v in row) + "\n")
+
+
+def test_rerun_reproduces_identify(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    _write_run_csv(tmp_path / "run.csv")
+    r = _run("identify", "run.csv", "--band", "1:20", "--out", "id.h5")   # a relative path: stored absolute
+    assert r.exit_code == 0, r.output
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    monkeypatch.chdir(other)
+    _matches(_run("rerun", tmp_path / "id.h5"), ["identification"])
+    bad = _plant(tmp_path / "id.h5", tmp_path / "planted_id.h5", "identification/coherence")
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and "coherence" in r.output, r.output
+    _write_run_csv(tmp_path / "run.csv", seed=5)     # other data under the same name
+    line = _error_line(_run("rerun", tmp_path / "id.h5"))
+    assert str(tmp_path / "run.csv") in line and "changed since" in line
+    r = _run("rerun", tmp_path / "id.h5", "--allow-changed")
+    assert r.exit_code == 1 and "DIFFERS" in r.output, r.output
+
+
+# ----------------------------------------------------------------------------------- fullpilot
+@pytest.mark.slow
+def test_rerun_reproduces_fullpilot_and_checks_the_arm_case(tmp_path):
+    """The seated pilot vs the clamped arm (~20 s a run at load average ~6): reproduced; an edited
+    clamped-arm case (a second case, recorded by sha256) is exit 2."""
+    arm = tmp_path / "arm.yaml"
+    text = (ROOT / "cases" / "collective_left_p50.yaml").read_text(encoding="utf-8")
+    arm.write_text(text.replace("model: upper_limb_pennestri2007",
+                                f"model: {ROOT / 'models' / 'upper_limb_pennestri2007.yaml'}"), encoding="utf-8")
+    out = tmp_path / "fp.h5"
+    r = _run("fullpilot", "--arm-case", arm, "--out", out)
+    assert r.exit_code == 0, r.output
+    _matches(_run("rerun", out), ["fullpilot"])
+    arm.write_text(arm.read_text(encoding="utf-8") + "\n# edited\n", encoding="utf-8")
+    line = _error_line(_run("rerun", out))
+    assert str(arm.resolve()) in line and "changed since" in line
+
+
+@pytest.mark.slow
+def test_rerun_reproduces_fullpilot_two_arms(tmp_path):
+    """Both hands on the controls (~25 s a run): reproduced; a planted number is exit 1."""
+    out = tmp_path / "fp2.h5"
+    r = _run("fullpilot", "--two-arms", "--out", out)
+    assert r.exit_code == 0, r.output
+    _matches(_run("rerun", out), ["fullpilot_two_arms"])
+    bad = _plant(out, tmp_path / "planted.h5", "fullpilot_two_arms/K_n_m_rad")
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and "K_n_m_rad" in r.output, r.output

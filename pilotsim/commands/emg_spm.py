@@ -128,6 +128,10 @@ def command(trials, plot, out):
                 "cluster_start_pct": Dataset(np.array([c.start_pct for c in r.clusters]), "%"),
                 "cluster_end_pct": Dataset(np.array([c.end_pct for c in r.clusters]), "%"),
                 "cluster_p": Dataset(np.array([c.p for c in r.clusters]), "1")}
+        from pilotsim.runinfo import RERUN_INPUTS_ATTR, rerun_inputs
+
+        recs = [Path(t.file) if Path(t.file).is_absolute() else Path(trials).parent / t.file for t in ts.trials]
         write_stage(out, "emg_spm", data, {"zstar": r.zstar, "alpha": ts.alpha, "fwhm_nodes": r.fwhm,
-                                           "source": str(trials)})
+                                           "source": str(trials),
+                                           RERUN_INPUTS_ATTR: rerun_inputs(trials=trials, _recordings=recs)})
         click.echo(f"results: {out}")

@@ -81,8 +81,13 @@ def command(torso_case, arm_case, out, bode, two_arms, six_body, animate, anim_f
             "zeta": Dataset(np.array([res[k].zeta for k in keys]), "1"),
             "static_residual": Dataset(np.array(res["point"].static_residual_n), "N")}
     Path(out).parent.mkdir(parents=True, exist_ok=True)
+    from pilotsim.runinfo import RERUN_INPUTS_ATTR, rerun_inputs
+
+    arm_files = load_case(cases[1]).input_files()["model_files"]   # the clamped arm's case and model
     write_stage(out, "fullpilot", data, {"torso_case": str(cases[0]), "arm_case": str(cases[1]),
-                                         "seat_contacts": ",".join(tc.spec.seat.contacts) or "none"},
+                                         "seat_contacts": ",".join(tc.spec.seat.contacts) or "none",
+                                         RERUN_INPUTS_ATTR: rerun_inputs(arm_case=cases[1],
+                                                                         _arm_model_files=arm_files)},
                 case_text=tc.resolved_text, command_line=command_line())
     click.echo(f"results: {out}")
     if bode:
@@ -145,7 +150,7 @@ def _two_arms(out, overrides=(), six_body=False, animate=None, anim_freq=1.0, an
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     write_stage(out, "fullpilot_two_arms", data, {"case": case_name,
                                                   "seat_contacts": ",".join(case.spec.seat.contacts) or "none"},
-                command_line=command_line())
+                case_text=case.resolved_text, command_line=command_line())
     click.echo(f"results: {out}")
     if animate:
         from pilotsim.stages import direct

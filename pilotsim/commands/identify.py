@@ -20,8 +20,9 @@ def parse_band(ctx, param, value):
     return lo, hi
 
 
-def _write_result(out, ident) -> None:
+def _write_result(out, ident, source) -> None:
     from pilotsim.io.hdf5 import Dataset, write_stage
+    from pilotsim.runinfo import RERUN_INPUTS_ATTR, rerun_inputs
 
     fit = ident.fit
     data = {
@@ -36,6 +37,7 @@ def _write_result(out, ident) -> None:
         "method": ident.method, "fit_weights": "coherence",
         "b1": fit.b1, "b0": fit.b0, "a1": fit.a1, "a0": fit.a0, "f_n_hz": fit.f_n_hz,
         "zeta": fit.zeta, "rms_db_error": fit.rms_db_error, "mean_coherence": ident.mean_coherence,
+        RERUN_INPUTS_ATTR: rerun_inputs(data=source),
     }
     write_stage(out, "identification", data, attrs)
 
@@ -87,7 +89,7 @@ def command(data, time_key, input_key, output_key, group, axis, band, nperseg, b
     for w in ident.warnings:
         click.echo(f"Warning: {w}", err=True)
     if out:
-        _write_result(out, ident)
+        _write_result(out, ident, data)
         click.echo(f"wrote {out}")
     if plot:
         from pilotsim.viz.plots import plot_identification, save_figure

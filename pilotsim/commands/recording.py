@@ -76,6 +76,9 @@ def command(file, channels, band, envelope_hz, plot, out):
                 "channel": list(env),
                 "envelope": Dataset(np.array(list(env.values())), "1", ("channel", "time"),
                                     "EMG linear envelope normalised to the trial's peak")}
+        from pilotsim.runinfo import RERUN_INPUTS_ATTR, rerun_inputs
+
         write_stage(out, "emg_envelopes", data, {"source": str(rec.path), "band_hz": list(band),
-                                                  "envelope_hz": float(envelope_hz), "normalise": "peak"})
+                                                  "envelope_hz": float(envelope_hz), "normalise": "peak",
+                                                  RERUN_INPUTS_ATTR: rerun_inputs(file=file)})
         click.echo(f"results: {out}")

@@ -155,6 +155,12 @@ def _invoke(ctx, entry, st, others, folder: Path, verbose: bool) -> tuple[Path, 
             params[k] = v
     target = folder / ("out" if inner else "result.h5")
     params[out_param] = str(target)
+    # ctx.invoke passes values as they are: a path parameter declared with path_type gets that type
+    types = {p.name: getattr(p.type, "path_type", None) for p in cmd.params}
+    for k, v in list(params.items()):
+        pt = types.get(k)
+        if pt is not None and v is not None and isinstance(pt, type):
+            params[k] = tuple(pt(x) for x in v) if isinstance(v, (list, tuple)) else pt(v)
     t0 = time.perf_counter()
     buf = io.StringIO()
     with contextlib.ExitStack() as stack:
@@ -288,11 +294,11 @@ def command(ctx, result, stages, out, allow_changed, rtol, verbose):
         groups.append(("batch_summary", "batch summary", todo, None, None, {}))
     else:
         groups = _command_groups(result, prov, todo)
-        for _, _, group, entry, _, _ in groups:   # check every input before running anything
+        for _, _, group, entry, _, others in groups:   # check every input before running anything
             needs_case = _case_param(entry["command"], entry["params"]) is not None
             for s in group:
                 warnings += _check_files(result, s, prov["stages"][s], allow_changed, models=needs_case,
-                                         others=_other_inputs(read_stage(result, s)["_attrs"]))
+                                         others=others)
     for w in dict.fromkeys(warnings):
         click.echo(f"Warning: {w}; rerunning with it (--allow-changed)", err=True)
     con = console()
@@ -376,7 +382,9 @@ def _command_groups(result, prov, todo) -> list[tuple]:
         entry = next(e for e in st["parameters"] if key_of(e, st) in inner or e is st["parameters"][-1])
         key = key_of(entry, st)
         if key not in groups:
-            others = _other_inputs(read_stage(result, s)["_attrs"])
-            groups[key] = [entry["command"], entry["command"], [], entry, st, others]
+            groups[key] = [entry["command"], entry["command"], [], entry, st, {}]
         groups[key][2].append(s)
+        # the other input files the stages of one invocation recorded (a compare file: only its
+        # comparison stage records them, not the copied bdft_linear)
+        groups[key][5].update(_other_inputs(read_stage(result, s)["_attrs"]))
     return [("command", *g[1:]) for g in groups.values()]
