@@ -209,3 +209,32 @@ def test_rerun_reproduces_fullpilot_two_arms(tmp_path):
     bad = _plant(out, tmp_path / "planted.h5", "fullpilot_two_arms/K_n_m_rad")
     r = _run("rerun", bad)
     assert r.exit_code == 1 and "K_n_m_rad" in r.output, r.output
+
+
+# ------------------------------------------------------------------------ multisine, simulate
+def test_rerun_reproduces_multisine_and_identify_of_it(lever, tmp_path):
+    """A 20 s multisine of the lever (both runs and the identify ones: 5.7 s at load average ~7), and `identify` of that result
+    file (an HDF5 input recorded by sha256): both reproduced; an edited model is exit 2."""
+    case, model = lever
+    ms = tmp_path / "ms.h5"
+    assert _run("multisine", case, "--duration", "20", "--out", ms).exit_code == 0
+    ident = tmp_path / "id.h5"
+    assert _run("identify", ms, "--out", ident).exit_code == 0
+    _matches(_run("rerun", ms), ["multisine"])
+    _matches(_run("rerun", ident), ["identification"])
+    _edit_model(model)
+    assert "changed since" in _error_line(_run("rerun", ms))
+
+
+def test_rerun_reproduces_simulate(tmp_path):
+    """A 0.3 s free run of the default case (the three runs: 3.5 s at load average ~7); a planted
+    number: exit 1."""
+    out = tmp_path / "sim.h5"
+    assert _run("simulate", DEFAULT, "--duration", "0.3", "--out", out).exit_code == 0
+    _matches(_run("rerun", out), ["free_run"])
+    with h5py.File(out, "r") as f:
+        name = next(k for k in f["free_run"] if isinstance(f["free_run"][k], h5py.Dataset)
+                    and f["free_run"][k].dtype.kind == "f" and f["free_run"][k].size > 1)
+    bad = _plant(out, tmp_path / "planted.h5", f"free_run/{name}", factor=1.001)
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and name in r.output, r.output
