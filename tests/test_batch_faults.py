@@ -185,3 +185,54 @@ def test_sigint_to_a_running_batch(tmp_path, target):
     assert 1 <= len(done) < len(tasks), done   # interrupted after the first result, before the last
     assert not list(out.glob(".*.tmp")) and not list(out.glob(".*.partial.h5")), sorted(out.iterdir())
     assert not (out / "summary.h5").exists()
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(x) for x in fh.read().split()]
+    except OSError:
+        return []
+
+
+def _sigint_state(pid: int) -> str:
+    """'caught' (a Python handler: KeyboardInterrupt), 'ignored', 'default' or '?' from /proc."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            st = dict(ln.split(":", 1) for ln in fh if ":" in ln)
+    except OSError:
+        return "?"
+    bit = 1 << (signal.SIGINT - 1)
+    if int(st["SigIgn"], 16) & bit:
+        return "ignored"
+    state = "caught" if int(st["SigCgt"], 16) & bit else "default"
+    return state + ("+blocked" if int(st["SigBlk"], 16) & bit else "")
+
+
+@pytest.mark.slow
+def test_sigint_while_the_workers_start(tmp_path):
+    """Ctrl-C (SIGINT to the process group) while the pool's worker processes are still starting:
+    Python runs in them with its own SIGINT handler (/proc status: caught, not yet ignored by
+    _worker_init). Before 2026-12-17 each such worker printed a KeyboardInterrupt traceback from
+    multiprocessing's spawn_main; now they are started with SIGINT blocked. Exit 130, one line,
+    no process of the pool left, nothing written."""
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 4, "seed": 12})
+    out = tmp_path / "out"
+    proc = _start_batch(g, out)
+    t0, starting = time.time(), []
+    while len(starting) < 2 and time.time() - t0 < 60 and proc.poll() is None:
+        states = {c: _sigint_state(c) for c in _children(proc.pid)}
+        starting = [c for c, st in states.items() if st.startswith("caught")]
+        time.sleep(0.005)
+    assert len(starting) >= 2, "no two workers seen starting"
+    # the mechanism: a starting worker holds SIGINT blocked until _worker_init ignores it
+    assert all(states[c] == "caught+blocked" for c in starting), states
+    kids = _children(proc.pid)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 130, (proc.returncode, stdout, stderr)
+    assert lines == ["Interrupted: no result file was written for the unfinished stage."], stderr
+    assert _wait_gone(kids, timeout=10), "processes of the pool outlived the interrupted batch"
+    assert not [p for p in out.iterdir() if p.suffix in (".tmp", ".csv")], sorted(out.iterdir())
+    assert not list(out.glob(".*.partial.h5"))

@@ -12,6 +12,15 @@ Every dataset of the stage is compared with the stored one (:func:`pilotsim.io.h
 stage_differences`: ``max|new - old| / max|old|``), a table is printed, and the exit code is 0
 when every dataset is within ``--rtol`` (default 1e-9), 1 when not. The input file is never
 written unless ``--out`` names it. Stages written by one invocation are reproduced by one run.
+
+Commands that read other files than a case (``compare``, ``identify``, ``recording``,
+``emg-spm``, the clamped-arm case of ``fullpilot``) record them with their sha256 in the stage
+attribute ``rerun_inputs_json`` (:func:`pilotsim.runinfo.rerun_inputs`); they are checked like the
+model files and passed by their stored absolute paths. A batch case file (stage ``batch_case``)
+is reproduced by running its analysis in this process (:func:`pilotsim.orchestration.batch.
+run_case`) from the stored case text; a batch ``summary.h5`` by rerunning every case of it (ok
+ones from their case files next to it, failed ones from base case and overrides) and rebuilding
+the summary from those results (docs/results.md, the table of what rerun repeats).
 """
 from __future__ import annotations
 

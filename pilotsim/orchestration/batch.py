@@ -21,6 +21,7 @@ batch or a Dask run gives the same table as an uninterrupted local run.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import glob as _glob
 import hashlib
@@ -714,6 +715,25 @@ def _worker_init(parent_pid: int | None = None, out_dir: str | None = None):
         _worker_lock_fh = _flock(Path(out_dir) / WORKER_LOCK, "sh", blocking=True, timeout_s=60)
 
 
+@contextlib.contextmanager
+def _sigint_blocked():
+    """SIGINT blocked in this thread for the block (POSIX; a no-op elsewhere). Processes started
+    in the block inherit the blocked mask through fork and exec. A Ctrl-C meanwhile is not lost:
+    it stays pending (or goes to another thread of this process) and raises KeyboardInterrupt as
+    soon as it can (measured: tests/test_batch_faults.py, a SIGINT while the workers start)."""
+    import signal
+
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:   # pragma: no cover - not POSIX
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
 class LocalRunner:
     """``ProcessPoolExecutor`` ('spawn' context) with ``workers`` processes (0: all cores)."""
 
@@ -744,7 +764,11 @@ class LocalRunner:
         self._ex = None
 
     def submit(self, fn, arg):
-        return self._executor().submit(fn, arg)
+        # the pool starts its worker processes inside submit: with SIGINT blocked, so that they are
+        # born with it blocked and a Ctrl-C while a worker is still starting (before _worker_init
+        # ignores SIGINT) does not print that worker's KeyboardInterrupt traceback
+        with _sigint_blocked():
+            return self._executor().submit(fn, arg)
 
     def completed(self, futures):
         from concurrent.futures import as_completed
