@@ -753,6 +753,13 @@ class LocalRunner:
         from concurrent.futures import ProcessPoolExecutor
 
         if self._ex is None:
+            try:   # multiprocessing's resource tracker unblocks SIGINT after starting itself (CPython
+                # 3.11 resource_tracker.ensure_running): start it here, before submit blocks SIGINT
+                from multiprocessing import resource_tracker
+
+                resource_tracker.ensure_running()
+            except (ImportError, OSError):  # pragma: no cover - not POSIX
+                pass
             self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
                                            initializer=_worker_init, initargs=(os.getpid(), self.out_dir))
         return self._ex
@@ -767,8 +774,9 @@ class LocalRunner:
         # the pool starts its worker processes inside submit: with SIGINT blocked, so that they are
         # born with it blocked and a Ctrl-C while a worker is still starting (before _worker_init
         # ignores SIGINT) does not print that worker's KeyboardInterrupt traceback
+        ex = self._executor()
         with _sigint_blocked():
-            return self._executor().submit(fn, arg)
+            return ex.submit(fn, arg)
 
     def completed(self, futures):
         from concurrent.futures import as_completed
