@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from pilotsim.cli import main
-from pilotsim.orchestration.batch import BATCH_LOCK, batch_lock, expand_grid, result_is_valid
+from pilotsim.orchestration.batch import BATCH_LOCK, WORKER_LOCK, batch_lock, expand_grid, result_is_valid
 import test_batch as tb   # its helpers (a module import: its tests are not collected twice)
 
 SMALL, _check_no_corrupt, _grid, _log_lines = tb.SMALL, tb._check_no_corrupt, tb._grid, tb._log_lines
@@ -183,7 +183,8 @@ def test_sigint_to_a_running_batch(tmp_path, target):
     assert _wait_gone(workers, timeout=10), "workers outlived the interrupted batch"
     done = _check_no_corrupt(out, tasks)
     assert 1 <= len(done) < len(tasks), done   # interrupted after the first result, before the last
-    assert not list(out.glob(".*.tmp")) and not list(out.glob(".*.partial.h5")), sorted(out.iterdir())
+    hidden = sorted(p.name for p in out.glob(".*") if p.name not in (BATCH_LOCK, WORKER_LOCK))
+    assert not hidden, hidden   # no .partial.h5, no .tmp of a write, no lock file of a killed writer
     assert not (out / "summary.h5").exists()
 
 
@@ -234,5 +235,5 @@ def test_sigint_while_the_workers_start(tmp_path):
     assert proc.returncode == 130, (proc.returncode, stdout, stderr)
     assert lines == ["Interrupted: no result file was written for the unfinished stage."], stderr
     assert _wait_gone(kids, timeout=10), "processes of the pool outlived the interrupted batch"
-    assert not [p for p in out.iterdir() if p.suffix in (".tmp", ".csv")], sorted(out.iterdir())
-    assert not list(out.glob(".*.partial.h5"))
+    hidden = sorted(p.name for p in out.glob(".*") if p.name not in (BATCH_LOCK, WORKER_LOCK))
+    assert not hidden and not (out / "summary.csv").exists(), (hidden, sorted(out.iterdir()))

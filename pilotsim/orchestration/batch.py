@@ -787,9 +787,11 @@ class LocalRunner:
         if self._ex is not None:
             self._ex.shutdown(wait=True)
 
-    def abort(self):
+    def abort(self) -> bool:
+        """Stop now: cancel what has not started, terminate and join the workers. True when every
+        worker process is gone (then no temporary file of theirs is being written any more)."""
         if self._ex is None:
-            return
+            return True
         procs = list((getattr(self._ex, "_processes", None) or {}).values())
         self._ex.shutdown(wait=False, cancel_futures=True)
         for p in procs:
@@ -803,6 +805,7 @@ class LocalRunner:
         t = getattr(self._ex, "_executor_manager_thread", None)
         if t is not None:
             t.join(timeout=5)
+        return not any(p.is_alive() for p in procs)
 
 
 class DaskRunner:
@@ -842,12 +845,14 @@ class DaskRunner:
     def close(self):
         self.client.close()
 
-    def abort(self):
-        """Cancel what has not started; running cases finish (their writes are atomic)."""
+    def abort(self) -> bool:
+        """Cancel what has not started; running cases finish (their writes are atomic). False:
+        workers elsewhere may still be writing."""
         try:
             self.client.cancel(self._futures)
         finally:
             self.client.close()
+        return False
 
 
 def make_runner(workers: int = 0, scheduler: str | None = None, scheduler_file: str | None = None):
@@ -875,7 +880,7 @@ class BatchReport:
 
 def _clean_stale(out: Path) -> None:
     """Remove temporary files an interrupted run left (never a finished ``<name>.h5``)."""
-    for pat in (".*.tmp", ".*.partial.h5"):
+    for pat in (".*.tmp", ".*.partial.h5", ".*.partial.h5.lock"):   # (the lock of a killed writer)
         for p in out.glob(pat):
             p.unlink(missing_ok=True)
 
@@ -1027,7 +1032,10 @@ def _run_batch(tasks, out: Path, *, runner, resume, progress, fn) -> BatchReport
                             continue
                     pending.append(t)
     except BaseException:
-        runner.abort()
+        if runner.abort() is True:
+            # the workers are gone: what they were writing (a case's .partial.h5, the temporary
+            # file of its HDF5 write) is half-done; remove it now, not only at the next start
+            _clean_stale(out)
         raise
     else:
         if own:
