@@ -734,6 +734,32 @@ def _sigint_blocked():
         mask(signal.SIG_SETMASK, old)
 
 
+def _wait_exited(procs, timeout_s: float) -> bool:
+    """Wait until every process of ``procs`` (multiprocessing.Process) has exited; True when they
+    all did within ``timeout_s``. Decided by each process' sentinel (a pipe the kernel closes at
+    its exit), not by ``is_alive()``: the pool's manager thread reaps the same processes, and a
+    process reaped by that thread reads as alive here (waitpid fails with ECHILD, exitcode stays
+    None; seen after a Ctrl-C: the process was gone from /proc, is_alive() was True)."""
+    from multiprocessing.connection import wait
+
+    sentinels = {}
+    for p in procs:
+        try:
+            sentinels[p.sentinel] = p
+        except ValueError:   # a closed Process object: it was joined and closed already
+            continue
+    t_end = time.monotonic() + timeout_s
+    while sentinels:
+        left = t_end - time.monotonic()
+        if left <= 0:
+            return False
+        for s_ in wait(list(sentinels), timeout=left):
+            sentinels.pop(s_, None)
+    for p in procs:   # reap what is ours to reap (no zombies); the manager thread may have done it
+        p.join(timeout=0)
+    return True
+
+
 class LocalRunner:
     """``ProcessPoolExecutor`` ('spawn' context) with ``workers`` processes (0: all cores)."""
 
@@ -797,15 +823,14 @@ class LocalRunner:
         for p in procs:
             if p.is_alive():
                 p.terminate()
-        for p in procs:
-            p.join(timeout=5)
+        gone = _wait_exited(procs, timeout_s=10.0)
         # join the executor's manager thread too: left running, it closes its wake-up pipe while the
         # interpreter's exit hook (concurrent.futures' _python_exit) writes to it, which printed
         # "Exception ignored ... OSError: Bad file descriptor" after a Ctrl-C (seen once under load)
         t = getattr(self._ex, "_executor_manager_thread", None)
         if t is not None:
             t.join(timeout=5)
-        return not any(p.is_alive() for p in procs)
+        return gone
 
 
 class DaskRunner:
