@@ -238,3 +238,30 @@ def test_rerun_reproduces_simulate(tmp_path):
     bad = _plant(out, tmp_path / "planted.h5", f"free_run/{name}", factor=1.001)
     r = _run("rerun", bad)
     assert r.exit_code == 1 and name in r.output, r.output
+
+
+# ------------------------------------------------------------------------------ recording, emg-spm
+def test_rerun_reproduces_recording_and_emg_spm(tmp_path):
+    """Synthetic C3D trials (tests/test_emg.py's writer): `recording --out` and `emg-spm --out`
+    reproduced; a trial file rewritten with other data is exit 2 for the SPM (the trial set names it)."""
+    import test_emg as te
+
+    rate, T = 2000.0, 2.0
+    n = int(rate * T)
+    lines = ["channel: Biceps", "trials:"]
+    for k, score in enumerate(np.linspace(1, 10, 8)):
+        te.write_c3d(tmp_path / f"t{k}.c3d", channels={"Biceps.EMG1": te._emg_signal(n, rate, T, seed=k)})
+        lines.append(f"  - {{file: t{k}.c3d, score: {score}}}")
+    (tmp_path / "trials.yaml").write_text("\n".join(lines) + "\n")
+    rec, spm = tmp_path / "rec.h5", tmp_path / "spm.h5"
+    assert _run("recording", tmp_path / "t0.c3d", "--out", rec).exit_code == 0
+    assert _run("emg-spm", tmp_path / "trials.yaml", "--out", spm).exit_code == 0
+    _matches(_run("rerun", rec), ["emg_envelopes"])
+    _matches(_run("rerun", spm), ["emg_spm"])
+    bad = _plant(spm, tmp_path / "planted.h5", "emg_spm/z")
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and "DIFFERS" in r.output, r.output
+    te.write_c3d(tmp_path / "t3.c3d", channels={"Biceps.EMG1": te._emg_signal(n, rate, T, seed=99)})
+    line = _error_line(_run("rerun", spm))
+    assert "t3.c3d" in line and "changed since" in line
+    _matches(_run("rerun", rec), ["emg_envelopes"])      # t0 is as it was

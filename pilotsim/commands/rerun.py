@@ -165,7 +165,7 @@ def _invoke(ctx, entry, st, others, folder: Path, verbose: bool) -> tuple[Path, 
     target = folder / ("out" if inner else "result.h5")
     params[out_param] = str(target)
     # ctx.invoke passes values as they are: a path parameter declared with path_type gets that type
-    types = {p.name: getattr(p.type, "path_type", None) for p in cmd.params}
+    types = {p.name: p.type.type for p in cmd.params if isinstance(p.type, click.Path)}
     for k, v in list(params.items()):
         pt = types.get(k)
         if pt is not None and v is not None and isinstance(pt, type):
