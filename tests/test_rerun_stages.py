@@ -265,3 +265,33 @@ def test_rerun_reproduces_recording_and_emg_spm(tmp_path):
     line = _error_line(_run("rerun", spm))
     assert "t3.c3d" in line and "changed since" in line
     _matches(_run("rerun", rec), ["emg_envelopes"])      # t0 is as it was
+
+
+# ------------------------------------------------------------------------------------------ bounce
+@pytest.mark.slow
+def test_rerun_reproduces_bounce(tmp_path):
+    """`bounce --result` (new: the stability numbers in HDF5) with a registry pilot (no input file:
+    package data): reproduced; a planted margin is exit 1 (three bounce runs: 20 s at load ~4)."""
+    res = tmp_path / "b.h5"
+    r = _run("bounce", "--gearing", "0.5,3", "--pilot", "mayo-meso", "--out", tmp_path / "fig",
+             "--result", res)
+    assert r.exit_code == 0, r.output
+    g = h5py.File(res, "r")["bounce_stability"]
+    assert list(g["stable"][()]) == [1, 0] and 0.5 < g["critical_gearing"][()] < 3.0   # as printed
+    _matches(_run("rerun", res), ["bounce_stability"])
+    bad = _plant(res, tmp_path / "planted.h5", "bounce_stability/gain_margin_db")
+    r = _run("rerun", bad)
+    assert r.exit_code == 1 and "gain_margin_db" in r.output, r.output
+
+
+def test_rerun_reproduces_bounce_with_a_case_pilot(lever, tmp_path):
+    """The lever case as the pilot (its model checked): reproduced; the edited model is exit 2 (8 s)."""
+    case, model = lever
+    res2 = tmp_path / "b2.h5"
+    r = _run("bounce", case, "--pilot", "case", "--gearing", "1", "--out", tmp_path / "fig2", "--result", res2)
+    assert r.exit_code == 0, r.output
+    figs = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "fig2").iterdir()}
+    _matches(_run("rerun", res2), ["bounce_stability"])
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "fig2").iterdir()} == figs   # figures: elsewhere
+    _edit_model(model)
+    assert "changed since" in _error_line(_run("rerun", res2))

@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import FiniteFloat
+from pilotsim.commands._common import FiniteFloat, check_output, overwrite_option
 from pilotsim.errors import CaseError
 
 #: case pilots with more states are reduced by default (balanced truncation)
@@ -92,8 +92,12 @@ def _pilot(name: str, lever_length_m: float, case, overrides=(), position_pct=No
                    "0.1 dB / 1 deg of the full model over 0.1-30 Hz)")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="results/bounce",
               show_default=True, help="folder for the PNG figures")
+@click.option("--result", "result", type=click.Path(dir_okay=False), default=None,
+              help="also write the numbers (critical gearing, margins per gearing) to this HDF5 result file, "
+                   "stage 'bounce_stability' (pilotsim rerun repeats it)")
+@overwrite_option
 def command(case, gearing_text, pilot, lever_length, overrides, position_pct, intrinsic, vehicle,
-            inflow, no_coning, servo_tau, g_max, reduce_, out_dir):
+            inflow, no_coning, servo_tau, g_max, reduce_, out_dir, result=None):
     """Collective-bounce stability (eigenvalues and Nyquist) of VEHICLE with PILOT in the loop."""
     from pilotsim.vehicle import (coning_mode, critical_gearing, heave_model, hover_trim,
                                   load_vehicle, nyquist_figure, root_locus_figure, stability)
@@ -102,6 +106,8 @@ def command(case, gearing_text, pilot, lever_length, overrides, position_pct, in
         raise click.BadParameter(f"expected a positive length [m], got {lever_length}",
                                  param_hint="--lever-length")
     gearings = _gearings(gearing_text)
+    if result is not None:
+        check_output(Path(result), "--result")   # before any computation
     params = load_vehicle(vehicle)
     trim = hover_trim(params)
     veh = heave_model(params, coning=not no_coning, inflow=inflow, servo_tau_s=servo_tau)
@@ -132,8 +138,10 @@ def command(case, gearing_text, pilot, lever_length, overrides, position_pct, in
         click.echo(f"critical gearing G_crit = {g_crit:.6g} rad/rad at {f_crit:.4g} Hz")
     else:
         click.echo(f"no loss of stability for G in (0, {g_max:g}] rad/rad")
+    rows = []
     for g in gearings:
         r = stability(veh, pil, g)
+        rows.append(r)
         click.echo(f"G = {g:g}: {r.verdict.upper()} (eigenvalues: max Re {r.max_real_part:.4g} 1/s, "
                    f"least damped {r.least_damped_freq_hz:.3f} Hz / zeta {r.least_damped_damping:.4f};"
                    f" Nyquist: N = {r.encirclements_cw}, P = {r.open_loop_unstable_poles}) "
@@ -153,3 +161,39 @@ def command(case, gearing_text, pilot, lever_length, overrides, position_pct, in
     plt.close(root_locus_figure(veh, pil, g_max=min(g_top, g_max), path=rl,
                                 title=f"Root locus, {tag}"))
     click.echo(f"wrote {ny} and {rl}")
+    if result is not None:
+        _write_result(result, case if pilot == "case" else None, overrides, vehicle, g_crit, f_crit,
+                      gearings, rows, dict(vehicle=params.name, pilot=ptag, inflow=inflow,
+                                                coning="off" if no_coning else "on", g_max=float(g_max),
+                                                lever_length_m=float(lever_length)))
+        click.echo(f"results: {result}")
+
+
+def _write_result(path, case, overrides, vehicle, g_crit, f_crit, gearings, rows, attrs) -> None:
+    """Stage ``bounce_stability``: the critical gearing and, per gearing asked for, the loop's
+    eigenvalue and Nyquist numbers; the case text (pilot case) or the vehicle file for rerun."""
+    from pilotsim.commands._common import command_line
+    from pilotsim.io.hdf5 import Dataset, write_stage
+    from pilotsim.runinfo import RERUN_INPUTS_ATTR, rerun_inputs
+
+    text = None
+    if case is not None:
+        from pilotsim.case.load import load_case
+
+        text = load_case(case, overrides).resolved_text   # the case _pilot loaded (same text)
+    vfile = vehicle if Path(vehicle).is_file() else None   # else package data (pilotsim_version)
+    col = lambda k: np.array([float(getattr(r, k)) for r in rows])  # noqa: E731
+    data = {"critical_gearing": Dataset(np.array(float(g_crit)), "rad/rad"),
+            "critical_frequency": Dataset(np.array(float(f_crit)), "Hz"),
+            "gearing": Dataset(np.array(gearings, float), "rad/rad", description="gearings asked for (--gearing)"),
+            "stable": Dataset(np.array([r.verdict == "stable" for r in rows], dtype=np.uint8), "1", ("gearing",)),
+            "max_real_part": Dataset(col("max_real_part"), "1/s", ("gearing",)),
+            "least_damped_freq_hz": Dataset(col("least_damped_freq_hz"), "Hz", ("gearing",)),
+            "least_damped_damping": Dataset(col("least_damped_damping"), "1", ("gearing",)),
+            "encirclements_cw": Dataset(col("encirclements_cw"), "1", ("gearing",)),
+            "open_loop_unstable_poles": Dataset(col("open_loop_unstable_poles"), "1", ("gearing",)),
+            "gain_margin_db": Dataset(col("gain_margin_db"), "dB", ("gearing",)),
+            "phase_margin_deg": Dataset(col("phase_margin_deg"), "deg", ("gearing",)),
+            "critical_frequency_hz": Dataset(col("critical_frequency_hz"), "Hz", ("gearing",))}
+    attrs[RERUN_INPUTS_ATTR] = rerun_inputs(vehicle=vfile)
+    write_stage(path, "bounce_stability", data, attrs, case_text=text, command_line=command_line())

@@ -55,7 +55,10 @@ RERUNNABLE = {
     "identify": ("out", None, ("plot",), None),
     "recording": ("out", None, ("plot",), None),
     "emg-spm": ("out", None, ("plot",), None),
+    "bounce": ("result", None, (), lambda params: "case" if params.get("pilot") == "case" else None),
 }
+#: folder parameters of side outputs (figures) that a rerun points into its temporary folder
+_SIDE_FOLDERS = {"bounce": "out_dir"}
 #: parameters set for a quiet rerun when the command has them
 _QUIET = {"no_progress": True}
 
@@ -69,17 +72,18 @@ def _case_param(name, params):
     return c(params) if callable(c) else c
 
 
-def _other_inputs(attrs) -> dict:
-    """The stage's recorded other input files (:data:`pilotsim.runinfo.RERUN_INPUTS_ATTR`)."""
+def _other_inputs(attrs) -> dict | None:
+    """The stage's recorded other input files (:data:`pilotsim.runinfo.RERUN_INPUTS_ATTR`; {} for
+    a command that read none, None when not recorded)."""
     from pilotsim.runinfo import RERUN_INPUTS_ATTR
 
     text = (attrs or {}).get(RERUN_INPUTS_ATTR)
-    if not text:
-        return {}
+    if text is None:
+        return None      # not recorded (another command, or an older pilotsim)
     try:
-        return json.loads(text)
+        return json.loads(text or "{}")
     except ValueError:
-        return {}
+        return None
 
 
 def _pairs(v) -> list:
@@ -113,7 +117,7 @@ def _check_files(result, stage, st, allow_changed, *, models=True, others=None) 
         files.append((st["recording_file"], st.get("recording_sha256", "")))
     for v in (others or {}).values():
         files += [tuple(x) for x in _pairs(v)]
-    if not files:
+    if not files and others is None:
         _fail(f"{result}: /{stage}: no input files recorded (written by an older pilotsim?); cannot "
               f"check what it was computed from")
     warnings: list[str] = []
@@ -150,7 +154,7 @@ def _invoke(ctx, entry, st, others, folder: Path, verbose: bool) -> tuple[Path, 
     cparam = _case_param(name, params)
     if cparam is not None:
         params[cparam] = str(_case_file(st, folder))
-    for k, v in others.items():
+    for k, v in (others or {}).items():
         if not k.startswith("_") and k in known:
             paths = [x[0] for x in _pairs(v)]
             params[k] = paths[0] if v and isinstance(v[0], str) else tuple(paths)
@@ -162,6 +166,8 @@ def _invoke(ctx, entry, st, others, folder: Path, verbose: bool) -> tuple[Path, 
     for k, v in _QUIET.items():
         if k in known:
             params[k] = v
+    if name in _SIDE_FOLDERS:
+        params[_SIDE_FOLDERS[name]] = str(folder / "side")
     target = folder / ("out" if inner else "result.h5")
     params[out_param] = str(target)
     # ctx.invoke passes values as they are: a path parameter declared with path_type gets that type
@@ -391,9 +397,11 @@ def _command_groups(result, prov, todo) -> list[tuple]:
         entry = next(e for e in st["parameters"] if key_of(e, st) in inner or e is st["parameters"][-1])
         key = key_of(entry, st)
         if key not in groups:
-            groups[key] = [entry["command"], entry["command"], [], entry, st, {}]
+            groups[key] = [entry["command"], entry["command"], [], entry, st, None]
         groups[key][2].append(s)
         # the other input files the stages of one invocation recorded (a compare file: only its
         # comparison stage records them, not the copied bdft_linear)
-        groups[key][5].update(_other_inputs(read_stage(result, s)["_attrs"]))
+        o = _other_inputs(read_stage(result, s)["_attrs"])
+        if o is not None:
+            groups[key][5] = {**(groups[key][5] or {}), **o}
     return [("command", *g[1:]) for g in groups.values()]
