@@ -306,12 +306,16 @@ def run_compare(result, *, refs=None, case=None, ref_files=(), setting=None, lev
 
     attrs = {"lever_length_m": float(lever_length), "band_hz": [lo, hi], "integrator_poles_rad_s": list(alpha),
              "references": list(ref_tfs), "input_file": str(Path(result).resolve())}
+    target = Path(result) if out_file is None else Path(out_file)
     from pilotsim.runinfo import RERUN_INPUTS_ATTR, rerun_inputs
 
-    # the files read, for pilotsim rerun (registry references are package data: the version identifies them)
-    attrs[RERUN_INPUTS_ATTR] = rerun_inputs(result=result, case=cpath if case is not None else None,
+    # the files read, for pilotsim rerun (registry references are package data: the version identifies
+    # them); the compared result only when the comparison goes to another file (written into the result
+    # itself, e.g. by a report, it compares stages of the same run, which that run's rerun reproduces)
+    own = target.resolve() == Path(result).resolve()
+    attrs[RERUN_INPUTS_ATTR] = rerun_inputs(result=None if own else result,
+                                            case=cpath if case is not None else None,
                                             ref_files=list(ref_files), experimental=experimental)
-    target = Path(result) if out_file is None else Path(out_file)
     stages = {"comparison": (data, attrs)}
     if target.resolve() != Path(result).resolve():
         for st in ("bdft_linear", "impedance"):
