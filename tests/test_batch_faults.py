@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from pilotsim.cli import main
-from pilotsim.orchestration.batch import BATCH_LOCK, batch_lock, expand_grid, result_is_valid
+from pilotsim.orchestration.batch import BATCH_LOCK, WORKER_LOCK, batch_lock, expand_grid, result_is_valid
 import test_batch as tb   # its helpers (a module import: its tests are not collected twice)
 
 SMALL, _check_no_corrupt, _grid, _log_lines = tb.SMALL, tb._check_no_corrupt, tb._grid, tb._log_lines
@@ -156,3 +156,84 @@ def test_dry_run_does_not_take_the_lock(tmp_path):
     r = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--dry-run"])
     assert r.exit_code == 0 and "2 cases" in r.output
     assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("target", ["group", "parent"])
+def test_sigint_to_a_running_batch(tmp_path, target):
+    """Ctrl-C of a running batch with two workers (``group``: the terminal's SIGINT to the whole
+    process group; ``parent``: ``kill -INT`` of the batch process alone): exit 130 and exactly one
+    line on stderr (no traceback, no "Exception ignored" of the pool's threads), no worker left
+    alive, every result file that exists complete and valid, no temporary or partial file."""
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 8, "seed": 11})
+    out = tmp_path / "out"
+    tasks = expand_grid(g, out)
+    proc = _start_batch(g, out)
+    _wait_first_result(proc, out)
+    workers = _worker_pids(out, proc.pid)
+    assert workers and all(_alive(p) for p in workers), workers   # the batch is running on its workers
+    if target == "group":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 130, (proc.returncode, stdout, stderr)
+    assert lines == ["Interrupted: no result file was written for the unfinished stage."], stderr
+    assert _wait_gone(workers, timeout=10), "workers outlived the interrupted batch"
+    done = _check_no_corrupt(out, tasks)
+    assert 1 <= len(done) < len(tasks), done   # interrupted after the first result, before the last
+    hidden = sorted(p.name for p in out.glob(".*") if p.name not in (BATCH_LOCK, WORKER_LOCK))
+    assert not hidden, hidden   # no .partial.h5, no .tmp of a write, no lock file of a killed writer
+    assert not (out / "summary.h5").exists()
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(x) for x in fh.read().split()]
+    except OSError:
+        return []
+
+
+def _sigint_state(pid: int) -> str:
+    """'caught' (a Python handler: KeyboardInterrupt), 'ignored', 'default' or '?' from /proc."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            st = dict(ln.split(":", 1) for ln in fh if ":" in ln)
+    except OSError:
+        return "?"
+    bit = 1 << (signal.SIGINT - 1)
+    if int(st["SigIgn"], 16) & bit:
+        return "ignored"
+    state = "caught" if int(st["SigCgt"], 16) & bit else "default"
+    return state + ("+blocked" if int(st["SigBlk"], 16) & bit else "")
+
+
+@pytest.mark.slow
+def test_sigint_while_the_workers_start(tmp_path):
+    """Ctrl-C (SIGINT to the process group) while the pool's worker processes are still starting:
+    Python runs in them with its own SIGINT handler (/proc status: caught, not yet ignored by
+    _worker_init). Before 2026-12-17 each such worker printed a KeyboardInterrupt traceback from
+    multiprocessing's spawn_main; now they are started with SIGINT blocked. Exit 130, one line,
+    no process of the pool left, nothing written."""
+    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 4, "seed": 12})
+    out = tmp_path / "out"
+    proc = _start_batch(g, out)
+    t0, starting = time.time(), []
+    while len(starting) < 2 and time.time() - t0 < 60 and proc.poll() is None:
+        states = {c: _sigint_state(c) for c in _children(proc.pid)}
+        starting = [c for c, st in states.items() if st.startswith("caught")]
+        time.sleep(0.005)
+    assert len(starting) >= 2, "no two workers seen starting"
+    # the mechanism: a starting worker holds SIGINT blocked until _worker_init ignores it
+    assert all(states[c] == "caught+blocked" for c in starting), states
+    kids = _children(proc.pid)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 130, (proc.returncode, stdout, stderr)
+    assert lines == ["Interrupted: no result file was written for the unfinished stage."], stderr
+    assert _wait_gone(kids, timeout=10), "processes of the pool outlived the interrupted batch"
+    hidden = sorted(p.name for p in out.glob(".*") if p.name not in (BATCH_LOCK, WORKER_LOCK))
+    assert not hidden and not (out / "summary.csv").exists(), (hidden, sorted(out.iterdir()))

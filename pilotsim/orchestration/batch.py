@@ -21,6 +21,7 @@ batch or a Dask run gives the same table as an uninterrupted local run.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import glob as _glob
 import hashlib
@@ -714,6 +715,51 @@ def _worker_init(parent_pid: int | None = None, out_dir: str | None = None):
         _worker_lock_fh = _flock(Path(out_dir) / WORKER_LOCK, "sh", blocking=True, timeout_s=60)
 
 
+@contextlib.contextmanager
+def _sigint_blocked():
+    """SIGINT blocked in this thread for the block (POSIX; a no-op elsewhere). Processes started
+    in the block inherit the blocked mask through fork and exec. A Ctrl-C meanwhile is not lost:
+    it stays pending (or goes to another thread of this process) and raises KeyboardInterrupt as
+    soon as it can (measured: tests/test_batch_faults.py, a SIGINT while the workers start)."""
+    import signal
+
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:   # pragma: no cover - not POSIX
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
+def _wait_exited(procs, timeout_s: float) -> bool:
+    """Wait until every process of ``procs`` (multiprocessing.Process) has exited; True when they
+    all did within ``timeout_s``. Decided by each process' sentinel (a pipe the kernel closes at
+    its exit), not by ``is_alive()``: the pool's manager thread reaps the same processes, and a
+    process reaped by that thread reads as alive here (waitpid fails with ECHILD, exitcode stays
+    None; seen after a Ctrl-C: the process was gone from /proc, is_alive() was True)."""
+    from multiprocessing.connection import wait
+
+    sentinels = {}
+    for p in procs:
+        try:
+            sentinels[p.sentinel] = p
+        except ValueError:   # a closed Process object: it was joined and closed already
+            continue
+    t_end = time.monotonic() + timeout_s
+    while sentinels:
+        left = t_end - time.monotonic()
+        if left <= 0:
+            return False
+        for s_ in wait(list(sentinels), timeout=left):
+            sentinels.pop(s_, None)
+    for p in procs:   # reap what is ours to reap (no zombies); the manager thread may have done it
+        p.join(timeout=0)
+    return True
+
+
 class LocalRunner:
     """``ProcessPoolExecutor`` ('spawn' context) with ``workers`` processes (0: all cores)."""
 
@@ -733,6 +779,13 @@ class LocalRunner:
         from concurrent.futures import ProcessPoolExecutor
 
         if self._ex is None:
+            try:   # multiprocessing's resource tracker unblocks SIGINT after starting itself (CPython
+                # 3.11 resource_tracker.ensure_running): start it here, before submit blocks SIGINT
+                from multiprocessing import resource_tracker
+
+                resource_tracker.ensure_running()
+            except (ImportError, OSError):  # pragma: no cover - not POSIX
+                pass
             self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
                                            initializer=_worker_init, initargs=(os.getpid(), self.out_dir))
         return self._ex
@@ -744,7 +797,12 @@ class LocalRunner:
         self._ex = None
 
     def submit(self, fn, arg):
-        return self._executor().submit(fn, arg)
+        # the pool starts its worker processes inside submit: with SIGINT blocked, so that they are
+        # born with it blocked and a Ctrl-C while a worker is still starting (before _worker_init
+        # ignores SIGINT) does not print that worker's KeyboardInterrupt traceback
+        ex = self._executor()
+        with _sigint_blocked():
+            return ex.submit(fn, arg)
 
     def completed(self, futures):
         from concurrent.futures import as_completed
@@ -755,22 +813,24 @@ class LocalRunner:
         if self._ex is not None:
             self._ex.shutdown(wait=True)
 
-    def abort(self):
+    def abort(self) -> bool:
+        """Stop now: cancel what has not started, terminate and join the workers. True when every
+        worker process is gone (then no temporary file of theirs is being written any more)."""
         if self._ex is None:
-            return
+            return True
         procs = list((getattr(self._ex, "_processes", None) or {}).values())
         self._ex.shutdown(wait=False, cancel_futures=True)
         for p in procs:
             if p.is_alive():
                 p.terminate()
-        for p in procs:
-            p.join(timeout=5)
+        gone = _wait_exited(procs, timeout_s=10.0)
         # join the executor's manager thread too: left running, it closes its wake-up pipe while the
         # interpreter's exit hook (concurrent.futures' _python_exit) writes to it, which printed
         # "Exception ignored ... OSError: Bad file descriptor" after a Ctrl-C (seen once under load)
         t = getattr(self._ex, "_executor_manager_thread", None)
         if t is not None:
             t.join(timeout=5)
+        return gone
 
 
 class DaskRunner:
@@ -810,12 +870,14 @@ class DaskRunner:
     def close(self):
         self.client.close()
 
-    def abort(self):
-        """Cancel what has not started; running cases finish (their writes are atomic)."""
+    def abort(self) -> bool:
+        """Cancel what has not started; running cases finish (their writes are atomic). False:
+        workers elsewhere may still be writing."""
         try:
             self.client.cancel(self._futures)
         finally:
             self.client.close()
+        return False
 
 
 def make_runner(workers: int = 0, scheduler: str | None = None, scheduler_file: str | None = None):
@@ -843,7 +905,7 @@ class BatchReport:
 
 def _clean_stale(out: Path) -> None:
     """Remove temporary files an interrupted run left (never a finished ``<name>.h5``)."""
-    for pat in (".*.tmp", ".*.partial.h5"):
+    for pat in (".*.tmp", ".*.partial.h5", ".*.partial.h5.lock"):   # (the lock of a killed writer)
         for p in out.glob(pat):
             p.unlink(missing_ok=True)
 
@@ -995,7 +1057,10 @@ def _run_batch(tasks, out: Path, *, runner, resume, progress, fn) -> BatchReport
                             continue
                     pending.append(t)
     except BaseException:
-        runner.abort()
+        if runner.abort() is True:
+            # the workers are gone: what they were writing (a case's .partial.h5, the temporary
+            # file of its HDF5 write) is half-done; remove it now, not only at the next start
+            _clean_stale(out)
         raise
     else:
         if own:
@@ -1083,7 +1148,12 @@ def write_summary(tasks: list[CaseTask], out_dir) -> tuple[Path, Path]:
 
     data: dict[str, Any] = {"case_index": Dataset(np.arange(len(rows)), "1", description="case (row) index"),
                             "case": [r["case"] for r in rows], "status": [r["status"] for r in rows],
-                            "stage": [r["stage"] for r in rows], "error": [r["error"] for r in rows]}
+                            "stage": [r["stage"] for r in rows], "error": [r["error"] for r in rows],
+                            # what each case was run from (pilotsim rerun summary.h5 repeats the batch)
+                            "task_base": [t.base for t in tasks],
+                            "task_overrides": [json.dumps(list(t.overrides)) for t in tasks],
+                            "task_params": [json.dumps(t.params, sort_keys=True, default=str) for t in tasks],
+                            "task_analysis": [t.analysis for t in tasks]}
     col_names = {}
     for p in params:
         key = p[6:]
