@@ -2,16 +2,29 @@
 surface: an infinite cylinder along the z axis of its wrap frame, radius R, optionally one-sided
 ('quadrant' +x, -x, +y, -y: the path must pass on that side). Written from the geometry (the
 obstacle-set method of Garner & Pandy 2000, Comput Methods Biomech Biomed Engin 3:1-30; the
-quadrant rule of the OpenSim documentation of WrapObject), not from OpenSim's code.
+one-sided decision as OpenSim 4.6's WrapCylinder makes it: the rule read from its public source,
+reimplemented here, and measured against OpenSim 4.6 itself, see below).
 
 For a straight segment P -> S (in the wrap frame):
-- no wrap if P or S is inside the radius, or if the segment's projection on the cross-section
-  misses the circle (also for a one-sided cylinder: measured against OpenSim 4.6 on arm26's
-  TRIlongglen, a '+x' cylinder, a segment that misses the circle on the -x side is not wrapped);
-- otherwise the path is the geodesic P -> T1 -> helix -> T2 -> S: in the cross-section the tangent
-  points from P and S and the arc between them (the shorter one; one-sided: the one whose middle
-  lies on the allowed side), and along the axis z grows linearly with the unrolled length
-  U = l_P + R phi + l_S, so the length is sqrt(U^2 + dz^2). The cylinder's length is not used.
+- no wrap if P or S is inside the radius;
+- two-sided ('all'): no wrap if the segment's projection on the cross-section misses the circle;
+  otherwise the shorter of the two arcs;
+- one-sided: OpenSim 4.6's WrapCylinder decision (:func:`_one_sided_direction`), which also wraps
+  segments that miss the circle on the forbidden side (the path is pulled round the allowed
+  side) and can give arcs over half the circumference. Measured against OpenSim 4.6 itself
+  (tests/test_wrap_cylinder_quadrant.py, ~1100 random segments, all four quadrants, P and S in
+  one cross-section): same wrap / no-wrap and the same side everywhere, lengths equal to 1e-9 m,
+  except where OpenSim's path goes counter-clockwise over more than half the circle: there
+  OpenSim 4.6 reports a length longer by R (4 pi - 2 phi), i.e. more than a full extra turn (its
+  spiral is built the wrong way round), which is not reproduced here (pilotsim keeps the
+  geodesic of the chosen side). Out of the cross-section OpenSim's tangent points are found by
+  iteration to 0.1 deg of tangency (differences up to ~1e-4 m for arcs below 90 deg);
+- the path is the geodesic P -> T1 -> helix -> T2 -> S: in the cross-section the tangent points
+  from P and S and the arc between them on the chosen side, and along the axis z grows linearly
+  with the unrolled length U = l_P + R phi + l_S, so the length is sqrt(U^2 + dz^2);
+- a finite cylinder (``length``): no wrap only if BOTH tangent points lie beyond its ends (as
+  OpenSim 4.6: measured on a 30 mm cylinder, tests/test_wrap_cylinder_quadrant.py; until this
+  change one tangent point beyond an end sufficed here).
 
 Derivatives: the geodesic length is stationary with respect to where the tangent points lie on
 the surface, so dl/dq is that of the path P -> T1, T2 -> S with T1 and T2 held fixed in the wrap
@@ -39,13 +52,55 @@ class CylinderWrap:
     arc: float
 
 
+def _dsign(v: float) -> float:
+    return 1.0 if v >= 0.0 else -1.0
+
+
+def _one_sided_direction(p, s, R: float, a1, b1, a2, b2, quadrant: str) -> bool | None:
+    """Side of a one-sided cylinder's wrap, in the cross-section (OpenSim 4.6's WrapCylinder
+    rule, measured point by point against OpenSim 4.6, see the module docstring): True = the path
+    turns counter-clockwise about +z (tangent points a1 of p, b2 of s), False = clockwise (b1,
+    a2), None = no wrap. a1/b1 (a2/b2): angles of the two tangent points of p (s), a = ccw one.
+
+    'Active' = on the allowed side (sign of the quadrant's coordinate, 0 counting as +). No wrap
+    if p or s is active and the segment misses the circle, unless p and s are on opposite sides
+    and the line's closest point to the axis is on the forbidden side (then the path is pulled
+    round the allowed side). p and s both on the forbidden side: always wrapped. The side: the
+    pair of tangent points with one on the allowed side, judged first by p's pair, then by s's;
+    none allowed: the pair whose tangent points are farther apart."""
+    k = 0 if quadrant[1] == "x" else 1
+    side = 1.0 if quadrant[0] == "+" else -1.0
+    if _dsign(p[k]) == side or _dsign(s[k]) == side:
+        d = s - p
+        dd = float(d @ d)
+        t = 0.0 if dd == 0.0 else -float(p @ d) / dd
+        c = p + t * d
+        hits = 0.0 < t < 1.0 and math.hypot(*c) < R
+        if not hits and not (_dsign(p[k]) != _dsign(s[k]) and _dsign(c[k]) != side):
+            return None
+
+    def active(a):
+        return _dsign(math.cos(a) if k == 0 else math.sin(a)) == side
+
+    def gap(x, y):   # unsigned angle between two directions, [0, pi]
+        return math.acos(max(-1.0, min(1.0, math.cos(x - y))))
+
+    if active(a1) and active(b1):
+        ccw = not active(a2)
+    elif active(a1) or active(b1):
+        ccw = active(a1)
+    elif active(a2) or active(b2):
+        ccw = not active(a2)
+    else:
+        ccw = gap(a1, b2) > gap(b1, a2)
+    return ccw
+
+
 def cylinder_wrap(P, S, radius: float, quadrant: str = "all", length: float | None = None) -> CylinderWrap | None:
     """Wrap of the segment P -> S (wrap-frame coordinates) over the cylinder, or None.
 
-    ``length``: the cylinder's length (centred on the frame origin); a path whose tangent points
-    fall beyond an end is not wrapped (measured against OpenSim 4.6 on arm26's TRIlongglen, 30 mm
-    long: at shoulder elevation 0.5 rad the tangent point lies 2.4 mm beyond the end and OpenSim
-    does not wrap; at 1.0 rad it lies inside and OpenSim does). None: infinite."""
+    ``length``: the cylinder's length (centred on the frame origin); a path whose two tangent
+    points both fall beyond the ends is not wrapped (OpenSim 4.6's rule). None: infinite."""
     P, S = np.asarray(P, float), np.asarray(S, float)
     R = float(radius)
     p, s = P[:2], S[:2]
@@ -57,38 +112,29 @@ def cylinder_wrap(P, S, radius: float, quadrant: str = "all", length: float | No
     t = 0.0 if dd == 0.0 else min(max(-float(p @ d) / dd, 0.0), 1.0)
     c = p + t * d
     dist = math.hypot(*c)
-    if dist >= R:
-        return None
-    side = None
-    if quadrant != "all":
-        k = 0 if quadrant[1] == "x" else 1
-        side = np.zeros(2)
-        side[k] = 1.0 if quadrant[0] == "+" else -1.0
     ap, as_ = math.atan2(p[1], p[0]), math.atan2(s[1], s[0])
     bp, bs = math.acos(R / rp), math.acos(R / rs)
-    cands = []
-    for ccw in (True, False):
-        if ccw:
-            th1, th2 = ap + bp, as_ - bs
-            phi = (th2 - th1) % (2 * math.pi)
-            mid = th1 + 0.5 * phi
-        else:
-            th1, th2 = ap - bp, as_ + bs
-            phi = (th1 - th2) % (2 * math.pi)
-            mid = th1 - 0.5 * phi
-        cands.append((phi, th1, th2, mid))
-    if side is None:
-        phi, th1, th2, _ = min(cands, key=lambda x: x[0])
+    if quadrant == "all":
+        if dist >= R:
+            return None
+        ccw = (as_ - bs - ap - bp) % (2 * math.pi) <= (ap - bp - as_ - bs) % (2 * math.pi)
     else:
-        ok = [x for x in cands if math.cos(x[3]) * side[0] + math.sin(x[3]) * side[1] > 0.0]
-        phi, th1, th2, _ = min(ok or cands, key=lambda x: x[0])
+        ccw = _one_sided_direction(p, s, R, ap + bp, ap - bp, as_ + bs, as_ - bs, quadrant)
+        if ccw is None:
+            return None
+    if ccw:
+        th1, th2 = ap + bp, as_ - bs
+        phi = (th2 - th1) % (2 * math.pi)
+    else:
+        th1, th2 = ap - bp, as_ + bs
+        phi = (th1 - th2) % (2 * math.pi)
     lp, ls = math.sqrt(rp * rp - R * R), math.sqrt(rs * rs - R * R)
     U = lp + R * phi + ls
     dz = float(S[2] - P[2])
     L = math.hypot(U, dz)
     z1 = P[2] + dz * lp / U
     z2 = P[2] + dz * (lp + R * phi) / U
-    if length is not None and max(abs(z1), abs(z2)) > 0.5 * length:
+    if length is not None and min(abs(z1), abs(z2)) > 0.5 * length:
         return None
     T1 = np.array([R * math.cos(th1), R * math.sin(th1), z1])
     T2 = np.array([R * math.cos(th2), R * math.sin(th2), z2])
