@@ -46,7 +46,7 @@ DISTAL = ("elbow_flexion", "pro_sup", "wrist_flexion", "wrist_deviation")
 #: measured maximal isometric moments [N m] of the free right limb in its reference posture with the
 #: elbow at 90 deg (docs/validation.md; docs/make_6body_full_validation.py)
 MEASURED_ELBOW90 = {"elbow flexion": 116.6, "wrist flexion": 10.5, "wrist extension": 7.9, "radial deviation": 11.7,
-                    "ulnar deviation": 5.6, "supination": 17.3, "pronation": 11.0}
+                    "ulnar deviation": 5.6, "supination": 21.1, "pronation": 8.6}
 
 #: none of the model's strengths at elbow 90 deg is outside the band; at the collective postures
 #: ulnar deviation (0.37) and pronation (0.48) are (docs/validation.md)
@@ -202,3 +202,39 @@ def test_generator_reproduces_the_shipped_file():
     built, _ = tool.build(full=True, mobl=MOBL)
     shipped = yaml.safe_load((ROOT / "models" / f"{FULL}.yaml").read_text())
     assert yaml.safe_load(yaml.safe_dump(built, sort_keys=False, width=110)) == shipped
+
+
+#: SUP's moment arm about pro_sup [mm] at elbow 20/60/90/120 deg (docs/validation.md): negative =
+#: supination. Before the one-sided cylinder rule (issue 15) it was +5.2 to +5.4 (a pronator).
+SUP_PRO_SUP_MM = {20: -7.0, 60: -7.2, 90: -7.4, 120: -7.5}
+
+
+def test_supinator_supinates_over_its_one_sided_cylinder(model):
+    """MoBL's SUP wraps its '-x' cylinder round the radius (arc 240-295 deg) although its last
+    segment misses the cylinder on the forbidden side (OpenSim 4.6's one-sided rule)."""
+    i = model.muscle_names.index("SUP")
+    for deg, want in SUP_PRO_SUP_MM.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            s, q = free_arm_at_elbow(model, deg)
+            r = moment_arms_about(s, q, ["pro_sup"])[i, 0]
+        assert abs(1000 * r - want) < 0.2, (deg, 1000 * r)
+
+
+@pytest.mark.skipif(not Path(MOBL).is_file(), reason="needs PILOTSIM_MOBL_OSIM=MOBL_ARMS_41.osim (MoBL-ARMS)")
+def test_supinator_sign_agrees_with_opensim_mobl(model):
+    """Against OpenSim 4.6's computeMomentArm on MoBL-ARMS (the path's source): same sign, within
+    5 mm (measured -7.0..-7.5 vs -11.1 mm; OpenSim's own length is unreliable on this 240-295 deg
+    arc, see docs/validation.md)."""
+    osim = pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    m = osim.Model(MOBL)
+    st = m.initSystem()
+    cs = m.getCoordinateSet()
+    cs.get("pro_sup").setValue(st, 0.5989969992844539, False)   # the limb's reference pro_sup (Seth 2019 default)
+    i = model.muscle_names.index("SUP")
+    for deg, want in SUP_PRO_SUP_MM.items():
+        cs.get("elbow_flexion").setValue(st, np.radians(deg), False)
+        m.assemble(st)
+        m.realizePosition(st)
+        ro = 1000 * m.getMuscles().get("SUP").computeMomentArm(st, cs.get("pro_sup"))
+        assert ro < -5.0 and abs(want - ro) < 5.0, (deg, ro)
