@@ -115,7 +115,8 @@ SETH_COORDS = ["plane_elv", "shoulder_elv", "axial_rot"]
 #: 12 poses inside the .osim's ranges (plane_elv -1.5..3.14, shoulder_elv -0.78..2.53, axial_rot -1.57..1.57)
 SETH_GRID = [dict(zip(SETH_COORDS, v)) for v in itertools.product([0.0, 0.8], [0.3, 0.9, 1.5], [0.3, 1.0])]
 #: muscles outside the targets, and why (docs/osim_import.md): moving path points frozen at the import pose
-#: (LatissimusDorsi_*), paths over a one-sided cylinder and an ellipsoid where OpenSim's path differs (Infraspinatus_*)
+#: (LatissimusDorsi_*), paths over a one-sided cylinder and an ellipsoid where OpenSim's answer depends on the order
+#: of the two wraps (Infraspinatus_*: each surface alone agrees to 0.01 mm; swapping them moves OpenSim by 12.4 mm)
 SETH_EXCEPTIONS = {"LatissimusDorsi_S", "LatissimusDorsi_M", "LatissimusDorsi_I", "Infraspinatus_I", "Infraspinatus_S"}
 
 
