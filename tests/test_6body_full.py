@@ -231,10 +231,50 @@ def test_supinator_sign_agrees_with_opensim_mobl(model):
     st = m.initSystem()
     cs = m.getCoordinateSet()
     cs.get("pro_sup").setValue(st, 0.5989969992844539, False)   # the limb's reference pro_sup (Seth 2019 default)
-    i = model.muscle_names.index("SUP")
     for deg, want in SUP_PRO_SUP_MM.items():
         cs.get("elbow_flexion").setValue(st, np.radians(deg), False)
         m.assemble(st)
         m.realizePosition(st)
         ro = 1000 * m.getMuscles().get("SUP").computeMomentArm(st, cs.get("pro_sup"))
         assert ro < -5.0 and abs(want - ro) < 5.0, (deg, ro)
+
+
+def test_supinator_far_side_wrap_is_consistent_in_the_backend(model):
+    """SUP's wrap round the allowed side of its one-sided cylinder in the backend: moment arm
+    (b and B) = -dl/dq by central differences along the constraint null space, and the analytic
+    muscle stiffness = central differences of the generalised muscle forces (as arm26's TRIlat in
+    tests/test_osim_fidelity.py)."""
+    from scipy.linalg import null_space
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s, q = free_arm_at_elbow(model, 90.0)
+    i = model.muscle_names.index("SUP")
+    pk, _ = s._geo_arrays()
+    assert i in pk.wrapped
+    l, _, B, bv = s.muscle_kinematics(q, jacobian=True)
+    # the wrap is there (the old two-sided-miss rule left this path straight): longer than the via path
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    straight = type(model)(**{**model.__dict__, "muscles": [
+        type(m)(**{**m.__dict__, "wraps": []}) if m.name == "SUP" else m for m in model.muscles]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert l[i] > ExudynSystem(straight, inceptor=False).muscle_lengths(q)[i] + 5e-3
+    N = null_space(s.C(q))
+    h = 1e-6
+    for k in range(N.shape[1]):
+        dl = (s.muscle_lengths(s.project(q + h * N[:, k]))[i] - s.muscle_lengths(s.project(q - h * N[:, k]))[i]) / (2 * h)
+        assert abs(bv[i] @ N[:, k] - dl) < 1e-7 and abs(B[i] @ N[:, k] - dl) < 1e-7, k
+    act = np.zeros(len(model.muscles))
+    act[i] = 0.5
+    s.set_activations(act)
+    z = np.zeros(s.n)
+    p = s.muscle_linear_parts(q, z)
+
+    def fm(qq):
+        f = s.forces(qq, z)
+        with s.muscles_off():
+            return f - s.forces(qq, z)
+    KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
+    K = N.T @ (p["K_i"] + p["K_r"]) @ N
+    assert np.abs(K).max() > 0.0
+    np.testing.assert_allclose(K, N.T @ KN, atol=1e-5 * np.abs(K).max())

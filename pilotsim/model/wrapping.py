@@ -12,11 +12,11 @@ For a straight segment P -> S (in the wrap frame):
 - one-sided: OpenSim 4.6's WrapCylinder decision (:func:`_one_sided_direction`), which also wraps
   segments that miss the circle on the forbidden side (the path is pulled round the allowed
   side) and can give arcs over half the circumference. Measured against OpenSim 4.6 itself
-  (tests/test_wrap_cylinder_quadrant.py, ~1100 random segments, all four quadrants, P and S in
+  (~1100 random segments while developing it, 120 per quadrant in tests/test_wrap_cylinder_quadrant.py; P and S in
   one cross-section): same wrap / no-wrap and the same side everywhere, lengths equal to 1e-9 m,
   except where OpenSim's path goes counter-clockwise over more than half the circle: there
-  OpenSim 4.6 reports a length longer by R (4 pi - 2 phi), i.e. more than a full extra turn (its
-  spiral is built the wrong way round), which is not reproduced here (pilotsim keeps the
+  OpenSim 4.6 reports a length longer by R (4 pi - 2 phi), i.e. more than a full extra turn (cause
+  not examined), which is not reproduced here (pilotsim keeps the
   geodesic of the chosen side). Out of the cross-section OpenSim's tangent points are found by
   iteration to 0.1 deg of tangency (differences up to ~1e-4 m for arcs below 90 deg);
 - the path is the geodesic P -> T1 -> helix -> T2 -> S: in the cross-section the tangent points
