@@ -31,7 +31,10 @@ compare the two):
   to ``attach.body``; a root joint at the limb origin is placed at the named point;
 * angle frames of a mirrored limb become F' = F S (S = diag(1, -1, 1)), so that the anatomical
   angles equal those of the limb file evaluated on a mirrored case (theta from F (S R S) F^T);
-* the limb's muscle ``function`` tables follow the renamed angles.
+* the limb's muscle ``function`` tables follow the renamed angles;
+* muscle wrap surfaces (issue 15: the full 6-body limb's cylinders, spheres and ellipsoids) go
+  onto the renamed body with their centre and frame axes mapped like the other points/vectors,
+  and a quadrant on y flips its sign in a mirror (:meth:`_Limb.wrap`).
 
 Where the attachment point comes from is a modelling choice of the composition file (its
 ``notes``): the shipped pilots place it so that the glenohumeral (or sternoclavicular) centre is at
@@ -286,7 +289,25 @@ class _Limb:
             nm["via"] = [{"body": self.name(v["body"]), "point_m": self.att_point(v["point_m"])} for v in m["via"]]
         if m.get("function"):
             nm["function"] = {self.part.prefix + k: v for k, v in m["function"].items()}
+        if m.get("wrap"):
+            nm["wrap"] = [self.wrap(w) for w in m["wrap"]]
         return nm
+
+    def wrap(self, w: dict) -> dict:
+        """A muscle's wrap surface in the pilot: its body renamed, its centre placed and its frame
+        axes mirrored like every other limb point/vector; a mirror turns the wrap frame's y = z x x
+        into -S y, so a quadrant on y flips sign (as pilotsim.model.assembly does for a mirrored side).
+        Radii, length and the path-point range are unchanged."""
+        nw = dict(w)
+        nw["body"] = self.name(w["body"])
+        nw["center_m"] = self.pt(w["center_m"])
+        for k in ("axis", "x_axis"):
+            if w.get(k) is not None:
+                nw[k] = self.vec(w[k])
+        q = w.get("quadrant")
+        if self.mirror and q and q[1:] == "y":
+            nw["quadrant"] = ("-" if q[0] == "+" else "+") + "y"
+        return nw
 
 
 class ResolvedLimb:
