@@ -99,3 +99,24 @@ def test_one_arm_full_pilot_operating_point():
     K = float(np.atleast_2d(imp.K)[0, 0])
     assert K > 0.0
     assert 0.0 < float(imp.zeta[0]) < 1.0
+
+
+def test_wrapped_muscle_derivatives_only_over_their_bodies_coordinates():
+    """The wrapped muscles' finite-difference B and db/dq, taken only over the coordinates of
+    their path and wrap bodies (the issue-15 speed-up), equal those over every coordinate."""
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+
+    model = build_model(FULL, side="right", gravity=(0.0, 0.0, 0.0))
+    s = ExudynSystem(model, inceptor=False, gravity=False)
+    q = s.get_q() + 1e-3 * np.sin(np.arange(s.n))    # off the reference posture, EP unnormalised a bit
+    pk, _ = s._geo_arrays()
+    assert pk.wrapped
+    some = pk.wrapped[:4]
+    fast = {i: pk._wrap_full(i, q, None, True) for i in some}
+    pk._deps = {i: np.arange(s.n) for i in some}
+    for i in some:
+        ref = pk._wrap_full(i, q, None, True)
+        assert len(fast[i][4]) == s.n
+        for a, b in zip(fast[i], ref):
+            np.testing.assert_array_equal(a, b)
+    s.close_solver()

@@ -602,12 +602,29 @@ class _PathKinematics:
             out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag])
         return out
 
+    def _wrap_deps(self, i) -> np.ndarray:
+        """The coordinates wrapped muscle i depends on: those of the bodies of its path points and
+        of its wrap surfaces (l and b are functions of these only, so dl/dq and db/dq are exactly
+        zero in every other column). Issue 15: differencing only these makes the composed pilot's
+        (350 coordinates) wrapped muscles ~15x cheaper; the values are unchanged."""
+        if not hasattr(self, "_deps"):
+            self._deps = {}
+        if i not in self._deps:
+            r0 = self._first[i]
+            cols = set(self.idx[r0:r0 + self._count[i]].ravel().tolist())
+            for w in self.wraps[i]:
+                if w[0] is not None:
+                    cols.update(np.asarray(w[0], int).ravel().tolist())
+            cols.discard(self.n)
+            self._deps[i] = np.array(sorted(cols), int)
+        return self._deps[i]
+
     def _wrap_full(self, i, q, qd, hessian):
         l, ld, b = self._wrap_eval(i, q, qd)
         h = WRAP_FD_STEP
         B = np.zeros(self.n)
         H = np.zeros((self.n, self.n)) if hessian else None
-        for j in range(self.n):
+        for j in self._wrap_deps(i):
             qp, qm = np.array(q, float), np.array(q, float)
             qp[j] += h
             qm[j] -= h
