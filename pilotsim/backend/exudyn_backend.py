@@ -1346,6 +1346,11 @@ class ExudynSystem:
         def force_uf(mbs, t, itemNumber, q, q_t):
             if self._constraints_only:  # phi(): only the algebraic residual is read
                 return np.zeros(n_loc)
+            if getattr(self, "_muscles_off", False):
+                # muscles_off(): every F0 is 0, so the force is exactly 0; skipping the path
+                # evaluation matters with wrapped paths (issue 15: the finite-difference stiffness
+                # of the composed full-limb pilot evaluated every wrapped path per column group)
+                return np.zeros(n_loc)
             F0, a0, r, _ = params()
             l, ld, cache = pk.fast_state(q, q_t)
             a, _, _, _ = activation(t, l, ld, a0, r)
@@ -1356,6 +1361,8 @@ class ExudynSystem:
             if fODE2 == 0.0 and fODE2_t == 0.0:
                 # constraint_jacobian's call (scalar factors 0): the muscle Jacobian is not needed; with
                 # wrapped paths (finite-difference Hessians) computing it cost seconds per call
+                return np.zeros((n_loc, n_loc))
+            if getattr(self, "_muscles_off", False):   # every F0 is 0: K = D = 0 exactly
                 return np.zeros((n_loc, n_loc))
             F0, a0, r, _ = params()
             l, ld, B, bv, Hb = pk.full(q, q_t, hessian=True)
