@@ -120,3 +120,16 @@ def test_wrapped_muscle_derivatives_only_over_their_bodies_coordinates():
         for a, b in zip(fast[i], ref):
             np.testing.assert_array_equal(a, b)
     s.close_solver()
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=__import__("pilotsim.errors", fromlist=["SolveError"]).SolveError,
+                   reason="issue 15: the two-arm full-limb pilot's static solve stalls at ~5e-3 N in its 2nd "
+                          "iteration (reduced stiffness indefinite in the right clavicle's rotation; "
+                          "docs/fullpilot.md)")
+def test_two_arm_full_pilot_operating_point():
+    from pilotsim.case.load import load_case
+    from pilotsim.stages import fullpilot as fp
+
+    p = fp.point_for_case(load_case("full_pilot_two_arms_6body_full"))
+    assert p.history[-1]["residual_after_rel"] < 1e-6
