@@ -33,20 +33,35 @@ def _run_one(name: str) -> dict:
     import time
     import warnings
 
-    import numpy as np
-
     warnings.filterwarnings("ignore")
     from pilotsim.case.load import load_case
     from pilotsim.stages import fullpilot as fp
     from pilotsim.stages.linear import equivalent_impedance
 
+    from pilotsim.errors import SolveError
+
     case = load_case(CASES[name])
     t0 = time.perf_counter()
-    p = fp.point_for_case(case, progress=lambda st: print(
+    try:
+        p = _point(fp, case, name)
+    except SolveError as exc:   # e.g. the two-arm full-limb pilot (docs/fullpilot.md)
+        return {"case": CASES[name], "error": str(exc), "seconds_to_error": time.perf_counter() - t0}
+    t_point = time.perf_counter() - t0
+    return _linear(fp, equivalent_impedance, p, name, t_point)
+
+
+def _point(fp, case, name):
+    return fp.point_for_case(case, progress=lambda st: print(
         f"  [{name}] iteration {st['iteration']}: attachment moved {1e3 * st['shoulder_move_m']:.3f} mm, "
         f"residual {st['residual_after_n']:.2e} N ({st['residual_after_rel']:.1e} rel), "
         f"arm IK {st['arm_op_s']:.1f} s", file=sys.stderr, flush=True))
-    t_point = time.perf_counter() - t0
+
+
+def _linear(fp, equivalent_impedance, p, name, t_point):
+    import time
+
+    import numpy as np
+
     t1 = time.perf_counter()
     _, lm = fp.two_arm_linear(p)
     imp = equivalent_impedance(lm)
