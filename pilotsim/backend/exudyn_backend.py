@@ -602,12 +602,29 @@ class _PathKinematics:
             out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag])
         return out
 
+    def _wrap_deps(self, i) -> np.ndarray:
+        """The coordinates wrapped muscle i depends on: those of the bodies of its path points and
+        of its wrap surfaces (l and b are functions of these only, so dl/dq and db/dq are exactly
+        zero in every other column). Issue 15: differencing only these makes the composed pilot's
+        (350 coordinates) wrapped muscles ~15x cheaper; the values are unchanged."""
+        if not hasattr(self, "_deps"):
+            self._deps = {}
+        if i not in self._deps:
+            r0 = self._first[i]
+            cols = set(self.idx[r0:r0 + self._count[i]].ravel().tolist())
+            for w in self.wraps[i]:
+                if w[0] is not None:
+                    cols.update(np.asarray(w[0], int).ravel().tolist())
+            cols.discard(self.n)
+            self._deps[i] = np.array(sorted(cols), int)
+        return self._deps[i]
+
     def _wrap_full(self, i, q, qd, hessian):
         l, ld, b = self._wrap_eval(i, q, qd)
         h = WRAP_FD_STEP
         B = np.zeros(self.n)
         H = np.zeros((self.n, self.n)) if hessian else None
-        for j in range(self.n):
+        for j in self._wrap_deps(i):
             qp, qm = np.array(q, float), np.array(q, float)
             qp[j] += h
             qm[j] -= h
@@ -1329,6 +1346,11 @@ class ExudynSystem:
         def force_uf(mbs, t, itemNumber, q, q_t):
             if self._constraints_only:  # phi(): only the algebraic residual is read
                 return np.zeros(n_loc)
+            if getattr(self, "_muscles_off", False):
+                # muscles_off(): every F0 is 0, so the force is exactly 0; skipping the path
+                # evaluation matters with wrapped paths (issue 15: the finite-difference stiffness
+                # of the composed full-limb pilot evaluated every wrapped path per column group)
+                return np.zeros(n_loc)
             F0, a0, r, _ = params()
             l, ld, cache = pk.fast_state(q, q_t)
             a, _, _, _ = activation(t, l, ld, a0, r)
@@ -1339,6 +1361,8 @@ class ExudynSystem:
             if fODE2 == 0.0 and fODE2_t == 0.0:
                 # constraint_jacobian's call (scalar factors 0): the muscle Jacobian is not needed; with
                 # wrapped paths (finite-difference Hessians) computing it cost seconds per call
+                return np.zeros((n_loc, n_loc))
+            if getattr(self, "_muscles_off", False):   # every F0 is 0: K = D = 0 exactly
                 return np.zeros((n_loc, n_loc))
             F0, a0, r, _ = params()
             l, ld, B, bv, Hb = pk.full(q, q_t, hessian=True)
