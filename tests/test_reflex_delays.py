@@ -279,9 +279,12 @@ def test_shoulder_delay_destabilises_direct_matches_linear_pole():
     """The default arm's 4.1 Hz mode is destabilised by the shoulder muscles' delay (linear, Pade 6:
     shoulder 10 ms alone +0.26 1/s, elbow 10 ms alone leaves it damped, the lever mode least damped
     at -1.87 1/s). With shoulder 15 ms, elbow 4 ms, forearm 0 (three kinds in one system) the direct
-    run's mode after a 1e-4 activation step (as tests/test_linear_reflex.py's single-delay check:
-    matrix pencil over 1-6 s) has the linear pole's sign, rate within 0.2 1/s and frequency within
-    1 %."""
+    run's mode after a 1e-6 activation step (matrix pencil over 1-6 s, as tests/test_linear_reflex.py's
+    single-delay check) has the linear pole's sign, rate within 0.2 1/s and frequency within 1 %.
+    Measured with the latissimus L0 of 2026-12-17: linear +1.819 1/s at 3.936 Hz, direct +1.826 1/s
+    at 3.931 Hz. The step was 1e-4 before: the mode now grows faster (+1.82 vs +1.51 1/s), and a
+    1e-4 step takes the lever 0.012 rad off by 6 s, out of the linear range (direct +2.39 1/s,
+    3.82 Hz)."""
     from pilotsim.stages.coupled import dominant_mode
     from pilotsim.stages.direct import ActivationRamp, ramp_run
 
@@ -294,8 +297,9 @@ def test_shoulder_delay_destabilises_direct_matches_linear_pole():
     names = list(s.model.muscle_names)
     _, a0 = s.muscle_parameters()
     i = int(np.argmax(a0))
-    h = ramp_run(op, [ActivationRamp(names[i], float(a0[i]), float(a0[i]) + 1e-4, 0.2, 0.21)], duration_s=6.0)
+    h = ramp_run(op, [ActivationRamp(names[i], float(a0[i]), float(a0[i]) + 1e-6, 0.2, 0.21)], duration_s=6.0)
     md, _ = dominant_mode(h.t, h.lever_angle[:, 0], 1.0, 6.0)
+    assert np.abs(h.lever_angle[:, 0] - h.lever_angle[0, 0]).max() < 1e-3  # still a small perturbation
     assert md.sigma_per_s > 0
     assert abs(md.sigma_per_s - pole.real) < 0.2
     assert md.freq_hz == pytest.approx(abs(pole.imag) / (2 * math.pi), rel=0.01)
