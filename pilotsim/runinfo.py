@@ -32,7 +32,8 @@ def command_chain() -> list[dict]:
 RERUN_INPUTS_ATTR = "rerun_inputs_json"
 
 
-def _sha256(path) -> str:
+def file_sha256(path) -> str:
+    """sha256 of a file's bytes ('' when it cannot be read)."""
     import hashlib
 
     h = hashlib.sha256()
@@ -55,7 +56,7 @@ def rerun_inputs(**files) -> str:
 
     def one(p):
         p = Path(p).resolve()
-        return [str(p), _sha256(p)]
+        return [str(p), file_sha256(p)]
 
     out = {}
     for k, v in files.items():

@@ -179,27 +179,23 @@ def test_rerun_bad_inputs_are_one_line_exit_2(default_impedance, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["api.h5", "other.h5"]
 
 
-def test_rerun_reproduces_a_sweep(lever, tmp_path):
-    case, _ = lever
-    out = tmp_path / "sw.h5"
-    r = _run("sweep", case, "--freqs", "2,3", "--set", "sweep.duration_s=2.5", "--set", "sweep.settle_s=1.2",
+def _sweep_then_rerun(case, freqs, out):
+    r = _run("sweep", case, "--freqs", freqs, "--set", "sweep.duration_s=2.5", "--set", "sweep.settle_s=1.2",
              "--workers", "1", "--no-progress", "--out", out)
     assert r.exit_code == 0, r.output
     r = _run("rerun", out)
     assert r.exit_code == 0, r.output
     assert "sweep" in r.output and "match" in r.output and "wall_time_s" in r.output   # timings: not compared
+
+
+def test_rerun_reproduces_a_sweep(lever, tmp_path):
+    _sweep_then_rerun(lever[0], "2,3", tmp_path / "sw.h5")
 
 
 @pytest.mark.slow
 def test_rerun_reproduces_a_sweep_of_the_default_case(tmp_path):
     """The inverse chain and one 2.5 s run, twice: 24-35 s wall at load average 6-10."""
-    out = tmp_path / "sw.h5"
-    r = _run("sweep", DEFAULT, "--freqs", "2", "--set", "sweep.duration_s=2.5", "--set", "sweep.settle_s=1.2",
-             "--workers", "1", "--no-progress", "--out", out)
-    assert r.exit_code == 0, r.output
-    r = _run("rerun", out)
-    assert r.exit_code == 0, r.output
-    assert "sweep" in r.output and "match" in r.output and "wall_time_s" in r.output   # timings: not compared
+    _sweep_then_rerun(DEFAULT, "2", tmp_path / "sw.h5")
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ import yaml
 from pilotsim import paths
 from pilotsim.case.schema import CaseFile
 from pilotsim.errors import CaseError
+from pilotsim.runinfo import file_sha256  # noqa: F401 - re-exported (rerun, provenance)
 from pilotsim.schema import apply_overrides, read_raw, validate
 
 
@@ -63,18 +64,6 @@ class Case:
             p = (Path(self.path).parent / p).resolve() if not p.is_absolute() else p
             out["recording_file"], out["recording_sha256"] = str(p), file_sha256(p)
         return out
-
-
-def file_sha256(path) -> str:
-    """sha256 of a file's bytes ('' when it cannot be read)."""
-    h = hashlib.sha256()
-    try:
-        with open(path, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-    except OSError:
-        return ""
-    return h.hexdigest()
 
 
 #: cases loaded in this process by the sha256 of their resolved text (last 64): the result

@@ -202,20 +202,12 @@ def opensim_drop(path: Path, coords: list[str], start: dict, *, activation: floa
         ctrl.addActuator(mus.get(i))
         ctrl.prescribeControlForActuator(mus.get(i).getName(), osim.Constant(float(activation)))
     m.addController(ctrl)
-    st = m.initSystem()
-    cs = m.getCoordinateSet()
-    for c, v in start.items():
-        cs.get(c).setValue(st, float(v), False)
-        cs.get(c).setSpeedValue(st, 0.0)
-    m.assemble(st)
-    for i in range(mus.getSize()):
-        mus.get(i).setActivation(st, float(activation))
-    m.equilibrateMuscles(st)
     rep = osim.StatesTrajectoryReporter()
     rep.setName("rep")
     rep.set_report_time_interval(0.01)
     m.addComponent(rep)
     st = m.initSystem()
+    cs = m.getCoordinateSet()
     for c, v in start.items():
         cs.get(c).setValue(st, float(v), False)
         cs.get(c).setSpeedValue(st, 0.0)
