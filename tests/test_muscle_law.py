@@ -143,3 +143,34 @@ def test_reflex_gains_belong_to_each_system():
     F_off = Fo.muscle_linear_parts(q, qd)["F"]
     assert Fc[0] == pytest.approx(F_off[0], rel=1e-12) and Fc[1] == pytest.approx(Fa[1], rel=1e-12)
     assert abs(Fa[0] - F_off[0]) > 1.0
+
+
+def test_law_values_equal_law_derivatives():
+    # law_values (the history's forces, issue 15) is the value part of law_derivatives, bit for bit
+    from pilotsim.model.muscle_law import law_derivatives, law_values
+
+    x = np.linspace(0.3, 1.9, 161)[:, None]
+    v = np.concatenate([np.linspace(-1.2, 1.5, 136), [0.995, 1.0, 1.005]])[None, :]
+    for a, b in zip(law_values(x, v), law_derivatives(x, v)[:3]):
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("case_name", ["lever_antagonist.yaml", "tests/cases/lever_thelen.yaml"])
+def test_muscle_forces_of_some_rows_equal_the_full_rows(case_name):
+    # _run evaluates the history's forces at its decimated rows only (issue 15): the same numbers
+    from pathlib import Path
+
+    from pilotsim.stages.direct import muscle_forces
+
+    root = Path(__file__).resolve().parents[1]
+    path = root / case_name if case_name.startswith("tests/") else root / "cases" / case_name
+    muscles = build_from_case(load_case(path)).muscles
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 201)
+    L = np.array([m.L0 for m in muscles]) * (1.0 + 0.05 * np.sin(2 * np.pi * 3.0 * t[:, None]
+                                                                  + rng.uniform(0, 6, len(muscles))))
+    act = rng.uniform(0.0, 1.0, L.shape)
+    full = muscle_forces(muscles, t, L, act)
+    assert np.isfinite(full).all() and np.abs(full).max() > 0.0
+    for rows in (slice(None, None, 5), slice(3, None, 7), np.array([0, 17, 200])):
+        assert np.array_equal(muscle_forces(muscles, t, L, act, rows=rows), full[rows])

@@ -107,6 +107,19 @@ def reflex_activation(a0, l, ldot, l_ref, L0, V0, kp, kd):
     return np.clip(a0 + kp * (l - l_ref) / L0 + kd * ldot / V0, 0.0, 1.0)
 
 
+def law_values(x, v):
+    """(f1, f2, f3) of the law (numpy), the same arithmetic as the first three outputs of
+    :func:`law_derivatives` (bit-identical; ~half its cost where no derivative is needed, e.g. the
+    forces of a run's history)."""
+    x, v = np.asarray(x, float), np.asarray(v, float)
+    d = x - 0.95
+    F1 = np.exp(d * d - 40.0 * d ** 4)
+    d2 = np.maximum((v - 1.0) ** 2, D2_FLOOR)
+    F2 = 1.6 - 1.6 * np.exp(0.1 / d2 - 1.1 / (d2 * d2))
+    F3 = 1.3 * np.arctan(0.1 * (x - 0.22) ** 10)
+    return F1, F2, F3
+
+
 def law_derivatives(x, v):
     """(f1, f2, f3, f1'(x), f2'(v), f3'(x)) of the law in closed form (numpy).
 

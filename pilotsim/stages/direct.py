@@ -241,17 +241,22 @@ def reflex_term(t, lengths, l_ref, L0, V0, *, kp, kd, kd_transient=None, t_trans
     return kp * (L - l_ref) / L0 + kde * Ld / V0
 
 
-def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
+def muscle_forces(muscles, t, lengths, activation, rows=None) -> np.ndarray:
     """Muscle forces (T, nm) [N] from the muscle law F0 (f1(x) f2(v) a + f3(x)), x = l/L0,
     v = ldot/V0 (ldot by np.gradient), i.e. what the muscle user function applies.
+    ``rows`` (a slice or index array of the time samples): the forces of those samples only (ldot
+    still from the full-rate lengths, so the values equal the full computation's rows; a run's
+    history keeps only its decimated rows).
 
     (The backend's ``muscle_force`` channel, a SensorObject ``Force`` of the spring-damper,
     does not include the spring-force user function in Exudyn 1.13.6 and reads ~0.)"""
-    from pilotsim.model.muscle_law import evaluate, law_derivatives, law_of
+    from pilotsim.model.muscle_law import evaluate, law_of, law_values
 
     L = np.asarray(lengths, float)
     Ld = np.gradient(L, np.asarray(t, float), axis=0) if L.shape[0] > 1 else np.zeros_like(L)
     act = np.asarray(activation, float)
+    if rows is not None:
+        L, Ld, act = L[rows], Ld[rows], act[rows]
     F = np.empty_like(L)
     laws = [law_of(m) for m in muscles]
     pen = [i for i, lw in enumerate(laws) if lw.kind == "pennestri2007"]
@@ -259,7 +264,7 @@ def muscle_forces(muscles, t, lengths, activation) -> np.ndarray:
         L0 = np.array([laws[i].L0 for i in pen])
         V0 = np.array([laws[i].V0 for i in pen])
         F0 = np.array([muscles[i].F0 for i in pen], float)
-        F1, F2, F3, _, _, _ = law_derivatives(L[:, pen] / L0, Ld[:, pen] / V0)
+        F1, F2, F3 = law_values(L[:, pen] / L0, Ld[:, pen] / V0)
         F[:, pen] = F0 * (F1 * F2 * act[:, pen] + F3)
     for i, m in enumerate(muscles):  # the other laws, each muscle's own (pilotsim.model.muscle_law)
         if laws[i].kind != "pennestri2007":
@@ -355,13 +360,14 @@ def _run(op, excitation, *, duration_s, dt_s, gravity_ramp_s=0.0, kd_transient=N
         act = reconstruct_activation(t, L, a0, np.asarray(op.l_ref), L0, V0,
                                      kp=system.reflex.kp, kd=system.reflex.kd, kd_transient=kdt,
                                      t_transient=t_transient, delay_s=system.reflex_delays_s)
-        F = muscle_forces(muscles, t, L, act)
-    else:
-        act = F = L = np.zeros((len(t), 0))
     step = max(1, int(round(1.0 / (dt_s * output_rate_hz)))) if output_rate_hz else 1
     sl = slice(None, None, step)
-    hist = RunHistory(t[sl].copy(), theta[sl].copy(), acc[sl].copy(), F[sl].copy(), L[sl].copy(),
-                      act[sl].copy())
+    if nm:
+        F = muscle_forces(muscles, t, L, act, rows=sl)  # the history's rows only
+    else:
+        act = L = np.zeros((len(t), 0))
+        F = L[sl]
+    hist = RunHistory(t[sl].copy(), theta[sl].copy(), acc[sl].copy(), F, L[sl].copy(), act[sl].copy())
     if keep_poses:
         hist.body_names = list(system.bodies)
         hist.body_pos = np.asarray(out["body_pos"])[sl].copy()
