@@ -1,4 +1,5 @@
-"""Benchmark of the direct stage (run on demand): ``python benchmarks/bench_direct.py``.
+"""Benchmark of the direct stage (run on demand): ``python benchmarks/bench_direct.py [--arm-only]
+[--repeat N]``.
 
 * one 10 s sine run (3 Hz vertical, dt 1 ms) of ``cases/lever_antagonist.yaml``;
 * 10 s runs of ``cases/collective_left_p50.yaml`` (3 Hz vertical) with the integrator settings of
@@ -43,6 +44,8 @@ ARM_SETTINGS = [
     ("dt 8 ms, rtol 1e-4", 8e-3, {"newton_rel_tol": 1e-4}, "coordinates"),
     ("dt 8 ms, rtol 1e-4, Jacobian refresh", 8e-3, {"newton_rel_tol": 1e-4, "jacobian_refresh": True}, "coordinates"),
     ("dt 8 ms, rtol 1e-5, Jacobian refresh", 8e-3, {"newton_rel_tol": 1e-5, "jacobian_refresh": True}, "coordinates"),
+    ("dt 5 ms, rtol 1e-4, Jacobian refresh", 5e-3, {"newton_rel_tol": 1e-4, "jacobian_refresh": True}, "coordinates"),
+    ("dt 10 ms, rtol 1e-4, Jacobian refresh", 1e-2, {"newton_rel_tol": 1e-4, "jacobian_refresh": True}, "coordinates"),
 ]
 
 #: (label, dt [s], case ``direct:`` settings) of the via-point lever runs (tests/cases/lever_via.yaml;
@@ -98,24 +101,32 @@ def sweep15():
 REPEAT = 2
 
 
-def main():
+def main(argv=None):
+    import argparse
     import os
 
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--arm-only", action="store_true", help="only the default-arm rows (ARM_SETTINGS)")
+    ap.add_argument("--repeat", type=int, default=REPEAT, help="runs per arm setting (the best counts)")
+    a = ap.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.2f} (shared machine: wall times depend on it)", flush=True)
-    single(ROOT / "cases" / "lever_antagonist.yaml", "lever_antagonist")
+    if not a.arm_only:
+        single(ROOT / "cases" / "lever_antagonist.yaml", "lever_antagonist")
     arm = ROOT / "cases" / "collective_left_p50.yaml"
     if not arm.exists():
         print(f"collective_left_p50: skipped ({arm.name} not found)")
     else:
         for label, dt, solver, channels in ARM_SETTINGS:
             try:
-                single(arm, f"collective_left_p50, {label}", dt, solver, channels, repeat=REPEAT)
+                single(arm, f"collective_left_p50, {label}", dt, solver, channels, repeat=a.repeat)
             except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
                 print(f"collective_left_p50 {label}: skipped ({type(exc).__name__}: {exc})")
-    via = ROOT / "tests" / "cases" / "lever_via.yaml"
-    for label, dt, solver in VIA_SETTINGS:
-        single(via, f"lever_via, {label}", dt, solver, repeat=REPEAT)
-    sweep15()
+    if not a.arm_only:
+        via = ROOT / "tests" / "cases" / "lever_via.yaml"
+        for label, dt, solver in VIA_SETTINGS:
+            single(via, f"lever_via, {label}", dt, solver, repeat=a.repeat)
+        sweep15()
+    print(f"load average {os.getloadavg()[0]:.2f}", flush=True)
     return 0
 
 

@@ -210,3 +210,23 @@ def test_symbolic_and_python_path_forces_give_the_same_direct_run():
         assert r.history.solver_stats["path_forces"] == mode
         H[mode] = r.H[0]
     assert abs(H["symbolic"] / H["python"] - 1) < 1e-6
+
+
+def test_the_exudyn_symbolic_vector_limit_behind_the_one_body_rule():
+    # why paths on several bodies keep the Python force (docs/methods.md 5.2): Exudyn 1.13.6 aborts
+    # on symbolic vectors of more than 7 entries (benchmarks/exudyn_symbolic_vector_crash.py). If
+    # this fails with 8 entries working, a newer Exudyn lifted the limit and the n_loc <= 7 gate of
+    # ExudynSystem._add_path_object can be revisited.
+    import sys
+
+    import exudyn as exu
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        from exudyn_symbolic_vector_crash import status
+    finally:
+        sys.path.pop(0)
+    assert status(7, "index") == "ok" and status(7, "add") == "ok"
+    if exu.__version__ != "1.13.6":
+        pytest.skip(f"the limit was measured with Exudyn 1.13.6 (installed: {exu.__version__})")
+    assert status(8, "index").startswith("CRASH") and status(14, "add").startswith("CRASH")
