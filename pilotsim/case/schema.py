@@ -489,6 +489,26 @@ class ExtraMarkerSpec(Strict):
                            "model's reference posture [m]")
 
 
+class HandLoadSpec(Strict):
+    """A known external load on the hand in the marker-driven chain (``track --chain``): the force and
+    moment the environment applies to the hand (e.g. a held object's weight), constant, in the seat
+    frame, at a named point of a body (default: the model's grip point)."""
+
+    force_n: Vec3 = Field([0.0, 0.0, 0.0], description="force on the hand [N], seat frame")
+    moment_n_m: Vec3 = Field([0.0, 0.0, 0.0], description="moment on the hand [N m], seat frame")
+    body: str | None = Field(None, description="body the load acts on (default: the model's grip body)")
+    point: str | None = Field(None, description="named point of that body where the force acts (default: the "
+                              "model's grip point)")
+
+    @model_validator(mode="after")
+    def _finite(self):
+        if not all(math.isfinite(v) for v in list(self.force_n) + list(self.moment_n_m)):
+            raise ValueError(f"expected finite force_n and moment_n_m, got {self.force_n}, {self.moment_n_m}")
+        if (self.body is None) != (self.point is None):
+            raise ValueError("body and point: give both or neither (neither: the model's grip point)")
+        return self
+
+
 class RecordingSpec(Strict):
     """A recording: a collective task whose lever position drives the model's inverse chain and
     whose EMG channels are compared with the model's activations (pilotsim emg-compare), and/or
@@ -523,9 +543,58 @@ class RecordingSpec(Strict):
                          "(track --chain, emg-compare): a = clip(a0 + TLAM + a_r, 0, 1), a_r the case's reflex "
                          "law (reflex.kp, kd, scale, delay_s, delays_s) on the muscle lengths relative to the "
                          "posture at reflex_reference_s; variants '<label>+reflex'")
+    hand_load: HandLoadSpec | None = Field(
+        None, description="known external load on the hand in the marker-driven chain (track --chain): it "
+        "enters the inverse dynamics (the required torques change by -J^T [F; M]); None: the free arm")
     reflex_reference_s: float | None = Field(
         None, description="time [s] of the reflex reference posture (its muscle lengths are l_ref); default "
         "the first frame of the motion")
+
+
+class GainScheduleSpec(Strict):
+    """Time-to-target gain scheduling of the TLAM and reflex contributions (docs/methods.md 3,
+    METHODS.md 3): a = a0 + K(x) (V_TLAM b + a_r), x = tau or tau_dot of the motion
+    (:mod:`pilotsim.stages.tau`; tau [s] < 0 while a gap closes, -> 0 at the goal). No published
+    schedule exists for these gains (docs/recordings.md), so pilotsim ships none: a schedule is the
+    user's, and its ``source`` is required and written to the results."""
+
+    variable: Literal["tau", "tau_dot"] = Field(description="abscissa of the table: tau [s] (< 0 while the gap "
+                                                "closes) or tau_dot [1] of the motion")
+    table: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
+        min_length=1, description="[[x, K], ...]: knots with strictly increasing, finite x; K finite, >= 0 (a "
+        "factor on the TLAM and reflex activations). One knot: a constant K. Outside the knots K is held at "
+        "the end values (saturation)")
+    interpolation: Literal["linear"] = Field("linear", description="between knots: linear")
+    source: str = Field(min_length=1, description="citation of the schedule (required; written to the results)")
+    rest_gain: float | None = Field(
+        None, ge=0, description="K where the variable is undefined (at rest: no gap closing, e.g. a direct run "
+        "about a hold, or frames between movements). Default for variable tau: the schedule's saturation value "
+        "towards tau -> -inf (the first knot's K), the limit of a gap that closes infinitely slowly; "
+        "variable tau_dot has no such limit and needs rest_gain")
+
+    @field_validator("source")
+    @classmethod
+    def _source(cls, v):
+        if not v.strip():
+            raise ValueError("expected a citation of the schedule, got an empty string")
+        return v
+
+    @model_validator(mode="after")
+    def _table(self):
+        x = [k[0] for k in self.table]
+        g = [k[1] for k in self.table]
+        if not all(math.isfinite(v) for v in x + g):
+            raise ValueError(f"table: expected finite [x, K] knots, got {self.table}")
+        if any(b <= a for a, b in zip(x, x[1:])):
+            raise ValueError(f"table: expected strictly increasing abscissae x, got {x}")
+        if min(g) < 0:
+            raise ValueError(f"table: expected gains K >= 0, got {g}")
+        if self.variable == "tau" and max(x) > 0:
+            raise ValueError(f"table: tau < 0 while a gap closes (pilotsim.stages.tau): expected tau knots "
+                             f"<= 0 s, got {x}")
+        if self.variable == "tau_dot" and self.rest_gain is None:
+            raise ValueError("rest_gain: needed with variable tau_dot (tau_dot has no limit where nothing moves)")
+        return self
 
 
 class OutputSpec(Strict):
@@ -557,6 +626,10 @@ class CaseFile(Strict):
     output: OutputSpec = OutputSpec()
     recording: RecordingSpec | None = Field(None, description="a recording (lever position, EMG, markers) "
                                             "to run the model on and compare with")
+    gain_schedule: GainScheduleSpec | None = Field(
+        None, description="time-to-target gain schedule K(tau) of the TLAM and reflex contributions (inverse "
+        "chain along a motion: track --chain, emg-compare; operating point of linear and direct runs: "
+        "K at rest); none by default: no published schedule")
     posture: PostureSpec | None = Field(None, description="postural control of the torso (full-pilot models "
                                                           "only); null: the torso posture is its passive "
                                                           "static equilibrium")

@@ -212,3 +212,13 @@ def write_run_animation(op, history, path, title: str) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_animation_html(path, anim)
     click.echo(f"animation: {path} ({len(anim.time_s)} frames, {len(anim.bodies)} bodies)")
+
+
+def gain_schedule_line(sched, motion: str, n_clipped: int = 0) -> str:
+    """One printed line of a gain schedule along a motion (pilotsim.stages.gain_schedule)."""
+    import numpy as np
+
+    clip = f"; {n_clipped} activation entries clipped to [0, 1]" if n_clipped else ""
+    return (f"  gain schedule K({sched.variable}) of the {motion} (source: {sched.source}): K "
+            f"{np.min(sched.gain):.3g}-{np.max(sched.gain):.3g}, rest gain {sched.rest_gain:g} in "
+            f"{int(sched.at_rest.sum())} of {len(sched.t)} frames{clip}")

@@ -6,7 +6,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import check_output, command_line, set_option
+from pilotsim.commands._common import check_output, command_line, gain_schedule_line, set_option
 
 OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
 
@@ -62,6 +62,9 @@ def command(case, objectives, reflex, plot, out, overrides):
     if tau is not None:
         click.echo(f"  tau(t) of the lever motion: {len(tau.movements)} movement(s)" +
                    (f", tau_dot median {np.nanmedian(tau.tau_dot):.2f}" if np.isfinite(tau.tau_dot).any() else ""))
+    sched = tr0.info.get("gain_schedule")
+    if sched is not None:
+        click.echo(gain_schedule_line(sched, "lever", sum(r.info.get("gain_clipped", 0) for r in runs)))
     click.echo(f"  EMG envelopes normalised to {'the MVC trial' if tr0.normalisation == 'mvc' else 'their peak'}")
     if use_reflex:
         rx = runs[1].info["reflex"]

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from pilotsim.commands._common import FiniteFloat, check_output, command_line, set_option
+from pilotsim.commands._common import FiniteFloat, check_output, command_line, gain_schedule_line, set_option
 
 OBJECTIVES = ("min_norm", "min_total_activation", "metabolic", "min_force")
 
@@ -102,6 +102,10 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
             task = prog.add_task("inverse dynamics + activations", total=len(ik.t))
             ch = chain_along(cs, model, ik.t, ik.q, objectives=objs, reflex=reflex,
                              progress=lambda k: prog.update(task, completed=k + 1))
+        ld = ch.info["hand_load"]
+        if ld is not None:
+            click.echo(f"  hand load (recording.hand_load) on {ld.body}: force {np.round(ld.force_n, 3).tolist()} N, "
+                       f"moment {np.round(ld.moment_n_m, 3).tolist()} N m (seat frame)")
         click.echo("  inverse dynamics: peak |torque| [N m] " +
                    ", ".join(f"{n} {v:.2f}" for n, v in zip(ch.angle_names, np.abs(ch.torque).max(axis=0))))
         for lb, nf in ch.failed.items():
@@ -118,6 +122,8 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
         tau = ch.info["tau"]
         click.echo(f"  tau(t) of the hand's grip-point path: {len(tau.movements)} movement(s)" +
                    (f", tau_dot median {np.nanmedian(tau.tau_dot):.2f}" if np.isfinite(tau.tau_dot).any() else ""))
+        if ch.info["gain_schedule"] is not None:
+            click.echo(gain_schedule_line(ch.info["gain_schedule"], "grip-point path", ch.info["gain_clipped"]))
         if cs.spec.recording.emg:
             runs = compare_with_emg(cs, model, ch, ik.info["recording"], where=ik.info["source"])
             click.echo(f"  EMG envelopes normalised to {'the MVC trial' if runs[0].normalisation == 'mvc' else 'their peak'}")
@@ -176,7 +182,8 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
             tau = ch.info["tau"]
             cd = {"time": Dataset(ch.t, "s", ("time",)), "angle": list(ch.angle_names),
                   "muscle": list(ch.muscle_names),
-                  "torque": Dataset(ch.torque, "N*m", ("time", "angle"), "motor-joint torques (free arm, no hand load)"),
+                  "torque": Dataset(ch.torque, "N*m", ("time", "angle"), "motor-joint torques (free arm, " +
+                                    ("with recording.hand_load)" if ch.info["hand_load"] is not None else "no hand load)")),
                   "tau": Dataset(tau.tau_s, "s", ("time",), "time to closure of the grip-point path"),
                   "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
                   "gap": Dataset(tau.gap, "m", ("time",))}
@@ -206,6 +213,20 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
                     "kp": Dataset(rx.kp, "1", (), "(muscle)"), "kd": Dataset(rx.kd, "1", (), "(muscle)"),
                     "delay_s": Dataset(rx.delay_s, "s", (), "(muscle)"),
                     "_attrs": {"reference_time_s": float(rx.t_ref)}}
-            stages["marker_chain"] = (cd, {"variants": list(ch.activation)})
+            ch_attrs = {"variants": list(ch.activation)}
+            if ch.info["gain_schedule"] is not None:
+                from pilotsim.stages.gain_schedule import schedule_attrs
+
+                cd["gain_schedule"] = schedule_attrs(ch.info["gain_schedule"])
+                cd["baseline_activation"] = {o: Dataset(a, "1", (), "(time, muscle) a0 of the objective")
+                                             for o, a in ch.info["baseline"].items()}
+                ch_attrs["gain_schedule_source"] = ch.info["gain_schedule"].source
+            ld = ch.info["hand_load"]
+            if ld is not None:
+                cd["hand_load"] = {"force": Dataset(ld.force_n, "N", (), "on the hand, seat frame"),
+                                   "moment": Dataset(ld.moment_n_m, "N*m", (), "on the hand, seat frame"),
+                                   "point": Dataset(ld.point, "m", (), "reference-posture point of the body"),
+                                   "_attrs": {"body": ld.body}}
+            stages["marker_chain"] = (cd, ch_attrs)
         write_stages(out, stages, case_text=c.resolved_text, command_line=command_line())
         click.echo(f"results: {out}")

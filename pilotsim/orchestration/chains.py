@@ -124,6 +124,11 @@ def emg_compare_stage(runs) -> tuple[dict, dict]:
         data.update({"tau": Dataset(tau.tau_s, "s", ("time",), "time to closure of the lever motion"),
                      "tau_dot": Dataset(tau.tau_dot, "1", ("time",)),
                      "gap": Dataset(tau.gap, "rad", ("time",), "lever angle still to go")})
+    sched = tr0.info.get("gain_schedule")
+    if sched is not None:      # pilotsim.stages.gain_schedule: K(t), its table and its source
+        from pilotsim.stages.gain_schedule import schedule_attrs
+
+        data["gain_schedule"] = schedule_attrs(sched)
     for tr in runs:
         data[tr.objective.replace("+", "__")] = {
             "onset_s": Dataset(np.array([a.onset_s for a in tr.agreement.values()]), "s", (), "(model, EMG)"),
@@ -138,8 +143,10 @@ def emg_compare_stage(runs) -> tuple[dict, dict]:
             g = data[tr.objective.replace("+", "__")]
             g["reflex_term"] = Dataset(rx.term, "1", (), "(time, muscle) unclipped reflex activation a_r")
             g["_attrs"] = {"reflex_reference_time_s": float(rx.t_ref)}
-    return data, {"source": tr0.info["source"], "normalisation": tr0.normalisation,
-                  "runs": [tr.objective for tr in runs]}
+    attrs = {"source": tr0.info["source"], "normalisation": tr0.normalisation, "runs": [tr.objective for tr in runs]}
+    if sched is not None:
+        attrs["gain_schedule_source"] = sched.source
+    return data, attrs
 
 
 def _coordinate_names(model, n: int) -> list[str]:

@@ -347,6 +347,9 @@ def track_collective(case, *, objective: str | None = None, tlam_variant: str | 
     spec = case.spec.recording
     if spec is None:
         raise CaseError(f"{case.path}: recording: the case has no recording section")
+    if spec.hand_load is not None:
+        raise CaseError(f"{case.path}: recording.hand_load: applies to the marker-driven chain (track --chain); "
+                        f"on a recorded collective task the hand holds the lever, whose load the chain models")
     label = ""
     if tlam_variant is not None:
         variants = activation_variants(case)
@@ -381,17 +384,25 @@ def track_collective(case, *, objective: str | None = None, tlam_variant: str | 
     lever = resample(ta, _lever_signal(case, rec, model), t)
     env, norm = mapped_envelopes(case, rec, t, where=f)
     res = run_inverse(case, model, lever[:, None], t, progress=progress)
+    tau = time_to_closure(t, lever, where=f"{f}: lever")
+    A, sched, n_clip = res.activation, None, 0
+    if case.spec.gain_schedule is not None:     # a = a0 + K(tau) (a_tlam - a0) (pilotsim.stages.gain_schedule)
+        from pilotsim.stages.gain_schedule import apply_gain, gain_along
+
+        sched = gain_along(case.spec.gain_schedule, tau)
+        A, n_clip = apply_gain(res.activation_a0, res.activation, sched.gain)
     F0 = np.array([m.F0 for m in model.muscles])
     act, agr = {}, {}
     for ch, muscles in spec.emg.items():
         idx = [model.muscle_names.index(m) for m in muscles]
-        act[ch] = res.activation[:, idx] @ F0[idx] / F0[idx].sum()
+        act[ch] = A[:, idx] @ F0[idx] / F0[idx].sum()
         agr[ch] = compare(t, act[ch], env[ch], absolute=norm == "mvc")
     return Tracking(t, lever, act, env, agr, case.spec.activation.objective + label,
                     {"source": f, "max_constraint_residual_m": float(res.constraint_residual.max()),
                      "max_torque_residual_n_m": float(res.torque_residual.max()),
-                     "chain": (model, res.activation, res.muscle_length)},
-                    norm, time_to_closure(t, lever, where=f"{f}: lever"))
+                     "chain": (model, A, res.muscle_length), "baseline": res.activation_a0,
+                     "unscheduled": res.activation, "gain_schedule": sched, "gain_clipped": n_clip},
+                    norm, tau)
 
 
 #: label suffix of the activation variants with the reflex term
@@ -457,13 +468,20 @@ def reflex_tracking(case, tr: Tracking) -> Tracking:
     '<label>+reflex', compared with the same envelopes; ``info['reflex']`` holds the term."""
     model, A, L = tr.info["chain"]
     rx = reflex_along(case, model, tr.t, L)
-    A = np.clip(A + rx.term, 0.0, 1.0)
+    sched = tr.info.get("gain_schedule")
+    n_clip = 0
+    if sched is None:
+        A = np.clip(A + rx.term, 0.0, 1.0)
+    else:          # a = a0 + K(tau) (a_tlam - a0 + a_r)
+        from pilotsim.stages.gain_schedule import apply_gain
+
+        A, n_clip = apply_gain(tr.info["baseline"], tr.info["unscheduled"], sched.gain, rx.term)
     F0 = np.array([m.F0 for m in model.muscles])
     act, agr = {}, {}
     for ch, muscles in case.spec.recording.emg.items():
         idx = [model.muscle_names.index(m) for m in muscles]
         act[ch] = A[:, idx] @ F0[idx] / F0[idx].sum()
         agr[ch] = compare(tr.t, act[ch], tr.envelope[ch], absolute=tr.normalisation == "mvc")
-    info = {**tr.info, "reflex": rx, "chain": (model, A, L)}
+    info = {**tr.info, "reflex": rx, "chain": (model, A, L), "gain_clipped": n_clip}
     return Tracking(tr.t, tr.lever_angle, act, tr.envelope, agr, tr.objective + REFLEX_SUFFIX, info,
                     tr.normalisation, tr.tau)

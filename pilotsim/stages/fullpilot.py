@@ -356,6 +356,9 @@ def composed_point(case, *, limbs: list[LimbChain] | None = None, max_iter: int 
     hangs by a bushing, as the 6-body limbs, whose full Newton steps diverge); ``warm_start``:
     each arm-only IK starts from the previous iteration's posture; ``turn_thorax`` False: the
     arm-only chains see the thorax unturned (the approximation before 2026-12-15; for tests)."""
+    if getattr(case.spec, "gain_schedule", None) is not None:
+        raise CaseError(f"{case.path}: gain_schedule: not supported for a composed pilot (applied to arm-only "
+                        f"operating points and the inverse chain along a recorded motion)")
     with single_thread_blas():
         return _composed_point(case, limbs=limbs, max_iter=max_iter, tol_m=tol_m, progress=progress,
                                backtrack=backtrack, warm_start=warm_start, turn_thorax=turn_thorax)

@@ -869,7 +869,9 @@ def operating_point(case, position_pct=None, *, kp=None, kd=None, tlam_level=Non
 
     model = model_at(case, position_pct)
     if case_activations(case, model) is not None:
-        return fixed_activation_point(case, position_pct, kp=kp, kd=kd)
+        from pilotsim.stages.gain_schedule import scheduled_point
+
+        return scheduled_point(case, fixed_activation_point(case, position_pct, kp=kp, kd=kd))
     if tlam_level is not None:
         spec = case.spec.model_copy(update={"activation": case.spec.activation.model_copy(
             update={"tlam_level": float(tlam_level)})})
@@ -889,9 +891,12 @@ def operating_point(case, position_pct=None, *, kp=None, kd=None, tlam_level=Non
                 for i, b in enumerate(res.info["reserve_bodies"])}
     from pilotsim.stages.equilibrium import reflex_delay
 
-    return OperatingPoint(model, position_pct, poses, res.activation[0], res.muscle_length[0], kp, kd,
-                          info={"inverse": res}, reserves=reserves, reflex_delay_s=reflex_delay(case),
-                          reflex_delays_s=reflex_delays(case, model))
+    from pilotsim.stages.gain_schedule import scheduled_point
+
+    return scheduled_point(case, OperatingPoint(model, position_pct, poses, res.activation[0], res.muscle_length[0],
+                                                kp, kd, info={"inverse": res}, reserves=reserves,
+                                                reflex_delay_s=reflex_delay(case),
+                                                reflex_delays_s=reflex_delays(case, model)))
 
 
 def seat_fixed_limb(model) -> bool:

@@ -411,6 +411,64 @@ def _tangent_kinematics(s, t, Q):
     return Qd, np.array(qdd_all)
 
 
+@dataclass(frozen=True)
+class HandLoad:
+    """A constant external load on a body of the arm (``recording.hand_load``): force [N] at a point
+    and moment [N m], both in the seat frame, applied BY the environment ON the body."""
+
+    body: str
+    point: np.ndarray          # reference-frame point of the body (as model markers)
+    force_n: np.ndarray
+    moment_n_m: np.ndarray
+
+
+def hand_load(case, model) -> HandLoad | None:
+    """The case's ``recording.hand_load`` resolved on ``model`` (None: none given)."""
+    spec = case.spec.recording.hand_load if case.spec.recording else None
+    if spec is None:
+        return None
+    if spec.body is None:
+        if not model.grip_body:
+            raise CaseError(f"{case.path}: recording.hand_load: the model has no grip point; give body and point")
+        body, p = model.grip_body, np.asarray(model.grip_point, float)
+    else:
+        b = next((bb for bb in model.bodies if bb.name == spec.body), None)
+        if b is None:
+            raise CaseError(f"{case.path}: recording.hand_load.body: unknown body '{spec.body}' (bodies: "
+                            f"{', '.join(bb.name for bb in model.bodies)})")
+        pts = getattr(b, "points", None) or {}
+        if spec.point not in pts:
+            raise CaseError(f"{case.path}: recording.hand_load.point: body '{spec.body}' has no point "
+                            f"'{spec.point}' (points: {', '.join(pts) or 'none'})")
+        body, p = spec.body, np.asarray(pts[spec.point], float)
+    return HandLoad(body, p, np.asarray(spec.force_n, float), np.asarray(spec.moment_n_m, float))
+
+
+def _rotation_jacobian(system, q, body) -> np.ndarray:
+    """(3, n) W with omega = W qdot (angular velocity of ``body`` in the seat frame): for Euler
+    parameters e (Exudyn's, scalar first) omega = 2 G(e) edot, G = [-e_v, e0 I + [e_v]x]; computed
+    from the rotation matrix's derivatives, omega^ = dR/dt R^T, so it holds whatever the parametrisation
+    of the quaternion."""
+    W = np.zeros((3, system.n))
+    if body == "base":
+        return W
+    idx = system.ltg[body]
+    c = system.ref[body] + q[idx]
+    R, dR = quat_to_matrix_derivatives(c[3:7])      # dR[j] = dR/de_j
+    for j in range(4):
+        S = dR[j] @ R.T
+        W[:, idx[3 + j]] = [S[2, 1], S[0, 2], S[1, 0]]
+    return W
+
+
+def load_generalized_force(system, q, load: HandLoad) -> np.ndarray:
+    """Generalised force of ``load`` at q: J_p^T F + W^T M (J_p: the load point's Jacobian, W the
+    body's angular-velocity Jacobian)."""
+    J = _point_jacobian(system, q, load.body, load.point)
+    W = _rotation_jacobian(system, q, load.body)
+    return J.T @ load.force_n + W.T @ load.moment_n_m
+
+
 def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=None) -> MarkerChain:
     """Inverse dynamics of the free arm (gravity, passive muscle forces; no external load on the
     hand) along the IK motion Q(t), then the activations of every objective in ``objectives``
@@ -436,13 +494,18 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     act = {lb: np.full((len(t), nm), np.nan) for lb in labels}
     failed = {lb: 0 for lb in labels}
     a_prev = {o: None for o in objectives}
-    torq, cres = [], []
+    base = {o: np.full((len(t), nm), np.nan) for o in objectives}      # a0 of each objective
+    load = hand_load(case, model)
+    torq, cres, q_load = [], [], []
     for k, q in enumerate(Q):
         qd, qdd = Qd[k], Qdd[k]
         M = s.mass_matrix(q)
         tm = torque_map(s, q)
         A, f0, _ = activation_matrix(s, q, qd, tm)
-        c_req = tm.T @ (M @ qdd - f0)
+        f_ext = load_generalized_force(s, q, load) if load is not None else 0.0
+        c_req = tm.T @ (M @ qdd - f0 - f_ext)
+        if load is not None:
+            q_load.append(f_ext)
         A_res = reserve_matrix(s, q, tm)
         torq.append(c_req)
         cres.append(float(np.abs(s.C(q) @ qd).max()))
@@ -458,6 +521,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
                 continue
             a0 = x[:nm]
             a_prev[o] = a0
+            base[o][k] = a0
             for v, sv in variants.items():
                 a, *_ = tlam(A, a0, model, sv.model_copy(update={"objective": o}))
                 act[o + v][k] = a
@@ -465,7 +529,19 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
             progress(k)
     from pilotsim.stages.tau import time_to_closure
 
+    from pilotsim.stages.gain_schedule import apply_gain, gain_along, require_grip
+
     grip = np.array([s.point(q, model.grip_body, model.grip_point) for q in Q]) if model.grip_body else None
+    tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
+    require_grip(case, grip)
+    sched = gain_along(case.spec.gain_schedule, tau) if case.spec.gain_schedule is not None else None
+    n_clip = 0
+    unscheduled = {lb: A for lb, A in act.items()}
+    if sched is not None:          # a = a0 + K (a_tlam - a0) (pilotsim.stages.gain_schedule)
+        for o in objectives:
+            for v in variants:
+                act[o + v], n = apply_gain(base[o], unscheduled[o + v], sched.gain)
+                n_clip += n
     use_reflex = case.spec.recording.reflex if (reflex is None and case.spec.recording) else bool(reflex)
     rx = None
     if use_reflex:
@@ -476,14 +552,22 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
         if any(lb.endswith(REFLEX_SUFFIX) for lb in act):
             raise CaseError(f"{case.path}: recording.tlam_variants: a variant named 'reflex' collides with the "
                             f"reflex variants' label '{REFLEX_SUFFIX}': rename it")
-        for lb in list(act):
-            act[lb + REFLEX_SUFFIX] = np.clip(act[lb] + rx.term, 0.0, 1.0)
-            failed[lb + REFLEX_SUFFIX] = failed[lb]
+        for o in objectives:
+            for v in variants:
+                lb = o + v
+                if sched is None:
+                    act[lb + REFLEX_SUFFIX] = np.clip(act[lb] + rx.term, 0.0, 1.0)
+                else:      # a = a0 + K (a_tlam - a0 + a_r)
+                    act[lb + REFLEX_SUFFIX], n = apply_gain(base[o], unscheduled[lb], sched.gain, rx.term)
+                    n_clip += n
+                failed[lb + REFLEX_SUFFIX] = failed[lb]
     s.close_solver()
-    tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
     return MarkerChain(t, Qd, Qdd, np.array(torq), act, failed, list(model.muscle_names), list(model.angle_names),
                        np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
-                                        "grip_path": grip, "reflex": rx})
+                                        "grip_path": grip, "reflex": rx, "baseline": base,
+                                        "gain_schedule": sched, "gain_clipped": n_clip,
+                                        "hand_load": load,
+                                        "load_force": np.array(q_load) if load is not None else None})
 
 
 def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):

@@ -13,11 +13,11 @@ threshold, not a physiological value) and, for a scalar motion, whose direction 
 A movement's goal is the state at the speed minimum that ends it; g = |x_goal - x(t)|; dg/dt and dtau/dt are central
 differences. Frames outside movements get NaN.
 
-What is NOT here: the gain schedule K(tau) of the TLAM and reflex contributions
-(a = a0 + K(tau) (V_TLAM b + a_r), docs/methods.md 3). No published form of K(tau) for these gains was
-found (searched: Padfield 2011; Lu, Jump, Padfield 2018 J Guid Control Dyn 41(4):904-915, which
-couple the motion's tau to an intrinsic tau guide, not a muscle gain), so no law is implemented:
-blocked on a published K(tau).
+The gain schedule K(tau) of the TLAM and reflex contributions (a = a0 + K(tau) (V_TLAM b + a_r),
+docs/methods.md 3) is applied by :mod:`pilotsim.stages.gain_schedule` to this tau when a case gives
+one; no published form of K(tau) for these gains was found (searched: Padfield 2011; Lu, Jump,
+Padfield 2018 J Guid Control Dyn 41(4):904-915, which couple the motion's tau to an intrinsic tau
+guide, not a muscle gain), so pilotsim ships no schedule.
 """
 from __future__ import annotations
 
