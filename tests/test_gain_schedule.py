@@ -171,3 +171,19 @@ def test_schedule_along_the_recorded_collective_path(tmp_path):
     np.testing.assert_allclose(np.asarray(d["gain_schedule"]["gain"]), g.gain, atol=1e-15)
     assert d["gain_schedule"]["_attrs"]["source"] == ILLUSTRATION
     assert d["_attrs"]["gain_schedule_source"] == ILLUSTRATION
+
+
+def test_composed_pilot_and_emg_compare_hand_load_are_refused(tmp_path):
+    """A gain schedule on a composed pilot, and a hand load on the lever-driven chain: one-line errors."""
+    from pilotsim.case.load import load_case
+    from pilotsim.errors import CaseError
+    from pilotsim.stages.operating import operating_point
+
+    c = load_case("collective_left_p50_torso", [f"gain_schedule={{variable: tau, table: [[-1, 1]], "
+                                                f"source: '{ILLUSTRATION}'}}"])
+    with pytest.raises(CaseError, match="gain_schedule: not supported for a composed pilot"):
+        operating_point(c)
+    out = tmp_path / "o.h5"
+    r = _cli("emg-compare", "collective_left_p50", "--out", str(out), "--set",
+             "recording={file: x.c3d, lever: {channel: L}, hand_load: {force_n: [0, 0, -10]}}")
+    _one_line_error(r, out, "collective_left_p50.yaml", "recording.hand_load", "track --chain")

@@ -502,3 +502,126 @@ def test_reflex_along_the_motion(truth):
 
     with pytest.raises(CaseError, match="reflex is disabled"):
         chain_along(load_case(str(p)), model, t[:4], Q[:4], objectives=["min_norm"])
+
+
+ILLUSTRATION = "illustration of the mechanism (tests), not a physiological value"
+
+
+def test_gain_schedule_along_the_tracked_motion(truth):
+    """track --chain with a gain schedule: K(tau) of the grip-point path's tau on the TLAM and reflex
+    contributions (pilotsim.stages.gain_schedule). Known answers on the true rigid-rotation motion:
+    a constant K = c gives a0 + c (a - a0) and a0 + c (a - a0 + a_r); a two-knot schedule gives the
+    interpolated K at the measured tau, the rest gain where tau is undefined (the turning frame);
+    no schedule: the chain of the fixture to 1e-12."""
+    import dataclasses
+
+    from pilotsim.case.schema import GainScheduleSpec, RecordingSpec
+    from pilotsim.stages.markers import chain_along
+
+    case, model, t, Q = truth["case"], truth["model"], truth["t"], truth["Q"]
+    rec = RecordingSpec(file="x.c3d", tlam_variants={"cc": {"tlam_level": 0.1}}, reflex=True)
+
+    def with_(sched):
+        spec = case.spec.model_copy(update={"recording": rec, "gain_schedule": None if sched is None else
+                                            GainScheduleSpec(variable="tau", source=ILLUSTRATION, **sched)})
+        return dataclasses.replace(case, spec=spec)
+
+    c0 = chain_along(with_(None), model, t, Q)
+    np.testing.assert_allclose(c0.activation["min_norm"], truth["chain"].activation["min_norm"], atol=1e-12)
+    a0, a = c0.info["baseline"]["min_norm"], c0.activation["min_norm+cc"]
+    a_r = c0.info["reflex"].term
+    assert np.abs(a - a0).max() > 1e-3 and np.abs(a_r).max() > 1e-3
+    c1 = chain_along(with_({"table": [[-1.0, 0.6]]}), model, t, Q)
+    np.testing.assert_allclose(c1.activation["min_norm+cc"], a0 + 0.6 * (a - a0), atol=1e-12)
+    np.testing.assert_allclose(c1.activation["min_norm+cc+reflex"], np.clip(a0 + 0.6 * (a - a0 + a_r), 0, 1),
+                               atol=1e-12)
+    np.testing.assert_allclose(c1.activation["min_norm+reflex"], np.clip(a0 + 0.6 * a_r, 0, 1), atol=1e-12)
+    c2 = chain_along(with_({"table": [[-0.6, 0.5], [-0.15, 1.4]]}), model, t, Q)
+    g = c2.info["gain_schedule"]
+    tau = c2.info["tau"].tau_s
+    fin = np.isfinite(tau)
+    assert (~fin).sum() >= 1 and ((tau > -0.6) & (tau < -0.15)).sum() >= 2   # undefined at the turn
+    np.testing.assert_allclose(g.gain[fin], np.interp(tau[fin], [-0.6, -0.15], [0.5, 1.4]), atol=1e-15)
+    np.testing.assert_allclose(g.gain[~fin], 0.5, atol=1e-15)     # rest gain: saturation towards tau -> -inf
+    np.testing.assert_allclose(c2.activation["min_norm+cc"], a0 + g.gain[:, None] * (a - a0), atol=1e-12)
+    # the command: the line, K(t), the table and the source in marker_chain
+    from pilotsim.io.hdf5 import read_stage
+
+    cf = _case_file(truth, "sched.yaml")
+    out = truth["dir"] / "sched.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "4", "--out", str(out), "--set",
+             f"gain_schedule={{variable: tau, table: [[-0.6, 0.5], [-0.15, 1.4]], source: '{ILLUSTRATION}'}}")
+    assert r.exit_code == 0, r.output
+    assert "gain schedule K(tau) of the grip-point path" in r.output and ILLUSTRATION in r.output
+    ch = read_stage(out, "marker_chain")
+    assert ch["_attrs"]["gain_schedule_source"] == ILLUSTRATION
+    assert ch["gain_schedule"]["_attrs"]["source"] == ILLUSTRATION
+    K = np.asarray(ch["gain_schedule"]["gain"])
+    tau_h5 = np.asarray(ch["tau"])
+    np.testing.assert_allclose(K, np.where(np.isfinite(tau_h5), np.interp(tau_h5, [-0.6, -0.15], [0.5, 1.4]), 0.5),
+                               atol=1e-15)
+
+
+def test_hand_load_in_the_marker_driven_chain(truth):
+    """recording.hand_load: a known force and moment on the hand enter the inverse dynamics; the
+    motor-joint torques change by -J_theta^T [F; M] (J_theta: the grip point's and the hand's
+    rotation's Jacobians with respect to the motor angles on the constraint manifold, computed here
+    by central differences along the manifold's tangent basis) to 1e-9. The CLI run on the
+    model-made recording writes the loaded torques and the load."""
+    import dataclasses
+
+    from scipy.linalg import null_space
+
+    from pilotsim.case.schema import RecordingSpec
+    from pilotsim.io.hdf5 import read_stage
+    from pilotsim.stages.inverse import _free_arm, angle_jacobian
+    from pilotsim.stages.markers import chain_along
+
+    case, model = truth["case"], truth["model"]
+    t, Q = truth["t"], truth["Q"]
+    F, Mo = np.array([3.0, -5.0, -40.0]), np.array([0.4, -1.2, 0.7])
+    rec = RecordingSpec(file="x.c3d", hand_load={"force_n": F.tolist(), "moment_n_m": Mo.tolist()})
+    cl = dataclasses.replace(case, spec=case.spec.model_copy(update={"recording": rec}))
+    c0 = chain_along(case, model, t, Q)
+    c1 = chain_along(cl, model, t, Q)
+    s = _free_arm(model)
+    h = 1e-6
+    for j, q in list(enumerate(Q))[::3]:
+        N = null_space(s.C(q))
+        Th = angle_jacobian(s, q) @ N                         # d theta = Th dz (square)
+        dp = np.array([(s.point(q + h * n, model.grip_body, model.grip_point)
+                        - s.point(q - h * n, model.grip_body, model.grip_point)) / (2 * h) for n in N.T]).T
+        dw = np.array([Rotation.from_matrix(s.pose(q + h * n, model.grip_body)[1]
+                                            @ s.pose(q - h * n, model.grip_body)[1].T).as_rotvec() / (2 * h)
+                       for n in N.T]).T
+        J_theta_p, J_theta_w = dp @ np.linalg.inv(Th), dw @ np.linalg.inv(Th)
+        expected = -(J_theta_p.T @ F + J_theta_w.T @ Mo)
+        np.testing.assert_allclose(c1.torque[j] - c0.torque[j], expected, rtol=0,
+                                   atol=1e-9 * max(1.0, np.abs(expected).max()))
+        assert np.abs(expected).max() > 1.0
+    s.close_solver()
+    assert c1.info["hand_load"].body == model.grip_body
+    # the command on the model-made recording: HDF5 torques are those of the loaded chain on its IK
+    cf = _case_file(truth, "load.yaml", hand_load={"force_n": F.tolist(), "moment_n_m": Mo.tolist()})
+    out = truth["dir"] / "load.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "4", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert "hand load (recording.hand_load) on hand" in r.output
+    ik, ch = read_stage(out, "marker_ik"), read_stage(out, "marker_chain")
+    np.testing.assert_allclose(np.asarray(ch["hand_load"]["force"]), F)
+    c_free = chain_along(case, model, np.asarray(ik["time"]), np.asarray(ik["q"]))
+    c_load = chain_along(cl, model, np.asarray(ik["time"]), np.asarray(ik["q"]))
+    np.testing.assert_allclose(np.asarray(ch["torque"]), c_load.torque, atol=1e-9)
+    assert np.abs(c_load.torque - c_free.torque).max() > 1.0
+    # bad input: one line naming the file and the key, exit 2, nothing written
+    bad = truth["dir"] / "bad_load.h5"
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: nobody, point: grip}",
+             "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load.body", "nobody")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: hand, point: nopoint}",
+             "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load.point", "nopoint")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={force_n: [0, 0, .nan]}", "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load.force_n")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: hand}", "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load", "both or neither")
