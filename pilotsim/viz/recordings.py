@@ -90,3 +90,30 @@ def marker_ik_figure(ik, title: str) -> Figure:
     a2.grid(True, alpha=0.3)
     fig.suptitle(title, fontsize=9)
     return fig
+
+
+def gain_schedule_figure(t, motion, motion_label: str, sched, activations: dict, title: str) -> Figure:
+    """A gain schedule along a motion (:class:`pilotsim.stages.gain_schedule.ScheduledGain`): the
+    motion, its tau(t) (or tau_dot), K(t), and activations {label: (T,)} (unscheduled dashed)."""
+    fig = Figure(figsize=(8, 8), layout="constrained")
+    ax = fig.subplots(4, 1, sharex=True)
+    ax[0].plot(t, motion, "k", lw=1.5)
+    ax[0].set_ylabel(motion_label)
+    ax[1].plot(t, sched.value, "C0", lw=1.5)
+    ax[1].set_ylabel("tau [s]" if sched.variable == "tau" else "tau_dot [1]")
+    rest = sched.at_rest
+    if rest.any():
+        ax[1].plot(t[rest], np.zeros(rest.sum()), "x", color="0.5", label="undefined (rest gain)")
+        ax[1].legend(fontsize=8)
+    ax[2].plot(t, sched.gain, "C3", lw=1.5)
+    ax[2].set_ylabel("K")
+    ax[2].set_title(f"schedule source: {sched.source}", fontsize=8)
+    for k, (lb, a) in enumerate(activations.items()):
+        ax[3].plot(t, a, lw=1.2, ls="--" if "unscheduled" in lb else "-", color=f"C{k // 2}", label=lb)
+    ax[3].set_ylabel("activation [1]")
+    ax[3].set_xlabel("time [s]")
+    ax[3].legend(fontsize=7, ncol=2)
+    ax[0].set_title(title, fontsize=9)
+    for a in ax:
+        a.grid(True, alpha=0.3)
+    return fig
