@@ -625,3 +625,21 @@ def test_hand_load_in_the_marker_driven_chain(truth):
     _one_line_error(r, bad, "load.yaml", "recording.hand_load.force_n")
     r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: hand}", "--out", str(bad))
     _one_line_error(r, bad, "load.yaml", "recording.hand_load", "both or neither")
+
+
+def test_six_body_limb_refuses_per_segment_scaling(truth):
+    """Per-segment scaling exists for the 4-body arm only: the 6-body case refuses it (and the
+    marker IK, which does not support bushing joints) with one line before anything is read."""
+    import yaml
+
+    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50_6body.yaml").read_text())
+    raw["recording"] = {"file": "task.c3d", "markers": {"ACRO": "acromion"},
+                        "scaling": {"mode": "per_segment", "segments": [{"recorded": ["ACRO", "EPIC"],
+                                                                         "model": ["acromion", "lateral_elbow"]}]}}
+    cf = truth["dir"] / "six.yaml"
+    cf.write_text(yaml.safe_dump(raw, sort_keys=False))
+    out = truth["dir"] / "six.h5"
+    r = _cli("track", str(cf), "--out", str(out))
+    _one_line_error(r, out, "six.yaml", "recording.scaling.mode", "4-body arm only")
+    r = _cli("track", str(cf), "--out", str(out), "--set", "recording.scaling.mode=uniform")
+    _one_line_error(r, out, "six.yaml", "bushing joints")

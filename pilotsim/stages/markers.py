@@ -335,6 +335,14 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         raise CaseError(f"{case.path}: recording: the case has no recording section")
     if not spec.markers:
         raise CaseError(f"{case.path}: recording.markers: no marker map (recorded marker -> model marker)")
+    m0 = model_at(case, None)
+    if any(j.type == "bushing" for j in m0.joints):      # before the recording is read or anything scaled
+        if spec.scaling is not None and spec.scaling.mode == "per_segment":
+            raise CaseError(f"{case.path}: recording.scaling.mode: per_segment scaling is built for the 4-body arm "
+                            f"only; model '{m0.name}' has bushing joints (the 6-body limb), which neither the "
+                            f"segment scaling nor the marker IK supports")
+        raise CaseError(f"{case.path}: model: '{m0.name}' has bushing joints: marker IK supports the free arm "
+                        f"without bushings (e.g. upper_limb_pennestri2007)")
     resolve_markers(model_at(case, None), list(spec.markers.values()), case_extra_markers(case, model_at(case, None)),
                     where=f"{case.path}: recording.markers")
     f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
