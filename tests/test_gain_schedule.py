@@ -187,3 +187,28 @@ def test_composed_pilot_and_emg_compare_hand_load_are_refused(tmp_path):
     r = _cli("emg-compare", "collective_left_p50", "--out", str(out), "--set",
              "recording={file: x.c3d, lever: {channel: L}, hand_load: {force_n: [0, 0, -10]}}")
     _one_line_error(r, out, "collective_left_p50.yaml", "recording.hand_load", "track --chain")
+
+
+def test_explicit_reflex_gains_at_a_scheduled_point_are_scheduled():
+    """The impedance study (and the other callers of ``op.build(kp=..., kd=...)``) pass nominal
+    gains: at a scheduled point they are multiplied by its K, so the linear model at nominal gains
+    equals the unscheduled point's at K x those gains (TLAM level 0: the activations agree)."""
+    import dataclasses
+
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.impedance import impedance_at
+    from pilotsim.stages.inverse import operating_point
+
+    case = load_case("collective_left_p50")
+    op = operating_point(case)
+    spec = case.spec.model_copy(update={"gain_schedule": GainScheduleSpec(variable="tau", table=[[-1.0, 0.5]],
+                                                                          source=ILLUSTRATION)})
+    op_s = gs.scheduled_point(dataclasses.replace(case, spec=spec), op)
+    np.testing.assert_array_equal(op_s.activations, op.activations)
+    f = np.array([1.0, 3.0])
+    _, imp_s, H_s = impedance_at(op_s, freqs_hz=f, kp=0.8, kd=0.08)
+    _, imp, H = impedance_at(op, freqs_hz=f, kp=0.4, kd=0.04)
+    _, imp_n, _ = impedance_at(op, freqs_hz=f, kp=0.8, kd=0.08)
+    np.testing.assert_allclose(imp_s.K, imp.K, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(H_s, H, rtol=1e-10, atol=1e-14)
+    assert np.abs(imp_n.K - imp.K).max() > 1e-3 * np.abs(imp.K).max()      # K = 0.5 does change the reflex share

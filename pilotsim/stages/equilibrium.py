@@ -53,7 +53,14 @@ class OperatingPoint:
 def build_at(point, *, excitation=None, gravity_ramp_s=0.0, kd_transient=None, t_transient=-1.0,
              symbolic=True, kp=None, kd=None) -> ExudynSystem:
     """Exudyn system of any operating point (``model``, ``poses``, ``activations``, ``l_ref``,
-    ``reserves``, ``kp``, ``kd``) built in its posture, with activations, reserves and reflex set."""
+    ``reserves``, ``kp``, ``kd``) built in its posture, with activations, reserves and reflex set.
+    At a gain-scheduled point (``info['gain_schedule']``, :func:`pilotsim.stages.gain_schedule.scheduled_point`)
+    explicit ``kp``/``kd`` (nominal gains, e.g. an impedance study's) are multiplied by its K, as the
+    point's own ``kp``/``kd`` already are: every reflex gain at that point is K x nominal. The start
+    transient's ``kd_transient`` (the gravity ramp of direct runs) is not scheduled."""
+    K = float(getattr(point, "info", {}).get("gain_schedule", {}).get("gain", 1.0))
+    kp = None if kp is None else K * kp
+    kd = None if kd is None else K * kd
     sysm = ExudynSystem(point.model, poses=point.poses, excitation=excitation, gravity_ramp_s=gravity_ramp_s,
                         symbolic=symbolic, reserve_bodies=tuple(point.reserves), reflex_lengths=point.l_ref,
                         reflex_delay_s=float(getattr(point, "reflex_delay_s", 0.0)),
