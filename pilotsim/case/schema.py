@@ -552,8 +552,8 @@ class RecordingSpec(Strict):
 
 
 class GainScheduleSpec(Strict):
-    """Time-to-target gain scheduling of the TLAM and reflex contributions (docs/methods.md 3,
-    METHODS.md 3): a = a0 + K(x) (V_TLAM b + a_r), x = tau or tau_dot of the motion
+    """Time-to-target gain scheduling of the TLAM and reflex contributions (docs/methods.md 3):
+    a = a0 + K(x) (V_TLAM b + a_r), x = tau or tau_dot of the motion
     (:mod:`pilotsim.stages.tau`; tau [s] < 0 while a gap closes, -> 0 at the goal). No published
     schedule exists for these gains (docs/recordings.md), so pilotsim ships none: a schedule is the
     user's, and its ``source`` is required and written to the results."""

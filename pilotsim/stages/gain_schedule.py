@@ -1,6 +1,6 @@
-"""Time-to-target gain scheduling of the TLAM and reflex contributions (issue 17; METHODS.md 3).
+"""Time-to-target gain scheduling of the TLAM and reflex contributions (issue 17; docs/methods.md 3).
 
-METHODS.md 3 writes the total activation with a time-to-target schedule as
+The project's method (docs/methods.md 3) writes the total activation with a time-to-target schedule as
 
     a = a0 + K(tau) (V_TLAM b + a_r),
 

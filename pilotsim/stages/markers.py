@@ -478,13 +478,15 @@ def load_generalized_force(system, q, load: HandLoad) -> np.ndarray:
 
 
 def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=None) -> MarkerChain:
-    """Inverse dynamics of the free arm (gravity, passive muscle forces; no external load on the
-    hand) along the IK motion Q(t), then the activations of every objective in ``objectives``
+    """Inverse dynamics of the free arm (gravity, passive muscle forces; the case's
+    ``recording.hand_load`` when given, :func:`hand_load`) along the IK motion Q(t), then the activations of every objective in ``objectives``
     (default: the case's) and every TLAM variant (:func:`pilotsim.stages.emg.activation_variants`).
     A frame whose torques the muscles cannot produce is NaN in that variant (counted in ``failed``).
     ``reflex`` (default: the case's ``recording.reflex``): also every variant with the reflex term
     added, label '<label>+reflex' (:func:`pilotsim.stages.emg.reflex_along`); the term is in
-    ``info['reflex']``."""
+    ``info['reflex']``. With the case's ``gain_schedule`` the TLAM and reflex parts are scaled by
+    K(tau(t)) of the grip-point path (:mod:`pilotsim.stages.gain_schedule`; ``info['gain_schedule']``,
+    the baselines a0 in ``info['baseline']``)."""
     from pilotsim.stages.emg import activation_variants
     from pilotsim.stages.inverse import (_free_arm, activation_matrix, reserve_bodies, reserve_matrix,
                                          solve_activations, tlam, torque_map)
@@ -503,6 +505,9 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     failed = {lb: 0 for lb in labels}
     a_prev = {o: None for o in objectives}
     base = {o: np.full((len(t), nm), np.nan) for o in objectives}      # a0 of each objective
+    from pilotsim.stages.gain_schedule import apply_gain, gain_along, require_grip
+
+    require_grip(case, model.grip_body or None)      # before any frame: the schedule needs the hand path
     load = hand_load(case, model)
     torq, cres, q_load = [], [], []
     for k, q in enumerate(Q):
@@ -537,11 +542,8 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
             progress(k)
     from pilotsim.stages.tau import time_to_closure
 
-    from pilotsim.stages.gain_schedule import apply_gain, gain_along, require_grip
-
     grip = np.array([s.point(q, model.grip_body, model.grip_point) for q in Q]) if model.grip_body else None
     tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
-    require_grip(case, grip)
     sched = gain_along(case.spec.gain_schedule, tau) if case.spec.gain_schedule is not None else None
     n_clip = 0
     unscheduled = {lb: A for lb, A in act.items()}
