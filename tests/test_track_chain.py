@@ -643,3 +643,51 @@ def test_six_body_limb_refuses_per_segment_scaling(truth):
     _one_line_error(r, out, "six.yaml", "recording.scaling.mode", "4-body arm only")
     r = _cli("track", str(cf), "--out", str(out), "--set", "recording.scaling.mode=uniform")
     _one_line_error(r, out, "six.yaml", "bushing joints")
+
+
+def test_hand_load_from_the_recordings_channels(truth):
+    """recording.hand_load with analog channels (a load cell) in the lab frame: the force and moment
+    f(t) x [F; M] (lab components = R_LAB [F; M]) of a model-made C3D, rotated back by the
+    registration, give torque changes f(t_k) x those of the constant seat-frame load [F; M] on the
+    same tracked motion (the C3D stores float32: 1e-5 relative)."""
+    import dataclasses
+
+    from pilotsim.case.schema import RecordingSpec
+    from pilotsim.io.hdf5 import read_stage
+    from pilotsim.stages.markers import chain_along
+
+    d = truth["dir"]
+    F, Mo = np.array([2.0, -4.0, -30.0]), np.array([0.3, -0.9, 0.5])
+    fa = 2000.0
+    ta = np.arange(len(truth["t"]) * int(fa / RATE)) / fa
+    f = 0.5 + 0.5 * np.sin(2 * np.pi * ta / T_S)                   # 0..1, time-varying
+    Fl, Ml = R_LAB @ F, R_LAB @ Mo
+    ch = {f"F{a}": 10.0 * f * Fl[i] for i, a in enumerate("xyz")}  # channel unit 0.1 N: channel_scale 0.1
+    ch.update({f"M{a}": 10.0 * f * Ml[i] for i, a in enumerate("xyz")})
+    _write_c3d(d / "loadcell.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, ch, fa)
+    hl = {"force_channels": ["Fx", "Fy", "Fz"], "moment_channels": ["Mx", "My", "Mz"], "channel_scale": 0.1,
+          "frame": "lab"}
+    cf = _case_file(truth, "loadcell.yaml", file="loadcell.c3d", emg={}, hand_load=hl)
+    out = d / "loadcell.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "3", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert "from the recording's channels" in r.output
+    ik, res = read_stage(out, "marker_ik"), read_stage(out, "marker_chain")
+    t, q = np.asarray(ik["time"]), np.asarray(ik["q"])
+    fk = 0.5 + 0.5 * np.sin(2 * np.pi * t / T_S)
+    np.testing.assert_allclose(np.asarray(res["hand_load"]["force"]), fk[:, None] * F, rtol=1e-5, atol=1e-5)
+    case, model = truth["case"], truth["model"]
+    cl = dataclasses.replace(case, spec=case.spec.model_copy(update={"recording": RecordingSpec(
+        file="x.c3d", hand_load={"force_n": F.tolist(), "moment_n_m": Mo.tolist()})}))
+    c_free, c_const = chain_along(case, model, t, q), chain_along(cl, model, t, q)
+    dc = np.asarray(res["torque"]) - c_free.torque
+    np.testing.assert_allclose(dc, fk[:, None] * (c_const.torque - c_free.torque), rtol=0,
+                               atol=1e-5 * np.abs(c_const.torque - c_free.torque).max())
+    assert np.ptp(fk) > 0.5
+    # a missing load channel, and lab components without a registration: one line, nothing written
+    bad = d / "bad_lc.h5"
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load.force_channels=[Fx, Fy, Nope]",
+             "--out", str(bad))
+    _one_line_error(r, bad, "loadcell.c3d", "Nope")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.registration=null", "--out", str(bad))
+    _one_line_error(r, bad, "loadcell.yaml", "recording.hand_load.frame")

@@ -499,6 +499,17 @@ class HandLoadSpec(Strict):
     body: str | None = Field(None, description="body the load acts on (default: the model's grip body)")
     point: str | None = Field(None, description="named point of that body where the force acts (default: the "
                               "model's grip point)")
+    force_channels: Annotated[list[str], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="three analog channels of the recording (e.g. a load cell) with the force's x, y, z "
+        "components, added to force_n; value = channel_scale x raw [N]; resampled (linear interpolation) to "
+        "the tracked frames")
+    moment_channels: Annotated[list[str], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="three analog channels with the moment's components [N m per channel_scale], added "
+        "to moment_n_m")
+    channel_scale: float = Field(1.0, description="N (N m) per channel unit of force_channels/moment_channels")
+    frame: Literal["seat", "lab"] = Field(
+        "seat", description="frame of the channels' components: seat, or lab (rotated by the registration's R, "
+        "per frame with per_frame; needs recording.registration); force_n and moment_n_m are seat-frame")
 
     @model_validator(mode="after")
     def _finite(self):
@@ -506,6 +517,8 @@ class HandLoadSpec(Strict):
             raise ValueError(f"expected finite force_n and moment_n_m, got {self.force_n}, {self.moment_n_m}")
         if (self.body is None) != (self.point is None):
             raise ValueError("body and point: give both or neither (neither: the model's grip point)")
+        if not math.isfinite(self.channel_scale):
+            raise ValueError(f"channel_scale: expected a finite number, got {self.channel_scale}")
         return self
 
 

@@ -105,12 +105,20 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
         objs = list(OBJECTIVES) if "all" in objectives else (list(objectives) or None)
         with Progress(transient=True) as prog:
             task = prog.add_task("inverse dynamics + activations", total=len(ik.t))
-            ch = chain_along(cs, model, ik.t, ik.q, objectives=objs, reflex=reflex,
+            from pilotsim.stages.markers import hand_load_series
+
+            series = hand_load_series(cs, ik.info["recording"], reg, ik.t, where=ik.info["source"])
+            ch = chain_along(cs, model, ik.t, ik.q, objectives=objs, reflex=reflex, load_series=series,
                              progress=lambda k: prog.update(task, completed=k + 1))
         ld = ch.info["hand_load"]
-        if ld is not None:
+        if ld is not None and ch.info["hand_load_series"] is None:
             click.echo(f"  hand load (recording.hand_load) on {ld.body}: force {np.round(ld.force_n, 3).tolist()} N, "
                        f"moment {np.round(ld.moment_n_m, 3).tolist()} N m (seat frame)")
+        elif ld is not None:
+            hs = ch.info["hand_load_series"]
+            fn, mn = np.linalg.norm(hs[:, :3], axis=1), np.linalg.norm(hs[:, 3:], axis=1)
+            click.echo(f"  hand load (recording.hand_load, from the recording's channels) on {ld.body}: |F| "
+                       f"{fn.min():.3g}-{fn.max():.3g} N, |M| {mn.min():.3g}-{mn.max():.3g} N m")
         click.echo("  inverse dynamics: peak |torque| [N m] " +
                    ", ".join(f"{n} {v:.2f}" for n, v in zip(ch.angle_names, np.abs(ch.torque).max(axis=0))))
         for lb, nf in ch.failed.items():
@@ -228,8 +236,11 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
                 ch_attrs["gain_schedule_source"] = ch.info["gain_schedule"].source
             ld = ch.info["hand_load"]
             if ld is not None:
-                cd["hand_load"] = {"force": Dataset(ld.force_n, "N", (), "on the hand, seat frame"),
-                                   "moment": Dataset(ld.moment_n_m, "N*m", (), "on the hand, seat frame"),
+                hs = ch.info["hand_load_series"]
+                cd["hand_load"] = {"force": Dataset(ld.force_n if hs is None else hs[:, :3], "N", (),
+                                                    "on the hand, seat frame" + ("" if hs is None else " (time, xyz)")),
+                                   "moment": Dataset(ld.moment_n_m if hs is None else hs[:, 3:], "N*m", (),
+                                                     "on the hand, seat frame" + ("" if hs is None else " (time, xyz)")),
                                    "point": Dataset(ld.point, "m", (), "reference-posture point of the body"),
                                    "_attrs": {"body": ld.body}}
             stages["marker_chain"] = (cd, ch_attrs)

@@ -355,6 +355,13 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         from pilotsim.stages.emg import check_mapped_channels
 
         check_mapped_channels(case, rec, where=f)
+    hl = spec.hand_load
+    if for_chain and hl is not None:
+        for n in (hl.force_channels or []) + (hl.moment_channels or []):
+            rec.channel(n)                    # a missing load channel: one line before any frame
+        if hl.frame == "lab" and (hl.force_channels or hl.moment_channels) and spec.registration is None:
+            raise CaseError(f"{case.path}: recording.hand_load.frame: lab needs recording.registration (the "
+                            f"lab -> seat rotation)")
     case, model, reg, scaling = prepare_case(case, rec)
     if reg is not None:
         x = reg.apply(x)
@@ -452,6 +459,39 @@ def hand_load(case, model) -> HandLoad | None:
     return HandLoad(body, p, np.asarray(spec.force_n, float), np.asarray(spec.moment_n_m, float))
 
 
+def hand_load_series(case, rec, reg, t, *, where: str) -> np.ndarray | None:
+    """(T, 6) seat-frame [F, M] of ``recording.hand_load`` at the frame times ``t`` when it has
+    analog channels (None otherwise: the constant load of :func:`hand_load`): force_n / moment_n_m
+    plus channel_scale x the channels resampled (linear interpolation) to ``t``; ``frame: lab``
+    channels are rotated by the registration ``reg`` (its R; per frame: the marker frame's R). A
+    missing channel is the recording's one-line DataError naming ``where`` and the channel."""
+    from pilotsim.stages.emg import resample
+
+    spec = case.spec.recording.hand_load if case.spec.recording else None
+    if spec is None or (spec.force_channels is None and spec.moment_channels is None):
+        return None
+    t = np.asarray(t, float)
+    ch = np.zeros((len(t), 6))
+    for k, names in ((0, spec.force_channels), (3, spec.moment_channels)):
+        if names:
+            ch[:, k:k + 3] = spec.channel_scale * np.stack(
+                [resample(rec.analog_times, rec.channel(n), t) for n in names], axis=1)
+    if spec.frame == "lab":
+        if reg is None:
+            raise CaseError(f"{case.path}: recording.hand_load.frame: lab needs recording.registration (the "
+                            f"lab -> seat rotation)")
+        if reg.per_frame:
+            R = reg.R[np.clip(np.searchsorted(rec.marker_times, t - 1e-9), 0, len(reg.R) - 1)]
+        else:
+            R = np.broadcast_to(reg.R, (len(t), 3, 3))
+        ch[:, :3] = np.einsum("tij,tj->ti", R, ch[:, :3])
+        ch[:, 3:] = np.einsum("tij,tj->ti", R, ch[:, 3:])
+    if not np.isfinite(ch).all():
+        raise CaseError(f"{where}: recording.hand_load: the load channels have missing or non-finite samples "
+                        f"in the tracked frames")
+    return ch + np.concatenate([spec.force_n, spec.moment_n_m])[None, :]
+
+
 def _rotation_jacobian(system, q, body) -> np.ndarray:
     """(3, n) W with omega = W qdot (angular velocity of ``body`` in the seat frame): for Euler
     parameters e (Exudyn's, scalar first) omega = 2 G(e) edot, G = [-e_v, e0 I + [e_v]x]; computed
@@ -477,7 +517,8 @@ def load_generalized_force(system, q, load: HandLoad) -> np.ndarray:
     return J.T @ load.force_n + W.T @ load.moment_n_m
 
 
-def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=None) -> MarkerChain:
+def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=None,
+                load_series=None) -> MarkerChain:
     """Inverse dynamics of the free arm (gravity, passive muscle forces; the case's
     ``recording.hand_load`` when given, :func:`hand_load`) along the IK motion Q(t), then the activations of every objective in ``objectives``
     (default: the case's) and every TLAM variant (:func:`pilotsim.stages.emg.activation_variants`).
@@ -486,7 +527,8 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     added, label '<label>+reflex' (:func:`pilotsim.stages.emg.reflex_along`); the term is in
     ``info['reflex']``. With the case's ``gain_schedule`` the TLAM and reflex parts are scaled by
     K(tau(t)) of the grip-point path (:mod:`pilotsim.stages.gain_schedule`; ``info['gain_schedule']``,
-    the baselines a0 in ``info['baseline']``)."""
+    the baselines a0 in ``info['baseline']``). ``load_series``: (T, 6) seat-frame [F, M] per frame
+    (:func:`hand_load_series`, a hand load with analog channels) instead of the constant load."""
     from pilotsim.stages.emg import activation_variants
     from pilotsim.stages.inverse import (_free_arm, activation_matrix, reserve_bodies, reserve_matrix,
                                          solve_activations, tlam, torque_map)
@@ -515,6 +557,8 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
         M = s.mass_matrix(q)
         tm = torque_map(s, q)
         A, f0, _ = activation_matrix(s, q, qd, tm)
+        if load is not None and load_series is not None:
+            load = HandLoad(load.body, load.point, load_series[k, :3], load_series[k, 3:])
         f_ext = load_generalized_force(s, q, load) if load is not None else 0.0
         c_req = tm.T @ (M @ qdd - f0 - f_ext)
         if load is not None:
@@ -576,7 +620,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
                        np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
                                         "grip_path": grip, "reflex": rx, "baseline": base,
                                         "gain_schedule": sched, "gain_clipped": n_clip,
-                                        "hand_load": load,
+                                        "hand_load": load, "hand_load_series": load_series,
                                         "load_force": np.array(q_load) if load is not None else None})
 
 
