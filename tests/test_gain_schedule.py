@@ -171,6 +171,11 @@ def test_schedule_along_the_recorded_collective_path(tmp_path):
     np.testing.assert_allclose(np.asarray(d["gain_schedule"]["gain"]), g.gain, atol=1e-15)
     assert d["gain_schedule"]["_attrs"]["source"] == ILLUSTRATION
     assert d["_attrs"]["gain_schedule_source"] == ILLUSTRATION
+    # the report's EMG section names the schedule and its source
+    from pilotsim.orchestration.report import emg_markdown
+
+    md = "\n".join(emg_markdown(d))
+    assert f"gain schedule K(tau) of the lever motion (source: {ILLUSTRATION}): K 0.5-1.5" in md
 
 
 def test_composed_pilot_and_emg_compare_hand_load_are_refused(tmp_path):

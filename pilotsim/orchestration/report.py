@@ -95,6 +95,13 @@ def emg_markdown(d: dict) -> list[str]:
          f"Recording `{at.get('source', '?')}`, {_num(t[0], '.2f')}-{_num(t[-1], '.2f')} s; model activation of the "
          f"mapped muscle(s) against the EMG envelope normalised to "
          f"{'the MVC trial' if at.get('normalisation') == 'mvc' else 'its peak'} (pilotsim.stages.emg).", ""]
+    gsd = d.get("gain_schedule")
+    if isinstance(gsd, dict):        # pilotsim.stages.gain_schedule
+        ga = gsd.get("_attrs", {})
+        K = np.asarray(gsd["gain"], float)
+        L += [f"TLAM and reflex contributions scaled by the case's gain schedule K({ga.get('variable', '?')}) of "
+              f"the lever motion (source: {ga.get('source', '?')}): K {_num(K.min(), '.3g')}-{_num(K.max(), '.3g')}, "
+              f"rest gain {_num(float(ga.get('rest_gain', np.nan)), 'g')}.", ""]
     runs = at.get("runs") or [k for k, v in d.items() if isinstance(v, dict) and "r" in v]
     runs = [runs] if isinstance(runs, str) else list(runs)
     rows = []
