@@ -217,3 +217,23 @@ def test_explicit_reflex_gains_at_a_scheduled_point_are_scheduled():
     np.testing.assert_allclose(imp_s.K, imp.K, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(H_s, H, rtol=1e-10, atol=1e-14)
     assert np.abs(imp_n.K - imp.K).max() > 1e-3 * np.abs(imp.K).max()      # K = 0.5 does change the reflex share
+
+
+def test_direct_run_about_a_hold_uses_the_rest_gain():
+    """A direct sine run about the hold of a scheduled point (K = rest gain 0.4, TLAM level 0.1)
+    equals the run of the unscheduled case with K x its TLAM level (0.04: the min-norm TLAM
+    combination is linear in the level while no bound is active) and K x its reflex gains (kp 0.32,
+    kd 0.032): same activations, same response; the unscheduled case differs (by ~50 %)."""
+    from pilotsim.case.load import load_case
+    from pilotsim.stages.direct import sine_run
+    from pilotsim.stages.inverse import operating_point
+
+    sched = f"gain_schedule={{variable: tau, table: [[-2, 0.4], [-0.2, 1.5]], source: '{ILLUSTRATION}'}}"
+    ops = operating_point(load_case("collective_left_p50", ["activation.tlam_level=0.1", sched]))
+    opu = operating_point(load_case("collective_left_p50", ["activation.tlam_level=0.04", "reflex.kp=0.32",
+                                                            "reflex.kd=0.032"]))
+    opn = operating_point(load_case("collective_left_p50", ["activation.tlam_level=0.1"]))
+    np.testing.assert_allclose(ops.activations, opu.activations, rtol=0, atol=1e-9)
+    H = [sine_run(o, "z", 4.0, 1.0, duration_s=1.2, settle_s=0.5, dt_s=2e-3).H[0] for o in (ops, opu, opn)]
+    assert abs(H[0] - H[1]) < 1e-8 * abs(H[1])
+    assert abs(H[0] - H[2]) > 0.2 * abs(H[2])
