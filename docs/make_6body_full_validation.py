@@ -107,7 +107,8 @@ def plateau_table(ps, res):
 
 def opensim_moment_arms(mobl: str | None, degs=(20, 60, 90, 120)):
     """(muscle, elbow deg, coordinate) -> (model mm, OpenSim mm)."""
-    import opensim as osim
+    from pilotsim.opensim_lib import import_opensim
+    osim = import_opensim()
     model = build_model(FULL, side="right")
     idx = {c: i for i, c in enumerate(DISTAL)}
     sources = [(str(SHARED / "arm26.osim"), "r_elbow_flex", {"r_shoulder_elev": 0.0},

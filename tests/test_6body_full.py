@@ -32,6 +32,8 @@ from pilotsim.stages.inverse import moment_arms
 from pilotsim.stages.validation import (PLATEAU_MAX_X, free_arm_at_elbow, max_isometric_moments,
                                        moment_arms_about)
 
+from helpers_osim import check_muscle_stiffness, check_path_derivatives, opensim_or_skip, without_wraps
+
 ROOT = Path(__file__).resolve().parents[1]
 FULL = "upper_limb_6body_seth2019_full"
 SHARED = ROOT.parent / "shared/reference"
@@ -149,7 +151,7 @@ def test_wrist_muscles_make_the_wrist_strong_where_the_straight_lines_were_weak(
 
 @pytest.mark.skipif(not (SHARED / "opensim/arm26.osim").exists(), reason="needs ../shared/reference/opensim/arm26.osim")
 def test_elbow_moment_arms_equal_opensim_arm26(model):
-    osim = pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    osim = opensim_or_skip(reason="optional test extra: pip install opensim")
     m = osim.Model(str(SHARED / "opensim/arm26.osim"))
     st = m.initSystem()
     elb = m.getCoordinateSet().get("r_elbow_flex")
@@ -226,7 +228,7 @@ def test_supinator_sign_agrees_with_opensim_mobl(model):
     """Against OpenSim 4.6's computeMomentArm on MoBL-ARMS (the path's source): same sign, within
     5 mm (measured -7.0..-7.5 vs -11.1 mm; OpenSim's own length is unreliable on this 240-295 deg
     arc, see docs/validation.md)."""
-    osim = pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    osim = opensim_or_skip(reason="optional test extra: pip install opensim")
     m = osim.Model(MOBL)
     st = m.initSystem()
     cs = m.getCoordinateSet()
@@ -244,7 +246,6 @@ def test_supinator_far_side_wrap_is_consistent_in_the_backend(model):
     (b and B) = -dl/dq by central differences along the constraint null space, and the analytic
     muscle stiffness = central differences of the generalised muscle forces (as arm26's TRIlat in
     tests/test_osim_fidelity.py)."""
-    from scipy.linalg import null_space
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         s, q = free_arm_at_elbow(model, 90.0)
@@ -254,27 +255,11 @@ def test_supinator_far_side_wrap_is_consistent_in_the_backend(model):
     l, _, B, bv = s.muscle_kinematics(q, jacobian=True)
     # the wrap is there (the old two-sided-miss rule left this path straight): longer than the via path
     from pilotsim.backend.exudyn_backend import ExudynSystem
-    straight = type(model)(**{**model.__dict__, "muscles": [
-        type(m)(**{**m.__dict__, "wraps": []}) if m.name == "SUP" else m for m in model.muscles]})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        assert l[i] > ExudynSystem(straight, inceptor=False).muscle_lengths(q)[i] + 5e-3
-    N = null_space(s.C(q))
-    h = 1e-6
-    for k in range(N.shape[1]):
-        dl = (s.muscle_lengths(s.project(q + h * N[:, k]))[i] - s.muscle_lengths(s.project(q - h * N[:, k]))[i]) / (2 * h)
-        assert abs(bv[i] @ N[:, k] - dl) < 1e-7 and abs(B[i] @ N[:, k] - dl) < 1e-7, k
+        assert l[i] > ExudynSystem(without_wraps(model, {"SUP"}), inceptor=False).muscle_lengths(q)[i] + 5e-3
+    N = check_path_derivatives(s, q, bv=bv, B=B, muscles=[i])
     act = np.zeros(len(model.muscles))
     act[i] = 0.5
-    s.set_activations(act)
-    z = np.zeros(s.n)
-    p = s.muscle_linear_parts(q, z)
-
-    def fm(qq):
-        f = s.forces(qq, z)
-        with s.muscles_off():
-            return f - s.forces(qq, z)
-    KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
-    K = N.T @ (p["K_i"] + p["K_r"]) @ N
+    K = check_muscle_stiffness(s, q, N, act)
     assert np.abs(K).max() > 0.0
-    np.testing.assert_allclose(K, N.T @ KN, atol=1e-5 * np.abs(K).max())

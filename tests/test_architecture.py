@@ -11,7 +11,7 @@ PKG = Path(__file__).resolve().parents[1] / "pilotsim"
 #: layer of each top-level part of the package (docs/architecture.md); a module may import its
 #: own layer and the layers below it
 LAYER = {
-    "errors": 0, "units": 0, "paths": 0, "schema": 0, "numerics": 0, "runinfo": 0,
+    "errors": 0, "units": 0, "paths": 0, "schema": 0, "numerics": 0, "runinfo": 0, "opensim_lib": 0,
     "anthropometry": 1, "case": 1, "model": 1, "references": 1, "io": 1,
     "backend": 2,
     "stages": 3, "vehicle": 3,
@@ -81,6 +81,31 @@ def test_only_the_backend_imports_exudyn():
             if any(x.split(".")[0] == "exudyn" for x in names):
                 users.append(_module(p))
     assert set(users) == {"pilotsim.backend.exudyn_backend"}, sorted(set(users))
+
+
+def _opensim_imports(p: Path) -> bool:
+    """Does ``p`` import the opensim wheel directly (``import opensim``, ``from opensim ...`` or
+    ``pytest.importorskip("opensim")`` with its module kept)?"""
+    for n in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+        names = [a.name for a in n.names] if isinstance(n, ast.Import) else \
+            [n.module or ""] if isinstance(n, ast.ImportFrom) else []
+        if any(x.split(".")[0] == "opensim" for x in names):
+            return True
+        if isinstance(n, ast.Assign) and isinstance(n.value, ast.Call) and \
+                getattr(n.value.func, "attr", None) == "importorskip" and n.value.args and \
+                getattr(n.value.args[0], "value", None) == "opensim":
+            return True
+    return False
+
+
+def test_opensim_is_imported_with_its_log_file_off():
+    """OpenSim writes opensim.log into the working folder (or a model's folder) unless its file
+    sink is removed: every user goes through pilotsim.opensim_lib.import_opensim (the tests
+    through helpers_osim.opensim_or_skip)."""
+    root = PKG.parent
+    files = [p for d in ("pilotsim", "tests", "benchmarks", "tools", "docs") for p in (root / d).rglob("*.py")]
+    users = {str(p.relative_to(root)) for p in files if _opensim_imports(p)}
+    assert users == {"pilotsim/opensim_lib.py"}, sorted(users)
 
 
 def test_no_import_circles():

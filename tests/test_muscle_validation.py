@@ -33,6 +33,8 @@ from pilotsim.stages.validation import (PLATEAU_MAX_X, free_arm_at_elbow, max_is
                                        reference_posture_checks, sign_violations, specific_tension_warnings)
 from pilotsim.stages.inverse import _free_arm, moment_arms, operating_point
 
+from helpers_osim import opensim_or_skip
+
 ROOT = Path(__file__).resolve().parents[1]
 ARM = "upper_limb_pennestri2007"
 NORMS = ROOT / "pilotsim/data/strength/upper_limb_isometric_norms.csv"
@@ -180,7 +182,7 @@ def test_holds_the_inceptors_without_reserves_or_saturation(case_name, pcts):
 
 @pytest.mark.skipif(not (SHARED / "opensim/arm26.osim").exists(), reason="needs ../shared/reference/opensim/arm26.osim")
 def test_elbow_moment_arms_against_opensim_arm26():
-    osim = pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    osim = opensim_or_skip(reason="optional test extra: pip install opensim")
     m = osim.Model(str(SHARED / "opensim/arm26.osim"))
     st = m.initSystem()
     elb = m.getCoordinateSet().get("r_elbow_flex")

@@ -10,20 +10,19 @@ than its chord, is held to 5 mm there (measured 3.6 mm; table: docs/osim_import.
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from scipy.linalg import null_space
 
 from pilotsim.backend.exudyn_backend import ExudynSystem
 from pilotsim.model.assembly import build_model
 from pilotsim.stages.osim_fidelity import opensim_table, pilotsim_table, revolute_chain_q
 from pilotsim.model.osim_import import import_osim
 
-REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim"
-ARM26 = REF / "arm26.osim"
+from helpers_osim import (ARM26, SETH, check_muscle_stiffness, check_path_derivatives, imported_model,
+                          opensim_or_skip, without_wraps)
+
 if not ARM26.exists():
     pytest.skip("../shared/reference/opensim is absent", allow_module_level=True)
 COORDS = ["r_shoulder_elev", "r_elbow_flex"]
@@ -35,10 +34,7 @@ RELAXED = {("TRIlong", 1.5)}
 
 @pytest.fixture(scope="module")
 def arm26(tmp_path_factory):
-    d, rep = import_osim(ARM26)
-    f = tmp_path_factory.mktemp("arm26") / "arm26.yaml"
-    f.write_text(yaml.safe_dump(d, sort_keys=False))
-    return build_model(str(f), side="right", gravity=(0.0, 0.0, 0.0)), d, rep
+    return imported_model(ARM26, tmp_path_factory.mktemp("arm26"))
 
 
 def test_import_keeps_via_points_and_cylinders_and_reports_the_rest(arm26):
@@ -64,31 +60,15 @@ def test_wrapped_moment_arms_and_stiffness_are_consistent(arm26):
     pk, _ = s._geo_arrays()
     assert i in pk.wrapped
     l, _, B, bv = s.muscle_kinematics(q, jacobian=True)
-    N = null_space(s.C(q))
-    h = 1e-6
-    for k in range(N.shape[1]):
-        dl = (s.muscle_lengths(s.project(q + h * N[:, k])) - s.muscle_lengths(s.project(q - h * N[:, k]))) / (2 * h)
-        np.testing.assert_allclose(bv @ N[:, k], dl, atol=1e-7)
-        np.testing.assert_allclose(B @ N[:, k], dl, atol=1e-7)
+    N = check_path_derivatives(s, q, bv=bv, B=B)
     # the arc is in the path: longer than the straight via-point path
-    straight = ExudynSystem(type(model)(**{**model.__dict__, "muscles": [
-        type(m)(**{**m.__dict__, "wraps": []}) for m in model.muscles]}), inceptor=False, gravity=False)
+    straight = ExudynSystem(without_wraps(model), inceptor=False, gravity=False)
     assert l[i] > straight.muscle_lengths(q)[i] + 5e-4
-    s.set_activations(np.full(len(names), 0.3))
-    z = np.zeros(s.n)
-    p = s.muscle_linear_parts(q, z)
-
-    def fm(qq):
-        f = s.forces(qq, z)
-        with s.muscles_off():
-            return f - s.forces(qq, z)
-    KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
-    K = p["K_i"] + p["K_r"]
-    np.testing.assert_allclose(N.T @ K @ N, N.T @ KN, atol=1e-5 * np.abs(N.T @ K @ N).max())
+    check_muscle_stiffness(s, q, N, np.full(len(names), 0.3))
 
 
 def test_lengths_and_moment_arms_match_opensim(arm26):
-    pytest.importorskip("opensim")
+    opensim_or_skip()
     model = arm26[0]
     names = [m.name for m in model.muscles]
     Lp, Rp, _ = pilotsim_table(model, COORDS, GRID, {c: 0.0 for c in COORDS})
@@ -110,7 +90,6 @@ def test_lengths_and_moment_arms_match_opensim(arm26):
         assert np.all(np.sign(Rp[:, j][bigfd]) == np.sign(Rfd[:, j][bigfd])), n
 
 
-SETH = REF / "ThoracoscapularShoulderModel.osim"
 SETH_COORDS = ["plane_elv", "shoulder_elv", "axial_rot"]
 #: 12 poses inside the .osim's ranges (plane_elv -1.5..3.14, shoulder_elv -0.78..2.53, axial_rot -1.57..1.57)
 SETH_GRID = [dict(zip(SETH_COORDS, v)) for v in itertools.product([0.0, 0.8], [0.3, 0.9, 1.5], [0.3, 1.0])]
@@ -126,7 +105,7 @@ def test_seth2019_lengths_and_moment_arms_match_opensim(tmp_path):
     """Seth 2019 thoracoscapular model (33 muscles, 37 wrap uses over cylinders, spheres and
     ellipsoids): poses from OpenSim's forward kinematics (also through the joints the import
     approximates), 12 poses x 3 shoulder coordinates. ~2 min on the 2-core machine."""
-    pytest.importorskip("opensim")
+    opensim_or_skip()
     from pilotsim.model.osim_import import OsimModel
     from pilotsim.stages.osim_fidelity import pilotsim_table_osim
 

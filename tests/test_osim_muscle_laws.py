@@ -10,21 +10,17 @@ alone at OpenSim's own lengths within 1e-4 relative + 0.05 N. The drop: see its 
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
-from pilotsim.model.assembly import build_model
-from pilotsim.model.osim_import import import_osim
 from pilotsim.stages import osim_fidelity as of
 
-REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim"
-ARM26 = REF / "arm26.osim"
+from helpers_osim import ARM26, imported_model, opensim_or_skip
+
 if not ARM26.exists():
     pytest.skip("../shared/reference/opensim is absent", allow_module_level=True)
-pytest.importorskip("opensim", reason="the opensim wheel (optional extra) is not installed")
+opensim_or_skip(reason="the opensim wheel (optional extra) is not installed")
 
 C = ["r_shoulder_elev", "r_elbow_flex"]
 DEFAULT = {"r_shoulder_elev": 0.0, "r_elbow_flex": 0.0}
@@ -34,10 +30,8 @@ MODELLED = ["TRIlat", "TRImed", "BICshort", "BRA"]
 
 @pytest.fixture(scope="module")
 def arm26(tmp_path_factory):
-    d, rep = import_osim(ARM26)
-    f = tmp_path_factory.mktemp("arm26") / "arm26.yaml"
-    f.write_text(yaml.safe_dump(d, sort_keys=False))
-    return build_model(str(f), side="right", gravity=(0.0, 0.0, 0.0)), rep
+    model, _, rep = imported_model(ARM26, tmp_path_factory.mktemp("arm26"))
+    return model, rep
 
 
 def test_import_keeps_thelen_laws_and_reports_approximations(arm26):

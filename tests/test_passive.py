@@ -36,6 +36,8 @@ from pilotsim.case.load import load_case
 from pilotsim.model.muscle_law import f3
 from pilotsim.stages.passive import SETH_COUNTERPART, grouped, pilotsim_passive
 
+from helpers_osim import opensim_or_skip
+
 ROOT = Path(__file__).resolve().parents[1]
 SETH = ROOT.parent / "shared/reference/opensim/ThoracoscapularShoulderModel.osim"
 ANG = ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion")
@@ -104,7 +106,7 @@ def test_latissimus_passive_force_was_the_defect(ours):
 def seth():
     if not SETH.exists():
         pytest.skip("needs ../shared/reference/opensim/ThoracoscapularShoulderModel.osim")
-    pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    opensim_or_skip(reason="optional test extra: pip install opensim")
     from pilotsim.stages.passive import SethShoulder
 
     s = SethShoulder(SETH)
@@ -155,7 +157,7 @@ def _forearm_gravity_moment(case) -> float:
 def test_elbow_passive_moments_against_arm26(case):
     if not ARM26.exists():
         pytest.skip("needs ../shared/reference/opensim/arm26.osim")
-    pytest.importorskip("opensim", reason="optional test extra: pip install opensim")
+    opensim_or_skip(reason="optional test extra: pip install opensim")
     from pilotsim.stages.passive import Arm26Elbow
 
     tol = _forearm_gravity_moment(case)

@@ -13,11 +13,13 @@ import pytest
 
 from pilotsim.model.wrapping import cylinder_wrap
 
+from helpers_osim import opensim_or_skip
+
 R = 0.02
 
 
 def _opensim_path(quadrant: str, length: float):
-    osim = pytest.importorskip("opensim")
+    osim = opensim_or_skip()
     m = osim.Model()
     g = m.getGround()
     bodies = []

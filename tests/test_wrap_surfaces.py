@@ -7,14 +7,13 @@ differences of the generalised forces (as the cylinder test in test_osim_fidelit
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
-from scipy.linalg import null_space
 
 from pilotsim.model.wrapping import _great_circle, ellipsoid_wrap, sphere_wrap, surface_wrap
+
+from helpers_osim import ARM26, check_muscle_stiffness, check_path_derivatives, imported_model
 
 RADII = np.array([0.035, 0.02, 0.025])
 P0, S0 = np.array([0.05, 0.01, 0.004]), np.array([-0.04, -0.03, 0.012])
@@ -80,43 +79,18 @@ def test_ellipsoid_tends_to_the_exact_sphere_and_sides_and_misses():
     assert surface_wrap("cylinder", P0, S0, (0.02, None)) is not None
 
 
-REF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim"
-ARM26 = REF / "arm26.osim"
-
-
 @pytest.mark.skipif(not ARM26.exists(), reason="../shared/reference/opensim is absent")
 def test_ellipsoid_wrapped_muscle_in_the_backend(tmp_path):
     from pilotsim.backend.exudyn_backend import ExudynSystem
-    from pilotsim.model.assembly import build_model
-    from pilotsim.model.osim_import import import_osim
     from pilotsim.stages.osim_fidelity import revolute_chain_q
 
-    d, _ = import_osim(ARM26)
-    d["muscles"] = [m for m in d["muscles"] if m["name"] == "BIClong"]
+    model, d, _ = imported_model(ARM26, tmp_path, muscles={"BIClong"})
     assert [w["kind"] for w in d["muscles"][0]["wrap"]] == ["ellipsoid"]
-    f = tmp_path / "arm26_bic.yaml"
-    f.write_text(yaml.safe_dump(d, sort_keys=False))
-    model = build_model(str(f), side="right", gravity=(0.0, 0.0, 0.0))
     s = ExudynSystem(model, inceptor=False, gravity=False)
     q = revolute_chain_q(s, model, {"r_shoulder_elev": -0.3, "r_elbow_flex": 1.2})
     pk, _ = s._geo_arrays()
     straight = sum(np.linalg.norm(np.diff([s.point(q, b, p) for b, p in model.muscles[0].path], axis=0), axis=1))
     l, _, B, bv = s.muscle_kinematics(q, jacobian=True)
     assert l[0] > straight + 1e-3                 # the ellipsoid wraps at this pose
-    N = null_space(s.C(q))
-    h = 1e-6
-    for k in range(N.shape[1]):
-        dl = (s.muscle_lengths(s.project(q + h * N[:, k])) - s.muscle_lengths(s.project(q - h * N[:, k]))) / (2 * h)
-        np.testing.assert_allclose(bv @ N[:, k], dl, atol=1e-7)
-        np.testing.assert_allclose(B @ N[:, k], dl, atol=1e-7)
-    s.set_activations(np.array([0.3]))
-    z = np.zeros(s.n)
-    p = s.muscle_linear_parts(q, z)
-
-    def fm(qq):
-        f_ = s.forces(qq, z)
-        with s.muscles_off():
-            return f_ - s.forces(qq, z)
-    KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
-    K = p["K_i"] + p["K_r"]
-    np.testing.assert_allclose(N.T @ K @ N, N.T @ KN, atol=1e-5 * np.abs(N.T @ K @ N).max())
+    N = check_path_derivatives(s, q, bv=bv, B=B)
+    check_muscle_stiffness(s, q, N, np.array([0.3]))

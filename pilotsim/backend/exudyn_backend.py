@@ -120,6 +120,16 @@ INI = exu.ConfigurationType.Initial
 EXUDYN_VERSION = exu.__version__
 
 
+def _simulation_settings():
+    """``exu.SimulationSettings`` that write no file: by default Exudyn writes every solve's
+    solution to ``solution/coordinatesSolution.txt`` in the working folder
+    (``solution.file.write``, formerly ``solutionSettings.writeSolutionToFile``). The sensors of
+    the direct runs keep their data in memory (``storeInternal=True, writeToFile=False``)."""
+    s = exu.SimulationSettings()
+    s.solution.file.write = False
+    return s
+
+
 def quat_to_matrix(ep) -> np.ndarray:
     """Rotation matrix of (possibly unnormalised) Euler parameters [e0, e1, e2, e3]."""
     e0, e1, e2, e3 = ep.tolist() if isinstance(ep, np.ndarray) else (float(x) for x in ep)
@@ -1736,8 +1746,7 @@ class ExudynSystem:
     # ------------------------------------------------------------------ system matrices
     def _solver(self):
         if self._static is None:
-            s = exu.SimulationSettings()
-            s.solution.file.write = False
+            s = _simulation_settings()
             s.solution.sensors.active = False
             s.staticSolver.verboseMode = 0
             sol = exu.MainSolverStatic()
@@ -1935,14 +1944,13 @@ class ExudynSystem:
 
     # ------------------------------------------------------------------ solves
     def static_settings(self, max_iter=400, tol=1e-10):
-        s = exu.SimulationSettings()
+        s = _simulation_settings()
         s.staticSolver.verboseMode = 0
         s.staticSolver.newton.maxIterations = max_iter
         s.staticSolver.newton.relativeTolerance = tol
         s.staticSolver.newton.absoluteTolerance = 1e-10
         s.staticSolver.stabilizerODE2term = 1.0
         s.staticSolver.numberOfLoadSteps = 1
-        s.solution.file.write = False
         s.solution.sensors.active = False
         s.linearSolver.solverType = exu.LinearSolverType.EXUdense
         return s
@@ -2052,7 +2060,7 @@ class ExudynSystem:
         mbs.Assemble()
         if self.cockpit is not None:
             self._set_rigid_rotation_rate(self.excitation.rate0())
-        s = exu.SimulationSettings()
+        s = _simulation_settings()
         s.timeIntegration.endTime = t_end
         s.timeIntegration.numberOfSteps = int(round(t_end / dt))
         s.timeIntegration.verboseMode = 0
@@ -2079,7 +2087,7 @@ class ExudynSystem:
                 obj = getattr(obj, p_)
             setattr(obj, leaf, value)
         s.timeIntegration.adaptiveStep = False
-        s.solution.file.write = False
+        s.solution.file.write = False   # again: exudyn_settings above may not switch it on
         if stats is not None:
             s.displayComputationTime = True  # switches Exudyn's solver timer on (printed: stdout is captured)
         s.solution.sensors.writePeriod = dt * sensors_every

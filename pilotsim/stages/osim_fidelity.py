@@ -80,7 +80,8 @@ def pilotsim_table(model, coords: list[str], grid: list[dict], default: dict, sy
 
 def opensim_table(path: Path, muscles: list[str], coords: list[str], grid: list[dict]):
     """(lengths, computeMomentArm, -dl/dq of getLength, seconds) from OpenSim at the poses."""
-    import opensim as osim
+    from pilotsim.opensim_lib import import_opensim
+    osim = import_opensim()
     m = osim.Model(str(path))
     st = m.initSystem()
     cs = m.getCoordinateSet()
@@ -133,7 +134,8 @@ def opensim_torques(path: Path, muscles: list[str], coords: list[str], grid: lis
     """(joint torques (P, nc), tendon forces (P, nm), seconds) from OpenSim: every muscle's
     activation set to ``activation``, ``equilibrateMuscles`` (the fibre-tendon equilibrium at zero
     fibre velocity), torque_c = sum_i getTendonForce_i computeMomentArm_ic."""
-    import opensim as osim
+    from pilotsim.opensim_lib import import_opensim
+    osim = import_opensim()
     m = osim.Model(str(path))
     st = m.initSystem()
     cs = m.getCoordinateSet()
@@ -194,7 +196,8 @@ def opensim_drop(path: Path, coords: list[str], start: dict, *, activation: floa
     """OpenSim's forward integration of the same drop: coordinates at ``start``, speeds 0, every
     muscle's excitation AND activation state at ``activation`` (so its activation dynamics hold it
     there), fibres equilibrated, gravity on; (t, angles (T, nc), seconds)."""
-    import opensim as osim
+    from pilotsim.opensim_lib import import_opensim
+    osim = import_opensim()
     m = osim.Model(str(path))
     ctrl = osim.PrescribedController()
     mus = m.getMuscles()

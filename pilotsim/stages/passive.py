@@ -85,7 +85,8 @@ class SethShoulder:
     """The Seth 2019 thoracoscapular model posed by thorax-humerus angles (see module docstring)."""
 
     def __init__(self, path):
-        import opensim as osim
+        from pilotsim.opensim_lib import import_opensim
+        osim = import_opensim()
 
         self.osim = osim
         self.model = osim.Model(str(path))
@@ -228,7 +229,8 @@ class Arm26Elbow:
     muscles at minimum activation, fibres equilibrated, moment arms from OpenSim."""
 
     def __init__(self, path):
-        import opensim as osim
+        from pilotsim.opensim_lib import import_opensim
+        osim = import_opensim()
 
         self.model = osim.Model(str(path))
         self.state = self.model.initSystem()
