@@ -18,8 +18,10 @@ from pilotsim.errors import DataError
 from pilotsim.io.recording import read_recording
 from pilotsim.stages import emg
 
+import helpers_recordings
+
 ezc3d = pytest.importorskip("ezc3d")
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
+SHARED = helpers_recordings.SHARED_TRIAL
 
 
 def _modulation(t, T):
@@ -29,24 +31,12 @@ def _modulation(t, T):
 def write_c3d(path, *, markers_m=None, names=("ACRO", "EPIC"), rate=100.0, analog_rate=2000.0,
               channels=None, duration=2.0):
     """A C3D with markers (stored in mm) and analog channels {label: signal}."""
-    c = ezc3d.c3d()
     T = int(round(duration * rate))
     if markers_m is None:
         t = np.arange(T) / rate
         markers_m = np.stack([np.column_stack([0.1 * k + 0.01 * t, 0.2 + 0 * t, 1.0 - 0.05 * t])
                               for k in range(len(names))], axis=1)
-    pts = np.ones((4, len(names), T))
-    pts[:3] = np.transpose(markers_m * 1000.0, (2, 1, 0))
-    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
-    c.add_parameter("POINT", "UNITS", ["mm"])
-    c["data"]["points"] = pts
-    if channels:
-        c["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate]
-        c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(channels)
-        c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple("V" for _ in channels)
-        c["data"]["analogs"] = np.array(list(channels.values()))[None, :, :]
-    c.write(str(path))
+    helpers_recordings.write_c3d(path, markers_m, names, rate, channels, analog_rate)
     return markers_m
 
 

@@ -19,9 +19,10 @@ import pytest
 from click.testing import CliRunner
 from scipy.spatial.transform import Rotation
 
-from pilotsim.backend.exudyn_backend import quat_to_matrix
 from pilotsim.errors import CaseError
 from pilotsim.stages import markers as mk
+
+from helpers_recordings import rotated_posture, shoulder_centre, write_c3d
 
 ezc3d = pytest.importorskip("ezc3d")
 
@@ -49,21 +50,7 @@ def truth():
 
 def _rotated_about_shoulder(s, model, q, R):
     """Coordinates of posture q with the whole arm rotated by R about the glenohumeral centre."""
-    o = next(j.position for j in model.joints if j.parent == "base")
-    q = q.copy()
-    for b, idx in s.ltg.items():
-        if b == "base":
-            continue
-        c, Rb = s.pose(q, b)
-        e = Rotation.from_matrix(R @ Rb).as_quat()            # x, y, z, w
-        e = np.array([e[3], e[0], e[1], e[2]])
-        old = s.ref[b][3:7] + q[idx[3:7]]
-        if e @ old < 0:
-            e = -e
-        q[idx[:3]] = o + R @ (c - o) - s.ref[b][:3]
-        q[idx[3:7]] = e - s.ref[b][3:7]
-        assert np.allclose(quat_to_matrix(e), R @ Rb, atol=1e-12)
-    return q
+    return rotated_posture(s, shoulder_centre(model), q, R)
 
 
 def _angle_index(model, names):
@@ -153,17 +140,6 @@ def test_extra_marker_makes_the_wrist_observable(truth):
         mk.marker_ik(model, truth["t"][:2], X[:2, :1], {"a": "a"}, extra_markers={"a": ("femur", g)})
 
 
-def _write_c3d(path, X, names, rate):
-    c = ezc3d.c3d()
-    pts = np.ones((4, len(names), X.shape[0]))
-    pts[:3] = np.transpose(X * 1000.0, (2, 1, 0))
-    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
-    c.add_parameter("POINT", "UNITS", ["mm"])
-    c["data"]["points"] = pts
-    c.write(str(path))
-
-
 def _cli(*args):
     from pilotsim.cli import main
     return CliRunner().invoke(main, list(args))
@@ -179,7 +155,7 @@ def test_c3d_round_trip_and_track_command(truth, tmp_path):
     X = truth["X"]
     rng = np.random.default_rng(11)
     Xn = X + 1e-3 * rng.standard_normal(X.shape)
-    _write_c3d(tmp_path / "arm.c3d", Xn, rec_names, 10.0)
+    write_c3d(tmp_path / "arm.c3d", Xn, rec_names, 10.0)
     rec = read_recording(tmp_path / "arm.c3d")
     assert rec.marker_names == rec_names
     np.testing.assert_allclose(rec.markers, Xn, atol=1e-6)

@@ -10,8 +10,6 @@ rigid rotation about the shoulder), written to a C3D with ezc3d: the fit gives t
 factor. The shared real trial is run when present (skip otherwise, slow)."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import yaml
@@ -20,24 +18,14 @@ from scipy.spatial.transform import Rotation
 from pilotsim.errors import CaseError
 from pilotsim.model.segment_scaling import scale_segments
 
+from helpers_recordings import HAND, MARKERS, ROOT, SHARED_TRIAL, case_raw, rotated_posture, shoulder_centre, write_c3d
+
 ezc3d = pytest.importorskip("ezc3d")
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
-HAND = {"hand_grip": {"body": "hand", "point": "grip"},
-        "hand_top": {"body": "hand", "point": "grip", "offset_m": [0.0, 0.0, 0.03]}}
-MARKERS = {"ACRO": "acromion", "EPIC": "lateral_elbow", "STYLu": "medial_wrist", "STYLr": "lateral_wrist",
-           "HAND1": "hand_grip", "HAND2": "hand_top"}
 PAIRS = [{"recorded": ["ACRO", "EPIC"], "model": ["acromion", "lateral_elbow"]},
          {"recorded": ["EPIC", "STYLr"], "model": ["lateral_elbow", "lateral_wrist"]},
          {"recorded": ["EPIC", "STYLu"], "model": ["lateral_elbow", "medial_wrist"]},
          {"recorded": ["STYLr", "HAND1"], "model": ["lateral_wrist", "hand_grip"]}]
 TRUE = {"upper_arm": 1.12, "forearm": 0.93, "hand": 1.06}
-
-
-def _case_raw(**recording):
-    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
-    raw["recording"] = recording
-    return raw
 
 
 def _model():
@@ -62,8 +50,8 @@ def test_identity_and_uniform_limit():
     from pilotsim.stages.equilibrium import model_at
 
     m3 = model_at(cs, None)
-    o2 = next(j.position for j in m2.joints if j.parent == "base")
-    o3 = next(j.position for j in m3.joints if j.parent == "base")
+    o2 = shoulder_centre(m2)
+    o3 = shoulder_centre(m3)
     for a, b in zip(m2.bodies, m3.bodies):
         assert np.abs((a.com - o2) - (b.com - o3)).max() < 1e-12
         assert np.abs(a.inertia - b.inertia).max() < 1e-12 * np.abs(b.inertia).max()
@@ -86,30 +74,6 @@ def test_identity_and_uniform_limit():
     assert [b.mass for b in m4.bodies] == [b.mass for b in m.bodies]
 
 
-def _rotated(s, o, q, R):
-    q = q.copy()
-    for b, idx in s.ltg.items():
-        if b == "base":
-            continue
-        c, Rb = s.pose(q, b)
-        e = Rotation.from_matrix(R @ Rb).as_quat()
-        e = np.array([e[3], e[0], e[1], e[2]])
-        q[idx[:3]] = o + R @ (c - o) - s.ref[b][:3]
-        q[idx[3:7]] = e - s.ref[b][3:7]
-    return q
-
-
-def _write_c3d(path, X, names, rate):
-    c = ezc3d.c3d()
-    pts = np.ones((4, len(names), X.shape[0]))
-    pts[:3] = np.transpose(X * 1000.0, (2, 1, 0))
-    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
-    c.add_parameter("POINT", "UNITS", ["mm"])
-    c["data"]["points"] = pts
-    c.write(str(path))
-
-
 def test_per_segment_factors_from_a_model_recording(tmp_path):
     from pilotsim.case.load import load_case
     from pilotsim.stages.inverse import _free_arm
@@ -117,20 +81,20 @@ def test_per_segment_factors_from_a_model_recording(tmp_path):
 
     _, m = _model()
     truth = scale_segments(m, TRUE)
-    raw = _case_raw(file="seg.c3d", markers=MARKERS, extra_markers=HAND)
+    raw = case_raw(file="seg.c3d", markers=MARKERS, extra_markers=HAND)
     (tmp_path / "probe.yaml").write_text(yaml.safe_dump(raw))
     probe = load_case(str(tmp_path / "probe.yaml"))
     s = _free_arm(truth)
     table = resolve_markers(truth, list(MARKERS.values()), case_extra_markers(probe, truth))
-    o = next(j.position for j in truth.joints if j.parent == "base")
+    o = shoulder_centre(truth)
     rate = 10.0
     t = np.arange(16) / rate
     ang = np.where(t < 0.25, 0.0, 0.5 * np.sin(np.pi * (t - 0.2) / 1.3))     # static 0-0.2 s, then moving
     axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
-    Q = [_rotated(s, o, np.zeros(s.n), Rotation.from_rotvec(a * axis).as_matrix()) for a in ang]
+    Q = [rotated_posture(s, o, np.zeros(s.n), Rotation.from_rotvec(a * axis).as_matrix()) for a in ang]
     X = np.array([marker_positions(s, q, table) for q in Q])
     s.close_solver()
-    _write_c3d(tmp_path / "seg.c3d", X, list(MARKERS), rate)
+    write_c3d(tmp_path / "seg.c3d", X, list(MARKERS), rate)
 
     def track(mode):
         r = yaml.safe_load(yaml.safe_dump(raw))
@@ -182,13 +146,13 @@ def test_the_real_trial_per_segment(tmp_path):
     (0-0.3 s): plausible per-segment factors that reproduce the pair distances better than the
     uniform factor; the IK runs (every 10th frame). The marker residuals are NOT lower than under
     the uniform factor on this trial (docs/recordings.md: the model's fixed shoulder girdle)."""
-    if not SHARED.is_file():
-        pytest.skip(f"{SHARED} not present")
+    if not SHARED_TRIAL.is_file():
+        pytest.skip(f"{SHARED_TRIAL} not present")
     from pilotsim.case.load import load_case
     from pilotsim.stages.markers import track_markers
 
     raw = yaml.safe_load((ROOT / "tools" / "pyomeca_trial_case.yaml").read_text())
-    raw["recording"]["file"] = str(SHARED)
+    raw["recording"]["file"] = str(SHARED_TRIAL)
     raw["recording"]["scaling"]["segments"].insert(
         0, {"recorded": ["ACRO_tip", "EPICl"], "model": ["acromion", "lateral_elbow"]})
     raw["recording"]["scaling"].update({"mode": "per_segment", "window_s": [0.0, 0.3]})

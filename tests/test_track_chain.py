@@ -11,8 +11,6 @@ must give the transform back, the tracked chain the true chain's activations, th
 activations. The real shared trial is run when present (skip otherwise)."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -21,61 +19,15 @@ from scipy.spatial.transform import Rotation
 from pilotsim.stages import registration as rg
 from pilotsim.stages.tau import time_to_closure
 
+from helpers_recordings import HAND, MARKERS, ROOT, SHARED_TRIAL, case_raw, rotated_posture, shoulder_centre, write_c3d
+
 ezc3d = pytest.importorskip("ezc3d")
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
-ROOT = Path(__file__).resolve().parents[1]
 
 # the lab frame of the synthetic recording: x_lab = R_LAB x_seat + T_LAB
 R_LAB = Rotation.from_rotvec([0.2, -0.4, 1.9]).as_matrix()
 T_LAB = np.array([1.2, -0.4, 0.3])
 TRUNK = {"STER": [0.12, 0.0, 0.45], "T1": [-0.10, 0.0, 0.52], "XIPH": [0.14, 0.0, 0.28]}   # seat frame [m]
-HAND = {"hand_grip": {"body": "hand", "point": "grip"},
-        "hand_top": {"body": "hand", "point": "grip", "offset_m": [0.0, 0.0, 0.03]}}
-MARKERS = {"ACRO": "acromion", "EPIC": "lateral_elbow", "STYLu": "medial_wrist", "STYLr": "lateral_wrist",
-           "HAND1": "hand_grip", "HAND2": "hand_top"}
 T_S, RATE = 1.2, 20.0
-
-
-def _rotated(s, o, q, R):
-    from pilotsim.backend.exudyn_backend import quat_to_matrix
-
-    q = q.copy()
-    for b, idx in s.ltg.items():
-        if b == "base":
-            continue
-        c, Rb = s.pose(q, b)
-        e = Rotation.from_matrix(R @ Rb).as_quat()
-        e = np.array([e[3], e[0], e[1], e[2]])
-        if e @ (s.ref[b][3:7] + q[idx[3:7]]) < 0:
-            e = -e
-        q[idx[:3]] = o + R @ (c - o) - s.ref[b][:3]
-        q[idx[3:7]] = e - s.ref[b][3:7]
-        assert np.allclose(quat_to_matrix(e), R @ Rb, atol=1e-12)
-    return q
-
-
-def _case_raw(**recording):
-    import yaml
-
-    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
-    raw["recording"] = recording
-    return raw
-
-
-def _write_c3d(path, X, names, rate, channels=None, analog_rate=2000.0):
-    c = ezc3d.c3d()
-    pts = np.ones((4, len(names), X.shape[0]))
-    pts[:3] = np.transpose(X * 1000.0, (2, 1, 0))
-    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
-    c.add_parameter("POINT", "UNITS", ["mm"])
-    c["data"]["points"] = pts
-    if channels:
-        c["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate]
-        c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(channels)
-        c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple("V" for _ in channels)
-        c["data"]["analogs"] = np.array(list(channels.values()))[None, :, :]
-    c.write(str(path))
 
 
 @pytest.fixture(scope="module")
@@ -91,12 +43,12 @@ def truth(tmp_path_factory):
     model = model_at(case, None)
     q0 = run_inverse(case, model, np.array([lever_path_angles(model, 50.0)])).q[0]
     s = _free_arm(model)
-    o = next(j.position for j in model.joints if j.parent == "base")
+    o = shoulder_centre(model)
     t = np.arange(int(round(T_S * RATE)) + 1) / RATE
     ang = 0.6 * 0.5 * (1 - np.cos(2 * np.pi * t / T_S))          # 0 -> 34 deg -> 0, at rest at both ends
     axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
-    Q = np.array([_rotated(s, o, q0, Rotation.from_rotvec(a * axis).as_matrix()) for a in ang])
-    raw = _case_raw(file="x.c3d", markers=MARKERS, extra_markers=HAND)
+    Q = np.array([rotated_posture(s, o, q0, Rotation.from_rotvec(a * axis).as_matrix()) for a in ang])
+    raw = case_raw(file="x.c3d", markers=MARKERS, extra_markers=HAND)
     (d / "probe.yaml").write_text(__import__("yaml").safe_dump(raw))
     probe = load_case(str(d / "probe.yaml"))
     table = resolve_markers(model, list(MARKERS.values()), case_extra_markers(probe, model))
@@ -114,10 +66,10 @@ def truth(tmp_path_factory):
     rng = np.random.default_rng(2)
     carrier = {f"M{k}": rng.standard_normal(len(ta)) for k in range(3)}
     channels = {f"M{k}.EMG{k}": 1e-4 * np.interp(ta, t, a_true[:, i]) * carrier[f"M{k}"] for k, i in enumerate(top)}
-    _write_c3d(d / "task.c3d", X, list(MARKERS) + list(TRUNK), RATE, channels, fa)
+    write_c3d(d / "task.c3d", X, list(MARKERS) + list(TRUNK), RATE, channels, fa)
     # MVC trial: every channel at full activation (a = 1), the same carrier statistics
     mvc = {f"M{k}.EMG{k}": 1e-4 * np.random.default_rng(10 + k).standard_normal(len(ta)) for k in range(3)}
-    _write_c3d(d / "mvc.c3d", X, list(MARKERS) + list(TRUNK), RATE, mvc, fa)
+    write_c3d(d / "mvc.c3d", X, list(MARKERS) + list(TRUNK), RATE, mvc, fa)
     return {"dir": d, "case": case, "model": model, "t": t, "Q": Q, "ang": ang, "axis": axis, "o": o,
             "chain": chain, "top": top, "X": X, "Xs": Xs}
 
@@ -131,7 +83,7 @@ def _case_file(truth, name="c.yaml", **extra):
            "marker_filter_hz": None}
     rec.update(extra)
     p = truth["dir"] / name
-    p.write_text(yaml.safe_dump(_case_raw(**rec), sort_keys=False))
+    p.write_text(yaml.safe_dump(case_raw(**rec), sort_keys=False))
     return p
 
 
@@ -241,7 +193,7 @@ def test_subject_scaling_from_marker_distances(truth, tmp_path):
     from pilotsim.stages.inverse import _free_arm
     from pilotsim.stages.markers import case_extra_markers, marker_positions, resolve_markers, track_markers
 
-    raw = _case_raw(file="big.c3d", markers=MARKERS, extra_markers=HAND)
+    raw = case_raw(file="big.c3d", markers=MARKERS, extra_markers=HAND)
     raw["pilot"] = {"sex": "male", "stature_m": 1.85}
     (tmp_path / "big.yaml").write_text(yaml.safe_dump(raw))
     big = load_case(str(tmp_path / "big.yaml"))
@@ -250,12 +202,12 @@ def test_subject_scaling_from_marker_distances(truth, tmp_path):
     table = resolve_markers(model, list(MARKERS.values()), case_extra_markers(big, model))
     # the truth's posture sequence, expressed on the bigger arm: scale the coordinates' positions
     # is not a posture; instead take the reference posture rotated, as the truth does
-    o = next(j.position for j in model.joints if j.parent == "base")
-    Q = np.array([_rotated(s, o, np.zeros(s.n), Rotation.from_rotvec(a * truth["axis"]).as_matrix())
+    o = shoulder_centre(model)
+    Q = np.array([rotated_posture(s, o, np.zeros(s.n), Rotation.from_rotvec(a * truth["axis"]).as_matrix())
                   for a in truth["ang"][::4]])
     X = np.array([marker_positions(s, q, table) for q in Q])
     s.close_solver()
-    _write_c3d(tmp_path / "big.c3d", X, list(MARKERS), RATE / 4)
+    write_c3d(tmp_path / "big.c3d", X, list(MARKERS), RATE / 4)
     raw["pilot"] = {"sex": "male"}
     raw["recording"]["scaling"] = {"segments": [
         {"recorded": ["EPIC", "STYLr"], "model": ["lateral_elbow", "lateral_wrist"]},
@@ -300,7 +252,7 @@ def test_mvc_normalisation(truth):
         assert 0.6 < ratio < 1.0, ratio
     # a twice as strong MVC trial halves the normalised envelopes
     mvc2 = {lab: 2 * mv.channel(lab) for lab in mv.analog_names}
-    _write_c3d(truth["dir"] / "mvc2.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, mvc2)
+    write_c3d(truth["dir"] / "mvc2.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, mvc2)
     c2 = load_case(str(_case_file(truth, "mvc2.yaml", mvc={"file": "mvc2.c3d"})))
     env2, _ = emg.mapped_envelopes(c2, rec, t, where="task.c3d")
     for ch in env2:
@@ -363,7 +315,7 @@ def test_track_chain_command_and_bad_input(truth):
     r = _cli("track", str(cf), "--chain", "--set", "recording.processing.band_hz=[20, 1200]", "--out", str(bad))
     _one_line_error(r, bad, "task.c3d", "twice the band-pass upper edge")
     # an MVC trial without the channel
-    _write_c3d(d / "mvc_other.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE,
+    write_c3d(d / "mvc_other.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE,
                {"Other.EMG1": np.random.default_rng(0).standard_normal(len(truth["t"]) * 100)})
     r = _cli("track", str(cf), "--chain", "--set", "recording.mvc={file: mvc_other.c3d}", "--out", str(bad))
     _one_line_error(r, bad, "mvc_other.c3d", "M0")
@@ -378,7 +330,7 @@ def test_emg_compare_bad_channels_and_rate(tmp_path):
     fa = 2000.0
     n = 201 * 20
     rng = np.random.default_rng(1)
-    _write_c3d(tmp_path / "lever.c3d", np.zeros((201, 1, 3)), ["X"], 100.0,
+    write_c3d(tmp_path / "lever.c3d", np.zeros((201, 1, 3)), ["X"], 100.0,
                {"Lever": np.full(n, 50.0), "Biceps.EMG1": 1e-4 * rng.standard_normal(n)}, fa)
     raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
     raw["recording"] = {"file": "lever.c3d", "lever": {"channel": "Lever"}, "emg": {"Triceps": ["TricepsBrachii1"]}}
@@ -391,7 +343,7 @@ def test_emg_compare_bad_channels_and_rate(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not SHARED.is_file(), reason="../shared/reference/emg/ not available")
+@pytest.mark.skipif(not SHARED_TRIAL.is_file(), reason="../shared/reference/emg/ not available")
 def test_the_real_trial(tmp_path):
     """The shared box-handling trial: ISB-thorax registration, scaling, IK, chain (every 10th
     frame). Residuals are what they are (docs/recordings.md); checked: it runs, the registration
@@ -399,7 +351,7 @@ def test_the_real_trial(tmp_path):
     import yaml
 
     raw = yaml.safe_load((ROOT / "tools" / "pyomeca_trial_case.yaml").read_text())
-    raw["recording"]["file"] = str(SHARED)
+    raw["recording"]["file"] = str(SHARED_TRIAL)
     (tmp_path / "real.yaml").write_text(yaml.safe_dump(raw))
     out = tmp_path / "real.h5"
     r = _cli("track", str(tmp_path / "real.yaml"), "--every", "10", "--chain", "--out", str(out))
@@ -420,7 +372,7 @@ def test_emg_spm_trials_of_different_lengths(tmp_path):
     for k in range(5):
         dur = 2.0 if k != 3 else 1.5
         n = int(100 * dur)
-        _write_c3d(tmp_path / f"t{k}.c3d", np.zeros((n, 1, 3)), ["X"], 100.0,
+        write_c3d(tmp_path / f"t{k}.c3d", np.zeros((n, 1, 3)), ["X"], 100.0,
                    {"Biceps.EMG1": 1e-4 * rng.standard_normal(20 * n)}, 2000.0)
         lines.append(f"  - {{file: t{k}.c3d, score: {k + 1}}}")
     f = tmp_path / "trials.yaml"
@@ -446,7 +398,7 @@ def test_reflex_along_the_motion(truth):
 
     # (a) static: the first posture held for 10 frames
     X0 = np.broadcast_to(truth["X"][0], (10,) + truth["X"].shape[1:])
-    _write_c3d(truth["dir"] / "static.c3d", X0, list(MARKERS) + list(TRUNK), RATE)
+    write_c3d(truth["dir"] / "static.c3d", X0, list(MARKERS) + list(TRUNK), RATE)
     p = _case_file(truth, "static.yaml", file="static.c3d", emg={}, reflex=True)
     case = load_case(str(p))
     ik = track_markers(case, for_chain=True)
