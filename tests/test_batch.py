@@ -1,52 +1,29 @@
 """Batch runs: grid expansion, local pool, Dask LocalCluster, kill + resume, failing cases."""
 from __future__ import annotations
 
-import csv
 import json
 import os
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from click.testing import CliRunner
 
 from pilotsim.cli import main
 from pilotsim.errors import CaseError
 from pilotsim.io.hdf5 import list_stages, read_stage
-from pilotsim.orchestration.batch import (CASE_STAGE, RUN_LOG, SUMMARY_BDFT_STAGE, SUMMARY_STAGE, expand_grid,
+from pilotsim.orchestration.batch import (CASE_STAGE, SUMMARY_BDFT_STAGE, SUMMARY_STAGE, expand_grid,
                                    expand_inputs, result_is_valid)
 
+from helpers_batch import BASE, SMALL, check_no_corrupt, grid_file, log_lines, read_csv, running_batch, start_batch
+
 ROOT = Path(__file__).resolve().parents[1]
-BASE = ROOT / "cases" / "collective_left_p50.yaml"
-#: small cases: one lever position, a coarse frequency grid
-SMALL = ["impedance.positions_pct=[50.0]", "impedance.n_freq=40"]
-
-
-def _grid(tmp_path, name="g.yaml", **body) -> Path:
-    body.setdefault("base", str(BASE))
-    p = tmp_path / name
-    p.write_text(yaml.safe_dump(body, sort_keys=False))
-    return p
-
-
-def _read_csv(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
-def _log_lines(out: Path):
-    p = out / RUN_LOG
-    return [ln.split() for ln in p.read_text().splitlines()] if p.exists() else []
 
 
 # ---------------------------------------------------------------------------------- expansion
 def test_grid_product_and_names(tmp_path):
-    g = _grid(tmp_path, grid={"inceptor.position_pct": [10.0, 50.0, 90.0], "reflex.kp": [0.0, 2.0],
+    g = grid_file(tmp_path, grid={"inceptor.position_pct": [10.0, 50.0, 90.0], "reflex.kp": [0.0, 2.0],
                               "inceptor.preset": ["light", "heavy"]})
     tasks = expand_grid(g, tmp_path / "out")
     assert len(tasks) == 12
@@ -67,7 +44,7 @@ def test_grid_product_and_names(tmp_path):
 
 
 def test_grid_zip_times_product(tmp_path):
-    g = _grid(tmp_path, zip={"reflex.kp": [0.0, 0.8, 2.0], "reflex.kd": [0.0, 0.08, 0.2]},
+    g = grid_file(tmp_path, zip={"reflex.kp": [0.0, 0.8, 2.0], "reflex.kd": [0.0, 0.08, 0.2]},
               grid={"inceptor.position_pct": [10.0, 90.0]}, set=["impedance.n_freq=40"])
     tasks = expand_grid(g, tmp_path)
     assert len(tasks) == 6
@@ -77,7 +54,7 @@ def test_grid_zip_times_product(tmp_path):
 
 
 def test_zip_length_mismatch_one_line(tmp_path):
-    g = _grid(tmp_path, zip={"reflex.kp": [0.0, 0.8, 2.0], "reflex.kd": [0.0, 0.08]})
+    g = grid_file(tmp_path, zip={"reflex.kp": [0.0, 0.8, 2.0], "reflex.kd": [0.0, 0.08]})
     with pytest.raises(CaseError) as e:
         expand_grid(g, tmp_path)
     msg = str(e.value)
@@ -85,7 +62,7 @@ def test_zip_length_mismatch_one_line(tmp_path):
 
 
 def test_unknown_grid_file_key(tmp_path):
-    g = _grid(tmp_path, grids={"reflex.kp": [0.0]})
+    g = grid_file(tmp_path, grids={"reflex.kp": [0.0]})
     with pytest.raises(CaseError) as e:
         expand_grid(g, tmp_path)
     msg = str(e.value)
@@ -93,7 +70,7 @@ def test_unknown_grid_file_key(tmp_path):
 
 
 def test_unknown_case_key_in_grid(tmp_path):
-    g = _grid(tmp_path, grid={"reflex.kpp": [0.0, 1.0]})
+    g = grid_file(tmp_path, grid={"reflex.kpp": [0.0, 1.0]})
     with pytest.raises(CaseError) as e:
         expand_grid(g, tmp_path)
     msg = str(e.value)
@@ -105,14 +82,14 @@ def test_unknown_case_key_in_grid(tmp_path):
 def test_population_expansion_reproducible(tmp_path):
     from pilotsim.anthropometry.population import example_spec_path, load_population_spec, sample_population
 
-    g = _grid(tmp_path, population={"spec": str(example_spec_path()), "n": 7, "seed": 3})
+    g = grid_file(tmp_path, population={"spec": str(example_spec_path()), "n": 7, "seed": 3})
     a, b = expand_grid(g, tmp_path), expand_grid(g, tmp_path)
     assert [t.name for t in a] == [t.name for t in b] and len(a) == 7
     ref = sample_population(load_population_spec(example_spec_path()), 7, 3)
     for t, s in zip(a, ref):
         assert t.params["pilot.stature_m"] == s["stature_m"] and t.params["pilot.sex"] == s["sex"]
         assert f"pilot.body_mass_kg={s['body_mass_kg']!r}" in t.overrides
-    g2 = _grid(tmp_path, "g2.yaml", population={"spec": "example", "n": 7, "seed": 4})
+    g2 = grid_file(tmp_path, "g2.yaml", population={"spec": "example", "n": 7, "seed": 4})
     assert {t.name for t in expand_grid(g2, tmp_path)}.isdisjoint({t.name for t in a})
 
 
@@ -130,7 +107,7 @@ def test_shipped_grids_expand(tmp_path):
 
 def test_grid_with_several_base_cases(tmp_path):
     heavy = ROOT / "cases" / "collective_left_p50_heavy.yaml"
-    g = _grid(tmp_path, base=[str(BASE), str(heavy)], grid={"reflex.kp": [0.8, 2.0]})
+    g = grid_file(tmp_path, base=[str(BASE), str(heavy)], grid={"reflex.kp": [0.8, 2.0]})
     tasks = expand_grid(g, tmp_path)
     assert [(Path(t.base).name, t.params["reflex.kp"]) for t in tasks] == [
         (BASE.name, 0.8), (BASE.name, 2.0), (heavy.name, 0.8), (heavy.name, 2.0)]
@@ -159,14 +136,14 @@ def test_shipped_positions_grid_runs(tmp_path):
     res = CliRunner().invoke(main, ["batch", str(ROOT / "cases" / "grids" / "positions_kp.yaml"),
                                     "--out", str(tmp_path), "--workers", "2", "--no-progress"])
     assert res.exit_code == 0, res.output
-    assert [r["status"] for r in _read_csv(tmp_path / "summary.csv")] == ["ok"] * 12
+    assert [r["status"] for r in read_csv(tmp_path / "summary.csv")] == ["ok"] * 12
 
 
 # ---------------------------------------------------------------------------------- runs
 @pytest.fixture(scope="module")
 def pop_grid(tmp_path_factory):
     d = tmp_path_factory.mktemp("popgrid")
-    return _grid(d, name="pop3.yaml", set=SMALL, population={"spec": "example", "n": 3, "seed": 2})
+    return grid_file(d, name="pop3.yaml", set=SMALL, population={"spec": "example", "n": 3, "seed": 2})
 
 
 @pytest.fixture(scope="module")
@@ -182,7 +159,7 @@ def test_local_pool_results(local_run, pop_grid):
     from pilotsim.stages.impedance import study
 
     tasks = expand_grid(pop_grid, local_run)
-    rows = _read_csv(local_run / "summary.csv")
+    rows = read_csv(local_run / "summary.csv")
     assert [r["case"] for r in rows] == [t.name for t in tasks]
     assert all(r["status"] == "ok" for r in rows)
     t, row = tasks[0], rows[0]
@@ -222,7 +199,7 @@ def test_local_pool_results(local_run, pop_grid):
     cmd = [cmd] if isinstance(cmd, str) else list(cmd)
     assert cmd == list(sys.argv) and "--case" not in cmd
     # every run logged once: one start and one end per case
-    log = _log_lines(local_run)
+    log = log_lines(local_run)
     for tk in tasks:
         assert [ln[3] for ln in log if ln[4] == tk.name] == ["start", "end:ok"]
 
@@ -235,7 +212,7 @@ def test_plot_population(local_run, tmp_path):
     curves = np.abs(read_stage(summary, SUMMARY_BDFT_STAGE)["lever_rotation"])
     np.testing.assert_allclose(b["bands"][1], np.median(curves, axis=0))
     assert np.all(b["bands"][0] <= b["bands"][1]) and np.all(b["bands"][1] <= b["bands"][2])
-    rows = _read_csv(local_run / "summary.csv")
+    rows = read_csv(local_run / "summary.csv")
     st, f = frequency_vs_stature(summary)[50.0]
     np.testing.assert_array_equal(st, [float(r["pilot.stature_m"]) for r in rows])
     np.testing.assert_array_equal(f, [float(r["f_hz_p50_reflex"]) for r in rows])
@@ -254,12 +231,12 @@ def test_resume_skips_valid_and_reruns_corrupt(local_run, pop_grid, tmp_path):
     shutil.copytree(local_run, out)
     tasks = expand_grid(pop_grid, out)
     tasks[1].result_path.write_bytes(b"not an hdf5 file")  # a damaged result
-    n_before = len(_log_lines(out))
+    n_before = len(log_lines(out))
     res = CliRunner().invoke(main, ["batch", str(pop_grid), "--out", str(out), "--resume", "--workers", "1",
                                     "--no-progress"])
     assert res.exit_code == 0, res.output
     assert "2 skipped" in res.output
-    new = _log_lines(out)[n_before:]
+    new = log_lines(out)[n_before:]
     assert [(ln[3], ln[4]) for ln in new] == [("start", tasks[1].name), ("end:ok", tasks[1].name)]
     assert all(result_is_valid(t) for t in tasks)
 
@@ -273,7 +250,7 @@ def test_dask_local_cluster_same_summary(local_run, pop_grid, tmp_path):
                                         "--scheduler", cluster.scheduler_address])
         assert res.exit_code == 0, res.output
         assert "dask workers" in res.output
-    a, b = _read_csv(local_run / "summary.csv"), _read_csv(out / "summary.csv")
+    a, b = read_csv(local_run / "summary.csv"), read_csv(out / "summary.csv")
     assert [r["case"] for r in a] == [r["case"] for r in b]
     for ra, rb in zip(a, b):
         assert ra.keys() == rb.keys()
@@ -283,15 +260,15 @@ def test_dask_local_cluster_same_summary(local_run, pop_grid, tmp_path):
             else:
                 assert ra[k] == rb[k], k
     # the cases ran in the cluster's worker processes, not in the local pool's
-    pids_local = {ln[2] for ln in _log_lines(local_run)}
-    pids_dask = {ln[2] for ln in _log_lines(out)}
+    pids_local = {ln[2] for ln in log_lines(local_run)}
+    pids_dask = {ln[2] for ln in log_lines(out)}
     assert pids_dask.isdisjoint(pids_local) and len(pids_dask) >= 1
 
 
 def test_failing_cases_recorded(tmp_path):
     # case 1: infeasible activation (5 % strength, no reserve torques) -> SolveError in the impedance stage;
     # case 2: invalid value (negative gain) -> CaseError when the case is loaded; case 0 fine
-    g = _grid(tmp_path, set=SMALL, zip={"pilot.strength_scale": [1.0, 0.05, 1.0],
+    g = grid_file(tmp_path, set=SMALL, zip={"pilot.strength_scale": [1.0, 0.05, 1.0],
                                         "reflex.kp": [0.8, 0.8, -1.0]})
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--workers", "2", "--no-progress"])
@@ -300,7 +277,7 @@ def test_failing_cases_recorded(tmp_path):
     assert res.output.strip().splitlines()[-1].startswith("Error: batch: 2 of 3 cases failed")
     assert "Traceback" not in res.output
     tasks = expand_grid(g, out)
-    rows = _read_csv(out / "summary.csv")
+    rows = read_csv(out / "summary.csv")
     assert [r["status"] for r in rows] == ["ok", "failed", "failed"]
     assert rows[1]["stage"] == "impedance" and "muscles cannot produce" in rows[1]["error"]
     assert rows[2]["stage"] == "case" and "reflex.kp" in rows[2]["error"]
@@ -312,60 +289,19 @@ def test_failing_cases_recorded(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- kill / resume
-def _default_sigint():
-    # a test run started in the background of a non-interactive shell inherits SIGINT = ignored,
-    # and Python keeps an inherited SIG_IGN: restore the default so the child sees Ctrl-C
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
-def _start_batch(grid, out, *extra):
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "pilotsim", "batch", str(grid), "--out", str(out),
-                             "--workers", "2", "--no-progress", *extra], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True, env=env,
-                            preexec_fn=_default_sigint)
-
-
-def _wait_first_result(proc, out, timeout=120):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        if out.is_dir() and any(not p.name.startswith(".") for p in out.glob("*.h5")):
-            return
-        if proc.poll() is not None:
-            pytest.fail(f"batch ended before the first result: {proc.communicate()}")
-        time.sleep(0.02)
-    pytest.fail("no result file appeared")
-
-
-def _check_no_corrupt(out, tasks):
-    by_name = {t.name: t for t in tasks}
-    done = set()
-    for p in out.glob("*.h5"):
-        if p.name.startswith("."):
-            continue
-        t = by_name[p.stem]
-        assert result_is_valid(t), p
-        done.add(t.name)
-    return done
-
-
 def test_sigkill_then_resume(tmp_path):
-    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 4, "seed": 5})
-    out = tmp_path / "out"
-    tasks = expand_grid(g, out)
-    proc = _start_batch(g, out)
-    _wait_first_result(proc, out)
+    g, out, tasks, proc = running_batch(tmp_path, n=4, seed=5)
     os.killpg(proc.pid, signal.SIGKILL)  # the batch and its workers, as a crash would
     proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    done_before = _check_no_corrupt(out, tasks)
+    done_before = check_no_corrupt(out, tasks)
     assert 1 <= len(done_before) < len(tasks)
-    n_log = len(_log_lines(out))
-    proc = _start_batch(g, out, "--resume")
+    n_log = len(log_lines(out))
+    proc = start_batch(g, out, "--resume")
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr
     assert f"{len(done_before)} skipped" in stdout
-    log = _log_lines(out)
+    log = log_lines(out)
     resumed = [ln for ln in log[n_log:]]
     for t in tasks:
         assert result_is_valid(t), t.name  # no case lost
@@ -373,22 +309,18 @@ def test_sigkill_then_resume(tmp_path):
         assert len(ends) <= 1, t.name  # none completed twice
         starts_after = [ln for ln in resumed if ln[4] == t.name and ln[3] == "start"]
         assert len(starts_after) == (0 if t.name in done_before else 1), t.name
-    rows = _read_csv(out / "summary.csv")
+    rows = read_csv(out / "summary.csv")
     assert [r["status"] for r in rows] == ["ok"] * len(tasks)
     assert not list(out.glob(".*.tmp")) and not list(out.glob(".*.partial.h5"))
 
 
 def test_ctrl_c_leaves_no_corrupt_result(tmp_path):
-    g = _grid(tmp_path, set=SMALL, population={"spec": "example", "n": 6, "seed": 6})
-    out = tmp_path / "out"
-    tasks = expand_grid(g, out)
-    proc = _start_batch(g, out)
-    _wait_first_result(proc, out)
+    _, out, tasks, proc = running_batch(tmp_path, n=6, seed=6)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in a terminal goes to the process group
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, (stdout, stderr)
     assert "Interrupted" in stderr and "Traceback" not in stderr
-    done = _check_no_corrupt(out, tasks)
+    done = check_no_corrupt(out, tasks)
     assert 1 <= len(done)
 
 
@@ -401,13 +333,13 @@ def test_fullpilot_population_batch(tmp_path):
     from pilotsim.stages import fullpilot as fp
     from pilotsim.stages.linear import equivalent_impedance
 
-    g = _grid(tmp_path, base=str(ROOT / "cases" / "full_pilot_two_arms.yaml"), analysis="fullpilot",
+    g = grid_file(tmp_path, base=str(ROOT / "cases" / "full_pilot_two_arms.yaml"), analysis="fullpilot",
               population={"spec": "example", "n": 1, "seed": 1})
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["batch", str(g), "--out", str(out), "--workers", "1", "--no-progress"])
     assert res.exit_code == 0, res.output
     (t,) = expand_grid(g, out)
-    (row,) = _read_csv(out / "summary.csv")
+    (row,) = read_csv(out / "summary.csv")
     assert row["status"] == "ok" and result_is_valid(t)
     assert {"fullpilot_two_arms", CASE_STAGE} <= set(list_stages(t.result_path))
     c = load_case(t.base, t.overrides)
