@@ -51,6 +51,32 @@ def test_composed_model_carries_both_citations():
     assert "COMPOSED AT LOAD TIME" in mf.notes
 
 
+@pytest.mark.parametrize("case_name", ["collective_left_p50", "cyclic_right_neutral"])
+def test_turned_thorax_orientation_travels_in_the_limb_file(tmp_path, case_name):
+    """arm_case_on_thorax writes the thorax rotation R3 into the limb file it writes (``base_axes``,
+    in the file's frame); the model built from the turned case has exactly R3 as its base
+    orientation, for the mirrored (left) and the unmirrored (right) limb of the right-arm file."""
+    import yaml
+
+    from pilotsim.errors import ModelError
+
+    case = load_case(case_name)
+    R3 = Rotation.from_rotvec([0.03, -0.08, 0.05]).as_matrix()
+    turned = fpm.arm_case_on_thorax(case, np.asarray(case.spec.shoulder_position_m, float), R3, tmp_path)
+    raw = yaml.safe_load(Path(turned.spec.model).read_text())
+    M = np.diag([1.0, -1.0, 1.0]) if case.spec.side != raw["side"] else np.eye(3)
+    assert np.array_equal(np.asarray(raw["base_axes"]).T, M @ R3 @ M)
+    model = build_from_case(turned)
+    assert np.array_equal(model.base_rotation, R3)
+    assert build_from_case(case).base_rotation is None
+    # the key is checked: not a rotation -> one-line ModelError naming the file and key
+    raw["base_axes"] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.1, 1.0]]
+    bad = tmp_path / "bad_axes.yaml"
+    bad.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ModelError, match="bad_axes.yaml.*base_axes: .*orthonormal"):
+        load_model_file(str(bad))
+
+
 @pytest.fixture(scope="module")
 def arm_op():
     return arm_operating_point(load_case(str(ARM_CASE)))

@@ -3,9 +3,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
-from dataclasses import dataclass, field
-
-import numpy as np
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -24,12 +22,6 @@ class Case:
     spec: CaseFile
     path: Path
     resolved_text: str  #: YAML of the validated, override-applied case (for provenance)
-    #: orientation (3x3, columns = the base's axes in the seat frame) of the limb's base (the
-    #: thorax) that the motor angles of the joints on ``base``, hence the ergonomy, are measured
-    #: from. Not a case-file key: set only on the arm-only cases a composed pilot derives for its
-    #: limbs (:func:`pilotsim.stages.fullpilot.arm_case_on_thorax`), whose thorax-side points are
-    #: turned in the limb file they write. None: the seat axes.
-    base_rotation: np.ndarray | None = field(default=None, compare=False)
 
     @property
     def name(self) -> str:

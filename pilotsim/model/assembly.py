@@ -205,7 +205,7 @@ class PilotModel:
     mirror: bool = False  #: True when the limb is the model file's limb mirrored in the x-z plane
     strength: object = None  #: StrengthScale applied to every muscle's F0 (pilotsim.anthropometry.strength)
     #: the base's (thorax's) orientation that the motor angles of joints on ``base`` are measured
-    #: from (None: the seat axes); from :attr:`pilotsim.case.load.Case.base_rotation`
+    #: from (None: the seat axes); the model file's ``base_axes`` (mirrored with the limb)
     base_rotation: np.ndarray | None = None
 
     @property
@@ -476,6 +476,9 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
         mirror=(side != mf.side), strength=strength,
         grips={k: (g.body, point(g.body, g.point_m, f"grips.{k}.point_m")) for k, g in mf.grips.items()},
     )
+    if mf.base_axes is not None:   # as given (orthonormal by the schema): a mirror flips it exactly
+        F = np.asarray(mf.base_axes, float).T
+        model.base_rotation = S @ F @ S if side != mf.side else F
     if inceptor_spec is not None:
         model.inceptor = build_inceptor(inceptor_spec, model)
     for i, spec in enumerate(extra_inceptors or ()):
@@ -587,8 +590,6 @@ def build_from_case(case) -> PilotModel:
     model = build_model(c.model, side=c.side, origin=c.shoulder_position_m, gravity=c.gravity_m_s2,
                         pilot=c.pilot, inceptor_spec=c.inceptor, relative_to=case.path.parent,
                         extra_inceptors=c.extra_inceptors, contacts=c.seat.contacts)
-    if getattr(case, "base_rotation", None) is not None:
-        model.base_rotation = np.asarray(case.base_rotation, float)
     apply_reflex_scale(model, c.reflex.scale, where=f"{case.path}: reflex.scale")
     # names are checked also with the reflex off; the delays only apply with it on (as reflex.delay_s,
     # :func:`pilotsim.stages.equilibrium.reflex_delay`)

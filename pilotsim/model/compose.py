@@ -118,6 +118,9 @@ def compose_raw(raw: dict, path: Path, *, with_sources: bool = False):
     path = Path(path)
     cf = validate(CompositionFile, raw, str(path), error=ModelError)
     torso, torso_path = _part(cf.compose.torso, path.parent, f"{path}: compose.torso")
+    if torso.get("base_axes") is not None:
+        raise ModelError(f"{path}: compose.torso: the torso '{cf.compose.torso}' has base_axes (not supported "
+                         f"in a composition)")
     sources = [path, torso_path]
     out_bodies = [dict(b) for b in torso.get("bodies", [])]
     torso_names = {b["name"] for b in out_bodies}
@@ -133,6 +136,9 @@ def compose_raw(raw: dict, path: Path, *, with_sources: bool = False):
         where = f"{path}: compose.limbs[{i}]"
         limb, limb_path = _part(part.model, path.parent, where + ".model")
         sources.append(limb_path)
+        if limb.get("base_axes") is not None:   # its base becomes the torso body it is attached to
+            raise ModelError(f"{where}: the limb '{part.model}' has base_axes; a composed limb's angles on "
+                             f"'base' are measured from the body it is attached to")
         ref_l = limb.get("reference_subject") or {}
         key = ("sex", "stature_m", "body_mass_kg")
         if tuple(ref_l.get(k) for k in key) != tuple(ref_t.get(k) for k in key):

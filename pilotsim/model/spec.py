@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from pilotsim.schema import Strict
@@ -309,6 +310,19 @@ class ModelFile(Strict):
                                        "for models with several inceptors; an inceptor picks one with 'hand:'")
     passive_joint_stiffness_n_m_rad: float = Field(
         0.0, ge=0, description="optional linear spring on every angle towards its comfort value")
+    base_axes: list[Vec3] | None = Field(
+        None, min_length=3, max_length=3, description="orientation of the base (columns: its axes in the model "
+        "frame) that the angles of joints on 'base' are measured from; default: the model axes. Written by "
+        "pilotsim for a limb on a turned thorax (stages.fullpilot.arm_case_on_thorax)")
+
+    @field_validator("base_axes")
+    @classmethod
+    def _rotation(cls, v):
+        if v is not None:
+            F = np.asarray(v, float).T
+            if np.abs(F.T @ F - np.eye(3)).max() > 1e-9 or np.linalg.det(F) < 0:
+                raise ValueError("expected three orthonormal axes of a right-handed frame")
+        return v
 
     @model_validator(mode="after")
     def _names(self):

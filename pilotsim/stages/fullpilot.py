@@ -32,8 +32,8 @@ activation, reflex; since 2026-12-17, before which the shipped clamped cases wer
     impedance J, K, R at the lever and the lever-rotation BDFT per seat z acceleration.
 
 Since 2026-12-17 the arm-only chain of (b) measures the shoulder angles (and the ergonomy the
-IK minimises) from the turned thorax (``Case.base_rotation``), as the composed model measures them
-from T3, which is tilted at the seated equilibrium (4.4 deg, mostly a lateral lean to the loaded
+IK minimises) from the turned thorax (the written limb file's ``base_axes``), as the composed
+model measures them from T3, which is tilted at the seated equilibrium (4.4 deg, mostly a lateral lean to the loaded
 side; ``info['t3_tilt_deg']``); before, they were measured from the seat axes
 (``turn_thorax=False`` still gives that, with unturned muscle points too).
 """
@@ -157,8 +157,8 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
     shoulder centre, so that the arm-only muscle paths equal the composed model's with T3 at the
     rotation R3. Written as a temporary model file (``workdir``) because the inverse chain builds
     its systems from the case. The motor-joint angles with parent ``base`` (and so the ergonomy
-    the IK minimises) are measured from the turned thorax (``Case.base_rotation`` = R3), as the
-    composed model measures them from T3."""
+    the IK minimises) are measured from the turned thorax (the written file's ``base_axes`` = R3
+    in the file's frame), as the composed model measures them from T3."""
     import yaml
 
     from pilotsim.model.assembly import MIRROR, load_model_file
@@ -194,14 +194,15 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
                                                                              for k in range(3)]}
         elif j["parent"] == "base" and not np.allclose(j["position_m"], 0.0):
             j["position_m"] = rot(j["position_m"])
+    # the motor angles of the joints on base (and the ergonomy) measured from the turned thorax,
+    # as the composed model measures them from T3 (before 2026-12-17: from the seat axes); in the
+    # file's frame (mirrored back like the points: build_model mirrors it again, exactly)
+    raw["base_axes"] = [[float(x) for x in A[:, k]] for k in range(3)]
     raw["name"] = raw["name"] + "_on_turned_thorax"
     out = Path(workdir) / (path.stem + "_on_turned_thorax.yaml")
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's emitter when there (faster)
     out.write_text(yaml.dump(raw, Dumper=dumper, sort_keys=False))
-    turned = case_with(arm_case, model=str(out), shoulder_position_m=[float(x) for x in p_sh])
-    # the motor angles of the joints on base (and the ergonomy) measured from the turned thorax,
-    # as the composed model measures them from T3 (before 2026-12-17: from the seat axes)
-    return dataclasses.replace(turned, base_rotation=np.asarray(R3, float).copy())
+    return case_with(arm_case, model=str(out), shoulder_position_m=[float(x) for x in p_sh])
 
 
 def _tilt_deg(R) -> float:
