@@ -47,7 +47,8 @@ def _numbers(r) -> str:
     th_c = np.degrees(joint_angles(s, s.get_q()))
     sa = fp.arm_op.build()
     th_a = np.degrees(joint_angles(sa, sa.get_q()))
-    lines += ["", "| angle | arm-only IK (re seat) deg | composed at equilibrium (re T3) deg |", "|---|---|---|"]
+    lines += ["", "| angle | arm-only IK (relative to the turned thorax) deg | composed at equilibrium (relative to T3) deg |",
+              "|---|---|---|"]
     for a, x, y in zip(fp.arm_op.model.angles, th_a, th_c):
         lines.append(f"| {a.name} | {x:.2f} | {y:.2f} |")
     from scipy.spatial.transform import Rotation

@@ -156,10 +156,10 @@ def test_seated_pilot_static_equilibrium(comparison):
 def test_carried_shoulder_changes_the_collective_impedance_and_bdft(comparison):
     """Carried (torso) vs clamped at the same shoulder pose, issue-14 arm (docs/fullpilot_assembly.md).
 
-    Measured: Guyan J 0.144 -> 0.452 kg m^2, K 48.1 -> 29.1 N m/rad, R 0.98 -> 1.04 N m s/rad,
-    Guyan f 2.91 -> 1.28 Hz; modes of the carried pilot 0.81 / 1.08 Hz (torso rocking), 2.67 Hz
-    (lever; clamped 2.89 Hz), ...; BDFT up to +8.1 dB at 1.03 Hz, -1.6..+8.1 dB over 0.5-10 Hz,
-    -1.6..+0.2 dB over 6-10 Hz.
+    Measured (after the latissimus L0 correction, 2026-12-25): Guyan J 0.145 -> 0.427 kg m^2, K
+    44.6 -> 27.6 N m/rad, R 0.94 -> 1.01 N m s/rad, Guyan f 2.79 -> 1.28 Hz; modes of the carried
+    pilot 0.81 / 1.08 Hz (torso rocking), 2.58 Hz (lever; clamped 2.75 Hz), ...; BDFT up to +7.9 dB
+    at 1.01 Hz, -1.6..+7.9 dB over 0.5-10 Hz, -1.6..+0.15 dB over 6-10 Hz.
     With the stiffer arm the static (Guyan) shape of a lever rotation drags the torso along, so the
     condensed J is not the lever's inertia and the condensed f (1.28 Hz) is no mode of the carried
     pilot: the checks below are on the physics, not on the condensed numbers of the old arm
