@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(args, cwd, timeout=300):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    extra = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]   # no '' (= the cwd)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), *extra]))
     r = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     assert r.returncode == 0, r.stderr[-2000:]
     return r
