@@ -33,8 +33,8 @@ activation, reflex; since 2026-12-17, before which the shipped clamped cases wer
 
 Since 2026-12-17 the arm-only chain of (b) measures the shoulder angles (and the ergonomy the
 IK minimises) from the turned thorax (the written limb file's ``base_axes``), as the composed
-model measures them from T3, which is tilted at the seated equilibrium (4.4 deg, mostly a lateral lean to the loaded
-side; ``info['t3_tilt_deg']``); before, they were measured from the seat axes
+model measures them from T3, which is tilted at the seated equilibrium (4.4 deg, mostly a
+lateral lean to the loaded side; ``info['t3_tilt_deg']``); before, they were measured from the seat axes
 (``turn_thorax=False`` still gives that, with unturned muscle points too).
 """
 from __future__ import annotations
