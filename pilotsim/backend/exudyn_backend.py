@@ -112,6 +112,7 @@ from exudyn.utilities import (  # noqa: E402
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
 from pilotsim.model.muscle_law import LawSet, law_of, make_law, make_law_lean, thelen_rigid_symbolic  # noqa: E402
 from pilotsim.model.muscle_law import evaluate as law_evaluate  # noqa: E402
+from pilotsim.model.osim_coords import function_derivative  # noqa: E402
 from pilotsim.model.wrapping import surface_wrap  # noqa: E402
 
 esym = exu.symbolic
@@ -362,12 +363,24 @@ class _PathKinematics:
     pulled along the bisector of its two segments). Positions use Exudyn's unnormalised A(e)
     (:func:`_ep_A`), so B = dl/dq and the Hessians are exact in the node coordinates."""
 
-    def __init__(self, paths, n: int, wraps=None):
+    def __init__(self, paths, n: int, wraps=None, coords=None):
         pts, sa, sb, sm = [], [], [], []
         #: per muscle: wrap surfaces (idx | None, ref, centre in the body, wrap axes in the body,
         #: (kind, radius or radii), quadrant, range); muscles with any are evaluated by :meth:`_wrap_eval`
         self.wraps = list(wraps) if wraps is not None else [[] for _ in paths]
-        self.wrapped = [i for i, w in enumerate(self.wraps) if w]
+        #: OpenSim moving / conditional path points (issue 15): path row -> {"moving": (loc0, L, funcs),
+        #: "cond": (coordinate, lo, hi)} (a path entry's optional 4th element); the coordinates are
+        #: recovered from the bodies' rotations by ``coords``: [(CoordinateJoint, (idx | None, ref,
+        #: R0) of the parent, of the child)] (R0: the body's rotation in the model's reference posture)
+        self.coords = list(coords or [])
+        self.extra: dict[int, dict] = {}
+        tracked = set()
+        for i, path in enumerate(paths):
+            for k, pt in enumerate(path):
+                if len(pt) > 3 and pt[3]:
+                    self.extra[sum(len(pp) for pp in paths[:i]) + k] = pt[3]
+                    tracked.add(i)
+        self.wrapped = [i for i, w in enumerate(self.wraps) if w or i in tracked]
         self._first, self._count = [], []
         for i, path in enumerate(paths):
             base = len(pts)
@@ -384,7 +397,7 @@ class _PathKinematics:
         self.ref = np.zeros((npt, 7))
         self.ref[:, 3] = 1.0
         self.loc = np.zeros((npt, 3))
-        for r, (ix, rf, lc) in enumerate(pts):
+        for r, (ix, rf, lc, *_) in enumerate(pts):
             if ix is None:
                 self.ref[r, :3] = lc
             else:
@@ -521,16 +534,34 @@ class _PathKinematics:
         n = self.n
         qx = np.append(np.asarray(q, float), 0.0)
         r0 = self._first[i]
-        eff = []   # (position label, idx | None, ref, loc, world position)
+        cv = self._coordinate_values(qx) if self.coords and any(r0 + k in self.extra for k in range(self._count[i])) else {}
+        # (position label, idx | None, ref, loc, world position, surface tag, dp/dq of a moving point (3, n + 1))
+        eff = []
         for k in range(self._count[i]):
             r = r0 + k
             ix = None if self.idx[r, 0] == n else self.idx[r]
             c, A, e, _ = self._pose(qx, ix, self.ref[r])
-            eff.append([k + 1.0, ix, self.ref[r], self.loc[r], c + A @ self.loc[r] if ix is not None else self.ref[r, :3]])
+            loc, dpm = self.loc[r], None
+            ex = self.extra.get(r)
+            if ex is not None and "cond" in ex:
+                cn, lo, hi = ex["cond"]
+                if not lo <= cv[cn][0] <= hi:
+                    continue
+            if ex is not None and "moving" in ex:
+                loc0, Lm, funcs = ex["moving"]
+                fv, Df = np.zeros(3), np.zeros((3, n + 1))
+                for a, (cn, f) in enumerate(funcs):
+                    x = cv[cn][0] if cn else 0.0
+                    fv[a] = f(x)
+                    if cn:
+                        Df[a] = function_derivative(f, x) * cv[cn][1]
+                loc = loc0 + Lm @ fv
+                dpm = (A @ Lm if ix is not None else Lm) @ Df
+            # OpenSim's path-point labels count the active points (a PathWrap range refers to them)
+            eff.append([len(eff) + 1.0, ix, self.ref[r], loc, c + A @ loc if ix is not None else
+                        (loc if ex is not None and "moving" in ex else self.ref[r, :3]), None, dpm])
         # first pass: each surface, in order, wraps the first straight piece (within its range) it
         # crosses; its tangent points are inserted, tagged with the surface (eff[.][5])
-        for e_ in eff:
-            e_.append(None)
         arc_of, geo = {}, {}
         for k, (wix, wref, wc, wM, R, quad, rng) in enumerate(self.wraps[i]):
             c, A, e, Rn = self._pose(qx, wix, wref)
@@ -580,6 +611,8 @@ class _PathKinematics:
             u = d / lj
             for sign, pt in ((1.0, eff[j + 1]), (-1.0, eff[j])):
                 ix = pt[1]
+                if pt[6] is not None:      # a moving point: its motion along the coordinates
+                    gen += sign * (u @ pt[6])
                 if ix is None:
                     continue
                 C = pt[2] + qx[ix]
@@ -599,7 +632,34 @@ class _PathKinematics:
         out = []
         for T in (o + M @ res.T1, o + M @ res.T2):
             loc = Rn.T @ (T - c) if wix is not None else T
-            out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag])
+            out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag, None])
+        return out
+
+    def _coordinate_values(self, qx) -> dict:
+        """OpenSim coordinate -> (value, d value / dq (n + 1,)) at the extended coordinates ``qx``
+        (pilotsim.model.osim_coords): each joint's R_FM from its two bodies' rotations since the
+        model's reference posture, the coordinates by Newton's method, their gradient exactly
+        from the joint's spatial angular velocity per Euler parameter (dq = pinv(J) w_F)."""
+        out = {}
+        for cj, par, chi in self.coords:
+            rots = []
+            for ix, ref, R0 in (par, chi):
+                if ix is None:
+                    rots.append((np.eye(3), None, None))
+                    continue
+                R, dR = quat_to_matrix_derivatives(ref[3:7] + qx[ix[3:7]])
+                rots.append((R @ R0.T, np.einsum("kij,lj->kil", dR, R0), ix))
+            (dRp, ddRp, ip), (dRc, ddRc, ic) = rots
+            th, Jp = cj.solve(cj.relative(dRp, dRc))
+            g = np.zeros((len(th), self.n + 1))
+            z = np.zeros((3, 3))
+            for k in range(4):
+                if ip is not None:
+                    g[:, ip[3 + k]] += Jp @ cj.omega(dRp, dRc, ddRp[k], z)
+                if ic is not None:
+                    g[:, ic[3 + k]] += Jp @ cj.omega(dRp, dRc, z, ddRc[k])
+            for name, v, gk in zip(cj.coords, th, g):
+                out[name] = (float(v), gk)
         return out
 
     def _wrap_deps(self, i) -> np.ndarray:
@@ -615,6 +675,11 @@ class _PathKinematics:
             for w in self.wraps[i]:
                 if w[0] is not None:
                     cols.update(np.asarray(w[0], int).ravel().tolist())
+            if any(r0 + k in self.extra for k in range(self._count[i])):
+                for _, par, chi in self.coords:    # the coordinates' bodies move the tracked points
+                    for ix, *_ in (par, chi):
+                        if ix is not None:
+                            cols.update(np.asarray(ix, int).ravel().tolist())
             cols.discard(self.n)
             self._deps[i] = np.array(sorted(cols), int)
         return self._deps[i]
@@ -1240,10 +1305,30 @@ class ExudynSystem:
             else:
                 wraps.append((w.body, self.local(w.body, w.center), self.model_frame[w.body][1].T @ w.frame(),
                               _wrap_shape(w), w.quadrant, w.range))
-        self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0), wraps))
+        extras = [None] * len(pts)   # OpenSim moving / conditional points (issue 15)
+        names = {c for cj in getattr(self.model, "coordinate_joints", ()) for c in cj.coords}
+        for k, (cn, lo, hi) in (getattr(m, "conditions", None) or {}).items():
+            if cn not in names:
+                raise ModelError(f"muscle {m.name}: conditional point {k} follows unknown coordinate '{cn}'")
+            extras[k] = {"cond": (cn, lo, hi)}
+        for k, (origin, Lm, funcs) in (getattr(m, "moving", None) or {}).items():
+            for cn, _ in funcs:
+                if cn is not None and cn not in names:
+                    raise ModelError(f"muscle {m.name}: moving point {k} follows unknown coordinate '{cn}'")
+            b = m.path[k][0]
+            if b == "base":
+                loc0, Ll = np.asarray(origin, float), np.asarray(Lm, float)
+            else:
+                loc0 = self.local(b, origin)
+                Ll = np.column_stack([self.local(b, origin + Lm[:, a]) - loc0 for a in range(3)])
+            extras[k] = {**(extras[k] or {}), "moving": (loc0, Ll, funcs)}
+        if not any(extras):
+            extras = None
+        self._muscle_geo.append((pts, float(m.L0 if l_ref is None else l_ref), float(m.L0), float(m.V0), wraps,
+                                 extras))
         (b0, p0), (b1, p1) = m.path[0], m.path[-1]
         m0, m1 = self._marker_pos(b0, p0), self._marker_pos(b1, p1)
-        via = len(m.path) > 2 or bool(wraps)
+        via = len(m.path) > 2 or bool(wraps) or extras is not None
         delayed = bool(self._delayed[len(self.muscle_items)])
         law = law_of(m)
         self._laws.append(law)
@@ -1290,8 +1375,10 @@ class ExudynSystem:
                                  f"surfaces on the base are not supported yet ({', '.join(on_base[:5])}); "
                                  f"their numpy path kinematics hold base points fixed in the inertial frame")
         bodies = []
+        cjs = self._coordinate_joints(via)
         for i in via:
-            for b in [b for b, _ in self._muscle_geo[i][0]] + [w[0] for w in self._muscle_geo[i][4]]:
+            for b in ([b for b, _ in self._muscle_geo[i][0]] + [w[0] for w in self._muscle_geo[i][4]]
+                      + [b for cj in cjs for b in (cj.parent, cj.child)]):
                 if b != "base" and b not in bodies:
                     bodies.append(b)
         nodes = [self.nodes[b] for b in bodies]
@@ -1301,17 +1388,18 @@ class ExudynSystem:
         paths = []
         for i in via:
             path = []
-            for b, loc in self._muscle_geo[i][0]:
+            ex = self._muscle_geo[i][5] or [None] * len(self._muscle_geo[i][0])
+            for (b, loc), x in zip(self._muscle_geo[i][0], ex):
                 if b == "base":
-                    path.append((None, None, loc))
+                    path.append((None, None, loc, x))
                 else:
                     ref = np.array(self.mbs.GetNode(self.nodes[b])["referenceCoordinates"], float)
-                    path.append((col[b], ref, loc))
+                    path.append((col[b], ref, loc, x))
             paths.append(path)
         refs = {b: np.array(self.mbs.GetNode(self.nodes[b])["referenceCoordinates"], float) for b in bodies}
         wraps = [[(None if w[0] == "base" else col[w[0]], None if w[0] == "base" else refs[w[0]], *w[1:])
                   for w in self._muscle_geo[i][4]] for i in via]
-        pk = _PathKinematics(paths, n_loc, wraps)
+        pk = _PathKinematics(paths, n_loc, wraps, self._coordinate_rows(cjs, col, refs))
         par = np.array([self._muscle_geo[i][1:4] for i in via], float).reshape(-1, 3)
         l_ref, L0, V0 = par[:, 0], par[:, 1], par[:, 2]
         cos = [self.muscle_items[i] for i in via]
@@ -1384,7 +1472,8 @@ class ExudynSystem:
         # Exudyn 1.13.6's symbolic vectors longer than 7 entries crash (indexing or any operation:
         # 'free(): invalid pointer' / segfault), so the symbolic path force is limited to paths on
         # one body besides the base (n_loc = 7)
-        sym_ok = (n_loc <= 7 and not any(self._muscle_geo[i][4] for i in via) and not dmask.any()
+        sym_ok = (n_loc <= 7 and not any(self._muscle_geo[i][4] or self._muscle_geo[i][5] for i in via)
+                  and not dmask.any()
                   and all(lw.kind == "pennestri2007" for lw in laws.laws))
         self._path_sym = {"paths": paths, "n_loc": n_loc, "l_ref": l_ref, "L0": L0, "V0": V0, "cos": cos,
                           "via": list(via), "fn": None} if sym_ok else None
@@ -1594,7 +1683,8 @@ class ExudynSystem:
         for i, m in enumerate(self.model.muscles):
             P = [self.point(q, b, p) for b, p in m.path]
             out[i] = sum(float(np.linalg.norm(P[k + 1] - P[k])) for k in range(len(P) - 1))
-        if any(getattr(m, "wraps", None) for m in self.model.muscles):
+        if any(getattr(m, "wraps", None) or getattr(m, "moving", None) or getattr(m, "conditions", None)
+               for m in self.model.muscles):
             if len(self._muscle_geo) != len(self.model.muscles):
                 raise ModelError("muscle lengths of wrapped paths need a system built with its muscles")
             pk, _ = self._geo_arrays()
@@ -1618,7 +1708,7 @@ class ExudynSystem:
                     P.append(body_pos[:, k] + np.einsum("tij,j->ti", body_rot[:, k], loc))
             for k in range(len(P) - 1):
                 out[:, j] += np.linalg.norm(P[k + 1] - P[k], axis=1)
-        wrapped = [(j, i) for j, i in enumerate(sel) if self._muscle_geo[i][4]]
+        wrapped = [(j, i) for j, i in enumerate(sel) if self._muscle_geo[i][4] or self._muscle_geo[i][5]]
         if wrapped:  # coordinates from the poses, then the wrapped path per sample
             pk, _ = self._geo_arrays()
             for t in range(body_pos.shape[0]):
@@ -1638,13 +1728,34 @@ class ExudynSystem:
         """(path kinematics of all muscles in the system's coordinates, parameters (nm, 3):
         l_ref, L0, V0)."""
         if self._geo is None:
-            paths = [[(None, None, loc) if b == "base" else (self.ltg[b], self.ref[b], loc) for b, loc in pts]
-                     for pts, *_ in self._muscle_geo]
+            paths = [[(None, None, loc, x) if b == "base" else (self.ltg[b], self.ref[b], loc, x)
+                      for (b, loc), x in zip(g[0], g[5] or [None] * len(g[0]))] for g in self._muscle_geo]
             wraps = [[(None if w[0] == "base" else self.ltg[w[0]], None if w[0] == "base" else self.ref[w[0]], *w[1:])
                       for w in g[4]] for g in self._muscle_geo]
             par = np.array([g[1:4] for g in self._muscle_geo], float).reshape(-1, 3)
-            self._geo = (_PathKinematics(paths, self.n, wraps), par)
+            cjs = self._coordinate_joints(range(len(self._muscle_geo)))
+            self._geo = (_PathKinematics(paths, self.n, wraps, self._coordinate_rows(cjs, self.ltg, self.ref)), par)
         return self._geo
+
+    def _coordinate_joints(self, muscles) -> list:
+        """The model's coordinate joints (pilotsim.model.osim_coords) if any of ``muscles`` has
+        moving or conditional points (issue 15), else []."""
+        if not any(self._muscle_geo[i][5] for i in muscles):
+            return []
+        cjs = list(getattr(self.model, "coordinate_joints", ()) or ())
+        for cj in cjs:
+            for b in (cj.parent, cj.child):
+                if b != "base" and b not in self.nodes:
+                    raise ModelError(f"coordinates {cj.name}: unknown body '{b}'")
+        return cjs
+
+    def _coordinate_rows(self, cjs, cols, refs) -> list:
+        """[(joint, (idx, ref, R0) of the parent, of the child)] for :class:`_PathKinematics`."""
+        def one(b):
+            if b == "base":
+                return (None, None, None)
+            return (np.asarray(cols[b]), np.asarray(refs[b], float), self.model_frame[b][1])
+        return [(cj, one(cj.parent), one(cj.child)) for cj in cjs]
 
     def muscle_kinematics(self, q, qd=None, *, jacobian=False, hessian=False):
         """Muscle lengths and rates at (q, qd) with Exudyn's Euler-parameter kinematics (numpy),

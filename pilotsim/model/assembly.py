@@ -32,6 +32,8 @@ from pilotsim.case.schema import CollectiveSpec, CyclicSpec
 from pilotsim.errors import CaseError, ModelError
 from pilotsim.model.compose import compose_raw, is_composition
 from pilotsim.model.muscle_law import law_from_spec as muscle_law_of
+from pilotsim.model.osim_coords import CoordinateJoint, joint_spec_rotations
+from pilotsim.model.osim_import import func_from_spec
 from pilotsim.model.spec import ModelFile
 from pilotsim.schema import read_raw, validate
 
@@ -127,6 +129,11 @@ class Muscle:
     reflex_delay_s: float | None = None  # this muscle's reflex delay [s] (case reflex.delays_s); None: the system's
     wraps: list = field(default_factory=list)   # Wrap surfaces, applied in order
     law: object = None   # pilotsim.model.muscle_law.Pennestri2007 | Thelen2003 (None: Pennestri on L0, V0)
+    #: OpenSim MovingPathPoints: path index -> (origin, L (3, 3), [(coordinate | None, Func)] * 3), the point
+    #: origin + L (f_x(q_x), f_y(q_y), f_z(q_z)) in the seat frame at the reference posture (issue 15)
+    moving: dict = field(default_factory=dict)
+    #: OpenSim ConditionalPathPoints: path index -> (coordinate, lo, hi): on the path while lo <= q <= hi
+    conditions: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -201,6 +208,9 @@ class PilotModel:
     source: str = ""
     citation: str = ""
     notes: list[str] = field(default_factory=list)
+    #: OpenSim joints whose coordinates moving/conditional path points follow
+    #: (pilotsim.model.osim_coords.CoordinateJoint), issue 15
+    coordinate_joints: list = field(default_factory=list)
 
     mirror: bool = False  #: True when the limb is the model file's limb mirrored in the x-z plane
     strength: object = None  #: StrengthScale applied to every muscle's F0 (pilotsim.anthropometry.strength)
@@ -460,7 +470,26 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
             wraps.append(Wrap(w.name, w.body, place(w.center_m), ax, xa, radius, quad, rng, w.kind, radii,
                               None if w.length_m is None else w.length_m * kL))
         law = muscle_law_of(m).scaled(kL)
-        muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, law.L0, law.V0, m.group, wraps=wraps, law=law))
+        mov, cond = {}, {}
+        for k, att in enumerate([m.origin, *m.via, m.insertion]):
+            if att.condition is not None:
+                cond[k] = (att.condition.coordinate, float(att.condition.range[0]), float(att.condition.range[1]))
+            if att.moving is not None:
+                mv = att.moving
+                try:
+                    funcs = [(getattr(mv, ax).coordinate or None,
+                              func_from_spec(getattr(mv, ax).function.model_dump(exclude_none=True))) for ax in "xyz"]
+                except (ValueError, ModelError) as exc:
+                    raise ModelError(f"{src}: muscles.{m.name}: moving point {k}: {exc}") from None
+                ax = np.asarray(mv.axes, float)
+                mov[k] = (place(mv.origin_m), kL * S @ ax.T, funcs)
+        muscles.append(Muscle(m.name, pathpts, m.F0_N * kF, law.L0, law.V0, m.group, wraps=wraps, law=law,
+                              moving=mov, conditions=cond))
+    coord_joints = []
+    for cj in mf.coordinates:
+        coord_joints.append(CoordinateJoint(
+            cj.name, cj.parent, cj.child, S @ np.asarray(cj.parent_frame, float).T,
+            S @ np.asarray(cj.child_frame, float).T, joint_spec_rotations(cj.rotations), dict(cj.default)))
 
     markers = {mk.name: (mk.body, point(mk.body, mk.point_m, f"markers.{mk.name}")) for mk in mf.markers}
     grip_body = grip_point = None
@@ -475,6 +504,7 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
         passive_joint_stiffness=mf.passive_joint_stiffness_n_m_rad, source=src, citation=mf.citation,
         mirror=(side != mf.side), strength=strength,
         grips={k: (g.body, point(g.body, g.point_m, f"grips.{k}.point_m")) for k, g in mf.grips.items()},
+        coordinate_joints=coord_joints,
     )
     if inceptor_spec is not None:
         model.inceptor = build_inceptor(inceptor_spec, model)

@@ -205,6 +205,43 @@ class Func:
         return float(self.spline(q))
 
 
+def func_spec(f: Func) -> dict:
+    """The model-file form of an OpenSim function (``kind`` = the OpenSim element; full precision)."""
+    k = f.kind
+    if k == "constant0":
+        return {"kind": "Constant", "value": 0.0}
+    if k == "Constant":
+        return {"kind": k, "value": float(f.c)}
+    if k == "LinearFunction":
+        return {"kind": k, "coefficients": [float(f.a), float(f.b)]}
+    if k == "MultiplierFunction":
+        return {"kind": k, "scale": float(f.scale), "function": func_spec(f.inner)}
+    if k == "PolynomialFunction":
+        return {"kind": k, "coefficients": [float(c) for c in f.coef]}
+    return {"kind": k, "x": [float(v) for v in f.x], "y": [float(v) for v in f.y]}
+
+
+def func_from_spec(d: dict) -> Func:
+    """:class:`Func` from :func:`func_spec`'s dict (ValueError/ModelError on bad knots or kinds)."""
+    el = ET.Element(d["kind"])
+    k = d["kind"]
+    if k == "Constant":
+        ET.SubElement(el, "value").text = repr(float(d["value"]))
+    elif k in ("LinearFunction", "PolynomialFunction"):
+        ET.SubElement(el, "coefficients").text = " ".join(repr(float(c)) for c in d["coefficients"])
+    elif k == "MultiplierFunction":
+        ET.SubElement(el, "scale").text = repr(float(d.get("scale", 1.0)))
+        inner = ET.SubElement(el, "function")
+        inner.append(func_from_spec(d["function"]).el)
+    else:
+        x, y = list(d.get("x") or []), list(d.get("y") or [])
+        if len(x) != len(y) or len(x) < 2:
+            raise ValueError(f"{k}: x and y must have the same length >= 2 (got {len(x)} and {len(y)})")
+        ET.SubElement(el, "x").text = " ".join(repr(float(v)) for v in x)
+        ET.SubElement(el, "y").text = " ".join(repr(float(v)) for v in y)
+    return Func(el)
+
+
 def _divided_difference(x, y) -> float:
     c = list(y)
     for k in range(1, len(x)):
@@ -909,16 +946,56 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
 
     # ---- muscles
     muscles = []
+    coord_joints: dict[str, dict] = {}   # joint name -> model-file ``coordinates`` entry
     for mu in osim.muscles:
         pts = osim.path_points(mu, q, poses)
-        kinds = {p.kind for p, _ in pts}
-        for p in mu.points:
-            if p.kind == "ConditionalPathPoint":
-                active = any(pp is p for pp, _ in pts)
-                rep.approximated.append(f"muscle {mu.name}: conditional point {p.name} "
-                                        f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
-        if "MovingPathPoint" in kinds:
-            rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
+        tracked: dict[int, dict] = {}    # id(path point) -> its 'moving' / 'condition' entries
+        if not straight_lines:           # moving and conditional points follow their coordinates (issue 15)
+            pts = []
+            for k, p in enumerate(mu.points):
+                Xp = osim.frame_pose(poses, p.frame)
+                x = Xp.apply(np.array([f(q[c]) if c else 0.0 for c, f in p.funcs]) if p.funcs is not None
+                             else p.location)
+                extra = {}
+                if p.condition is not None:
+                    c, lo, hi = p.condition
+                    why = _coordinate_joint(osim, c, q, poses, bname, coord_joints)
+                    if why is None and 0 < k < len(mu.points) - 1:
+                        extra["condition"] = {"coordinate": c, "range": [lo, hi]}
+                        rep.mapped.append(f"muscle {mu.name}: conditional point {p.name} on the path while {c} "
+                                          f"is in [{lo:.6g}, {hi:.6g}]")
+                    else:
+                        active = lo <= q[c] <= hi
+                        rep.approximated.append(
+                            f"muscle {mu.name}: conditional point {p.name} {'kept (active)' if active else 'dropped (inactive)'} "
+                            f"at the pose ({why or 'an origin or insertion cannot be conditional in pilotsim'})")
+                        if not active:
+                            continue
+                if p.funcs is not None:
+                    cs = sorted({c for c, _ in p.funcs if c})
+                    whys = [w for w in (_coordinate_joint(osim, c, q, poses, bname, coord_joints)
+                                        for c in cs) if w]
+                    if not whys:
+                        A_p = A @ Xp.R
+                        extra["moving"] = {"origin_m": [float(v) for v in P(Xp.p)],
+                                           "axes": [[float(v) for v in row] for row in A_p.T]}
+                        for ax, (c, f) in zip("xyz", p.funcs):
+                            extra["moving"][ax] = {"coordinate": c, "function": func_spec(f)}
+                        rep.mapped.append(f"muscle {mu.name}: moving point {p.name} follows {', '.join(cs)}")
+                    else:
+                        rep.approximated.append(f"muscle {mu.name}: moving path point {p.name} frozen at the pose "
+                                                f"({'; '.join(whys)})")
+                if extra:
+                    tracked[id(p)] = extra
+                pts.append((p, x))
+        else:
+            for p in mu.points:
+                if p.kind == "ConditionalPathPoint":
+                    active = any(pp is p for pp, _ in pts)
+                    rep.approximated.append(f"muscle {mu.name}: conditional point {p.name} "
+                                            f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
+            if "MovingPathPoint" in {p.kind for p, _ in pts}:
+                rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
         wrap_specs, ignored = _wrap_specs(osim, mu, poses, rep, P, V, bname)
         if ignored:
             rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored (the path is "
@@ -933,7 +1010,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             continue
 
         def att(p, x):
-            return {"body": bname(p.frame.body), "point_m": _r(P(x))}
+            return {"body": bname(p.frame.body), "point_m": _r(P(x)), **tracked.get(id(p), {})}
         md = {"name": mu.name, "origin": att(*pts[0]), "insertion": att(*pts[-1])}
         if len(pts) > 2:
             if straight_lines:
@@ -995,12 +1072,62 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "side": _side_of(osim, moving, poses, O, side, rep),
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
+    used = {e.get(k, {}).get("coordinate") for m in muscles for e in [m["origin"], *m.get("via", []), m["insertion"]]
+            for k in ("condition",)} | {e["moving"][ax]["coordinate"] for m in muscles
+                                          for e in [m["origin"], *m.get("via", []), m["insertion"]]
+                                          if "moving" in e for ax in "xyz"}
+    cj = [d for d in coord_joints.values() if any(r["coordinate"] in used for r in d["rotations"])]
+    if cj:
+        model["coordinates"] = cj
     ref = _reference_subject(osim, moving, joint_centre, rep)
     if ref is not None:
         model["reference_subject"] = ref
     if grip is not None:
         model["grip"] = _grip_spec(osim, grip, poses, P, bname, rep)
     return _plain(model), rep
+
+
+def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict) -> str | None:
+    """Add the ``coordinates`` entry of the joint of coordinate ``c`` to ``out`` (by joint name);
+    return None if pilotsim can follow ``c``, else why not (the point is then frozen at the pose).
+    Followed: PinJoint and CustomJoint rotations linear in their coordinates (constant
+    translations), between two bodies that are not both the base."""
+    j = next((jj for jj in osim.joints if c in jj.coords), None)
+    if j is None:
+        return f"coordinate {c} not found in the joints"
+    if bname(j.parent.body) == "base" and bname(j.child.body) == "base":
+        return f"coordinate {c} moves no pilotsim body (joint {j.name} within the base)"
+    if j.name in out:
+        return None
+    rots = []
+    if j.type == "PinJoint":
+        rots.append({"axis": [0.0, 0.0, 1.0], "coordinate": j.coords[0], "a": 1.0, "b": 0.0})
+    elif j.type == "CustomJoint":
+        for k in range(6):
+            f = j.funcs[k]
+            sc, g = (f.scale, f.inner) if f.kind == "MultiplierFunction" else (1.0, f)
+            cc = j.axis_coords[k][0] if j.axis_coords[k] else None
+            if k >= 3:
+                if not f.is_constant and cc is not None:
+                    return f"joint {j.name} has coordinate-driven translations"
+                continue
+            if g.kind == "LinearFunction" and cc is not None:
+                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": cc,
+                             "a": float(sc * g.a), "b": float(sc * g.b)})
+            elif g.kind in ("Constant", "constant0"):
+                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": "",
+                             "a": 0.0, "b": float(sc * (g.c if g.kind == "Constant" else 0.0))})
+            else:
+                return f"joint {j.name}: rotation {k + 1} is a {g.kind} of its coordinate (only linear ones are followed)"
+    else:
+        return f"coordinate {c} belongs to a {j.type} (only PinJoint and CustomJoint rotations are followed)"
+    F = A @ osim.frame_pose(poses, j.parent).R
+    M = A @ osim.frame_pose(poses, j.child).R
+    out[j.name] = {"name": j.name, "parent": bname(j.parent.body), "child": bname(j.child.body),
+                   "parent_frame": [[float(v) for v in row] for row in F.T],
+                   "child_frame": [[float(v) for v in row] for row in M.T], "rotations": rots,
+                   "default": {r["coordinate"]: float(q[r["coordinate"]]) for r in rots if r["coordinate"]}}
+    return None
 
 
 _R_NAME = re.compile(r"(^r_|_r$|_r_|^right|right$)", re.I)

@@ -167,9 +167,99 @@ class AngleSpec(Strict):
         return v
 
 
+Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+
+#: OpenSim function elements a moving path point's location may use (pilotsim.model.osim_import.Func)
+FunctionKind = Literal["Constant", "LinearFunction", "MultiplierFunction", "PolynomialFunction", "SimmSpline",
+                       "NaturalCubicSpline", "PiecewiseLinearFunction", "GCVSpline"]
+
+
+class FunctionSpec(Strict):
+    """An OpenSim function of one coordinate (OpenSim's element name and its data): ``value``
+    (Constant), ``coefficients`` (LinearFunction [a, b]; PolynomialFunction, highest power first),
+    ``scale`` and ``function`` (MultiplierFunction), knots ``x`` / ``y`` (the splines)."""
+
+    kind: FunctionKind
+    value: float | None = None
+    coefficients: list[float] | None = None
+    scale: float | None = None
+    function: "FunctionSpec | None" = None
+    x: list[float] | None = None
+    y: list[float] | None = None
+
+    @model_validator(mode="after")
+    def _data(self):
+        need = {"Constant": "value", "LinearFunction": "coefficients", "PolynomialFunction": "coefficients",
+                "MultiplierFunction": "function"}.get(self.kind)
+        if need is not None and getattr(self, need) is None:
+            raise ValueError(f"a {self.kind} needs '{need}'")
+        if self.kind == "LinearFunction" and len(self.coefficients) != 2:
+            raise ValueError("a LinearFunction has 2 coefficients [a, b]")
+        if need is None:
+            if self.x is None or self.y is None or len(self.x) != len(self.y) or len(self.x) < 2:
+                raise ValueError(f"a {self.kind} needs knots x and y of the same length >= 2")
+            if any(b <= a for a, b in zip(self.x[:-1], self.x[1:])):
+                raise ValueError(f"a {self.kind}'s knots x must be strictly increasing")
+        return self
+
+
+class CoordinateFunction(Strict):
+    coordinate: str = Field("", description="the OpenSim coordinate (\"\": the function of 0)")
+    function: FunctionSpec
+
+
+class MovingSpec(Strict):
+    """OpenSim ``MovingPathPoint``: the point is ``origin_m + axes^T (x(q_x), y(q_y), z(q_z))``
+    in the model frame at the reference posture, moving with its body (issue 15)."""
+
+    origin_m: Vec3 = Field(description="the point frame's origin [m] (model frame, reference posture)")
+    axes: Mat3 = Field(description="rows: the point frame's x, y, z axes in the model frame")
+    x: CoordinateFunction
+    y: CoordinateFunction
+    z: CoordinateFunction
+
+
+class ConditionSpec(Strict):
+    """OpenSim ``ConditionalPathPoint``: the point is on the path only while ``coordinate`` lies in
+    ``range`` (the coordinate's unit: rad or m)."""
+
+    coordinate: str
+    range: Annotated[list[float], Field(min_length=2, max_length=2)]
+
+    @field_validator("range")
+    @classmethod
+    def _range(cls, v):
+        if not v[0] <= v[1]:
+            raise ValueError("expected [min, max] with min <= max")
+        return v
+
+
+class RotationSpec(Strict):
+    axis: Vec3 = Field(description="OpenSim rotation axis (in the joint frame after the previous rotations)")
+    coordinate: str = Field("", description="the coordinate driving it (\"\": a constant angle b)")
+    a: float = Field(1.0, description="angle = a q + b [rad]")
+    b: float = 0.0
+
+
+class CoordinateJointSpec(Strict):
+    """An OpenSim joint whose coordinates moving / conditional path points follow (issue 15): the
+    coordinates are recovered from the relative rotation of ``child`` to ``parent``
+    (pilotsim.model.osim_coords)."""
+
+    name: str
+    parent: str
+    child: str
+    parent_frame: Mat3 = Field(description="rows: the joint's parent frame axes in the model frame at the reference posture")
+    child_frame: Mat3 = Field(description="rows: the joint's child frame axes in the model frame at the reference posture")
+    rotations: Annotated[list[RotationSpec], Field(min_length=1, max_length=3)]
+    default: dict[str, float] = Field(default_factory=dict, description="coordinate values at the reference posture")
+
+
 class Attachment(Strict):
     body: str
     point_m: Vec3 | str
+    moving: MovingSpec | None = Field(None, description="OpenSim MovingPathPoint (point_m: its place at the reference posture)")
+    condition: ConditionSpec | None = Field(None, description="OpenSim ConditionalPathPoint (via points only)")
 
 
 class WrapSpec(Strict):
@@ -304,6 +394,8 @@ class ModelFile(Strict):
     angles: list[AngleSpec] = Field(default_factory=list)
     muscles: list[MuscleSpec] = Field(default_factory=list)
     markers: list[MarkerSpec] = Field(default_factory=list)
+    coordinates: list[CoordinateJointSpec] = Field(
+        default_factory=list, description="OpenSim joints whose coordinates moving/conditional path points follow")
     grip: GripSpec | None = None
     grips: dict[str, GripSpec] = Field(default_factory=dict, description="named grips (e.g. left/right hands) "
                                        "for models with several inceptors; an inceptor picks one with 'hand:'")
@@ -331,9 +423,25 @@ class ModelFile(Strict):
         for a in self.angles:
             chk(f"angle {a.name}.parent", a.parent)
             chk(f"angle {a.name}.child", a.child)
+        cnames = []
+        for cj in self.coordinates:
+            chk(f"coordinates {cj.name}.parent", cj.parent)
+            chk(f"coordinates {cj.name}.child", cj.child)
+            cnames += [r.coordinate for r in cj.rotations if r.coordinate]
         for m in self.muscles:
             for att in [m.origin, *m.via, m.insertion]:
                 chk(f"muscle {m.name}", att.body)
+            for key, att in [("origin", m.origin), *((f"via[{k}]", v) for k, v in enumerate(m.via)),
+                             ("insertion", m.insertion)]:
+                if att.condition is not None and key in ("origin", "insertion"):
+                    raise ValueError(f"muscle {m.name}.{key}.condition: only via points can be conditional")
+                refs = ([(f"{key}.condition.coordinate", att.condition.coordinate)] if att.condition else []) + (
+                    [(f"{key}.moving.{ax}.coordinate", getattr(att.moving, ax).coordinate) for ax in "xyz"
+                     if getattr(att.moving, ax).coordinate] if att.moving else [])
+                for where, c in refs:
+                    if c not in cnames:
+                        raise ValueError(f"muscle {m.name}.{where}: unknown coordinate '{c}' (coordinates: "
+                                         f"{', '.join(cnames) or 'none defined'})")
             for w in m.wrap:
                 chk(f"muscle {m.name}.wrap {w.name}", w.body)
         for mk in self.markers:
