@@ -77,17 +77,34 @@ class CoordinateJoint:
             R = R @ _rot(n, a * q + b)
         return R, J
 
-    def solve(self, R_FM) -> tuple[np.ndarray, np.ndarray]:
-        """Coordinates (order :attr:`coords`) with rotation ``R_FM`` and pinv(J) there (w_F -> dq)."""
-        th = self._last.copy()
+    def _newton(self, R_FM, th) -> np.ndarray:
         for _ in range(SOLVE_ITERS):
             R, J = self.rotation(th)
             err = Rotation.from_matrix(R_FM @ R.T).as_rotvec()
-            Jp = np.linalg.pinv(J)
-            step = Jp @ err
+            step = np.linalg.pinv(J) @ err
             th = th + step
             if np.abs(err).max() < SOLVE_TOL or np.abs(step).max() < SOLVE_TOL:
                 break
+        # a rotation fixes each angle modulo 2 pi only: the coordinate within pi / |a| of its
+        # reference value (a joint's range is narrower than a full turn)
+        d0 = np.array([float(self.default.get(c, 0.0)) for c in self.coords])
+        per = np.array([2 * np.pi / max(abs(a) for _, cc, a, _ in self.rotations if cc == c) for c in self.coords])
+        return d0 + (th - d0 + per / 2) % per - per / 2
+
+    def solve(self, R_FM) -> tuple[np.ndarray, np.ndarray]:
+        """Coordinates (order :attr:`coords`) with rotation ``R_FM`` and pinv(J) there (w_F -> dq).
+
+        Newton from the last solution; a sequence of three rotations has a second solution (e.g.
+        Y-X-Y: (p + pi, -e, r - pi)): if the result lies more than pi/2 from the reference values,
+        the solve is repeated from them and the solution nearer the reference is kept."""
+        th = self._newton(R_FM, self._last.copy())
+        d0 = np.array([float(self.default.get(c, 0.0)) for c in self.coords])
+        if len(th) and np.abs(th - d0).max() > np.pi / 2:
+            th2 = self._newton(R_FM, d0.copy())
+            R2, _ = self.rotation(th2)
+            if (np.abs(th2 - d0).max() < np.abs(th - d0).max()
+                    and np.abs(Rotation.from_matrix(R_FM @ R2.T).as_rotvec()).max() < 1e-9):
+                th = th2
         R, J = self.rotation(th)
         self._last = th
         return th, np.linalg.pinv(J)
@@ -112,7 +129,7 @@ def joint_spec_rotations(spec_rotations) -> list:
     return out
 
 
-def function_derivative(f, q: float, h: float = 1e-7) -> float:
-    """d f / d q by central differences (the OpenSim functions are C2 splines, lines or constants;
-    at a knot of a PiecewiseLinearFunction this is the mean of the two slopes)."""
-    return (f(q + h) - f(q - h)) / (2.0 * h)
+def function_derivative(f, q: float) -> float:
+    """d f / d q of an OpenSim function (:meth:`pilotsim.model.osim_import.Func.derivative`,
+    analytic; a PiecewiseLinearFunction's at a knot: the slope to its right)."""
+    return f.derivative(q)

@@ -204,6 +204,19 @@ class Func:
             return float(np.polyval(self.coef, q))
         return float(self.spline(q))
 
+    def derivative(self, q: float) -> float:
+        """d f / d q (analytic)."""
+        k = self.kind
+        if k in ("constant0", "Constant"):
+            return 0.0
+        if k == "LinearFunction":
+            return float(self.a)
+        if k == "MultiplierFunction":
+            return self.scale * self.inner.derivative(q)
+        if k == "PolynomialFunction":
+            return float(np.polyval(np.polyder(self.coef), q)) if len(self.coef) > 1 else 0.0
+        return float(self.spline.deriv(q))
+
 
 def func_spec(f: Func) -> dict:
     """The model-file form of an OpenSim function (``kind`` = the OpenSim element; full precision)."""
@@ -292,6 +305,18 @@ class SimmSpline:
         a, b = (x[i + 1] - t) / h, (t - x[i]) / h
         return float(a * y[i] + b * y[i + 1] + ((a ** 3 - a) * M[i] + (b ** 3 - b) * M[i + 1]) * h * h / 6)
 
+    def deriv(self, t: float) -> float:
+        """d/dt of :meth:`__call__` (the end slopes beyond the knots)."""
+        x, d, D, M = self.x, self.d, self.D, self.M
+        if t < x[0]:
+            return float(D[0] - d[0] * (2 * M[0] + M[1]) / 6)
+        if t > x[-1]:
+            return float(D[-1] + d[-1] * (M[-2] + 2 * M[-1]) / 6)
+        i = min(int(np.searchsorted(x, t, side="right")) - 1, len(x) - 2)
+        h = d[i]
+        a, b = (x[i + 1] - t) / h, (t - x[i]) / h
+        return float(D[i] + ((1 - 3 * a * a) * M[i] + (3 * b * b - 1) * M[i + 1]) * h / 6)
+
 
 def _piecewise_linear(x, y):
     """OpenSim's PiecewiseLinearFunction: linear between the knots, continued with the end
@@ -306,6 +331,11 @@ def _piecewise_linear(x, y):
         if t > x[-1]:
             return float(y[-1] + (y[-1] - y[-2]) / (x[-1] - x[-2]) * (t - x[-1]))
         return float(np.interp(t, x, y))
+
+    def deriv(t):   # the slope of the segment t lies in (at a knot: the one to its right)
+        i = min(max(int(np.searchsorted(x, t, side="right")) - 1, 0), len(x) - 2)
+        return float((y[i + 1] - y[i]) / (x[i + 1] - x[i]))
+    f.deriv = deriv
     return f
 
 
@@ -318,7 +348,12 @@ def _spline_function(tag, x, y):
         return _piecewise_linear(x, y)
     from scipy.interpolate import CubicSpline
     cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
-    return lambda t: float(cs(t))
+    dcs = cs.derivative()
+
+    def f(t):
+        return float(cs(t))
+    f.deriv = lambda t: float(dcs(t))
+    return f
 
 
 # --------------------------------------------------------------------------------------- model
@@ -512,6 +547,10 @@ class OsimModel:
                     pp.funcs = []
                     for ax in "xyz":
                         cs = (p.findtext(f"socket_{ax}_coordinate") or "").strip().split("/")[-1]
+                        if cs and cs not in self.coord_locked:
+                            raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: "
+                                             f"socket_{ax}_coordinate '{cs}' is not a coordinate of the model "
+                                             f"(coordinates: {', '.join(self.coord_locked)})")
                         fel = p.find(f"{ax}_location")
                         fel = next(iter(fel), None) if fel is not None else None
                         pp.funcs.append((cs, Func(fel)))
@@ -521,7 +560,17 @@ class OsimModel:
                     pp.location = _vec(p.findtext("location"), 3)
                 if p.tag == "ConditionalPathPoint":
                     cs = (p.findtext("socket_coordinate") or "").strip().split("/")[-1]
-                    rng = _vec(p.findtext("range"), 2)
+                    if cs not in self.coord_locked:
+                        raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: socket_coordinate "
+                                         f"'{cs}' is not a coordinate of the model (coordinates: "
+                                         f"{', '.join(self.coord_locked)})")
+                    try:
+                        rng = _vec(p.findtext("range"), 2)
+                    except ValueError:
+                        rng = np.array([np.nan, np.nan])
+                    if not rng[0] <= rng[1]:
+                        raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: range "
+                                         f"{(p.findtext('range') or '').strip()!r}: expected 'min max' with min <= max")
                     pp.condition = (cs, float(rng[0]), float(rng[1]))
                 elif p.tag not in ("PathPoint", "MovingPathPoint"):
                     raise ValueError(f"muscle {f.get('name')}: unsupported path point <{p.tag}>")
