@@ -114,10 +114,47 @@ SETH = REF / "ThoracoscapularShoulderModel.osim"
 SETH_COORDS = ["plane_elv", "shoulder_elv", "axial_rot"]
 #: 12 poses inside the .osim's ranges (plane_elv -1.5..3.14, shoulder_elv -0.78..2.53, axial_rot -1.57..1.57)
 SETH_GRID = [dict(zip(SETH_COORDS, v)) for v in itertools.product([0.0, 0.8], [0.3, 0.9, 1.5], [0.3, 1.0])]
-#: muscles outside the targets, and why (docs/osim_import.md): moving path points frozen at the import pose
-#: (LatissimusDorsi_*), paths over a one-sided cylinder and an ellipsoid where OpenSim's answer depends on the order
-#: of the two wraps (Infraspinatus_*: each surface alone agrees to 0.01 mm; swapping them moves OpenSim by 12.4 mm)
-SETH_EXCEPTIONS = {"LatissimusDorsi_S", "LatissimusDorsi_M", "LatissimusDorsi_I", "Infraspinatus_I", "Infraspinatus_S"}
+#: muscles outside the targets, and why (docs/osim_import.md): paths over a one-sided cylinder and an ellipsoid
+#: where OpenSim's answer depends on the order of the two wraps (Infraspinatus_*: each surface alone agrees to
+#: 0.01 mm; swapping them moves OpenSim by 12.4 mm). LatissimusDorsi_* (moving path points) were exceptions until
+#: the moving points followed shoulder_elv (test_seth2019_latissimus_moving_points_match_opensim)
+SETH_EXCEPTIONS = {"Infraspinatus_I", "Infraspinatus_S"}
+
+
+@pytest.mark.skipif(not SETH.exists(), reason="../shared/reference/opensim/ThoracoscapularShoulderModel.osim is absent")
+def test_seth2019_latissimus_moving_points_match_opensim(tmp_path):
+    """LatissimusDorsi_S/M/I of Seth 2019: two MovingPathPoints each on the thorax that follow
+    shoulder_elv (GlenoHumeral, scapula -> humerus; recovered from the bodies' rotations) and the
+    thoracic ellipsoid. Lengths within 1 mm (frozen at the import pose: up to 4.2 mm), moment
+    arms within 2 mm of OpenSim's -dl/dq (OpenSim's computeMomentArm differs from its own -dl/dq
+    about shoulder_elv by up to 3.6 mm for these muscles: compared where they agree)."""
+    pytest.importorskip("opensim")
+    from pilotsim.model.osim_import import OsimModel
+    from pilotsim.stages.osim_fidelity import pilotsim_table_osim
+
+    om = OsimModel(SETH)
+    d, rep = import_osim(SETH)
+    d["muscles"] = [m for m in d["muscles"] if m["name"].startswith("LatissimusDorsi")]
+    assert len(d["muscles"]) == 3 and [c["name"] for c in d["coordinates"]] == ["GlenoHumeral"]
+    assert all("moving" in v for m in d["muscles"] for v in m["via"][2:4])
+    f = tmp_path / "seth_lat.yaml"
+    f.write_text(yaml.safe_dump(d, sort_keys=False))
+    model = build_model(str(f), side=d["side"], gravity=(0.0, 0.0, 0.0))
+    names = [m.name for m in model.muscles]
+    poses = om.forward_kinematics(om.coordinates())
+    oj = next(j for j in om.joints if j.parent.body == "ground")
+    Lp, Rp, _ = pilotsim_table_osim(model, om, om.frame_pose(poses, oj.child).p, SETH_COORDS, SETH_GRID)
+    Lo, Ro, Rfd, _ = opensim_table(SETH, names, SETH_COORDS, SETH_GRID)
+    assert np.abs(Lp - Lo).max() < 1e-3
+    assert np.abs(Rp - Rfd).max() < 2e-3
+    v = np.abs(Ro - Rfd) < 1e-4
+    assert np.abs(Rp[v] - Ro[v]).max() < 2e-3
+    big = np.abs(Rfd) > 1e-3
+    assert np.all(np.sign(Rp[big]) == np.sign(Rfd[big]))
+    # frozen at the pose (the import before), the same muscles miss by millimetres: the test can fail
+    frozen = type(model)(**{**model.__dict__, "muscles": [type(m)(**{**m.__dict__, "moving": {}}) for m in model.muscles]})
+    Lf, _, _ = pilotsim_table_osim(frozen, om, om.frame_pose(poses, oj.child).p, SETH_COORDS, SETH_GRID[:6])
+    assert np.abs(Lf - Lo[:6]).max() > 2e-3
 
 
 @pytest.mark.slow

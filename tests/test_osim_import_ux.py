@@ -63,3 +63,55 @@ def test_wrap_surface_the_backend_cannot_do_is_one_line(tmp_path):
         build_model(str(f), side="right")
     msg = str(e.value)
     assert "\n" not in msg and str(f) in msg and "muscles[0].wrap[1].kind" in msg and "ellipsoid" in msg
+
+
+def _edit_arm26(tmp_path, old, new, name):
+    text = ARM26.read_text()
+    assert old in text
+    f = tmp_path / name
+    f.write_text(text.replace(old, new, 1))   # the first occurrence: TRIlong's
+    return f
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("<socket_parent_frame>/bodyset/r_humerus</socket_parent_frame>",
+     "<socket_parent_frame>/bodyset/femur</socket_parent_frame>", "muscle TRIlong: path point TRIlong-P2: socket_parent_frame '/bodyset/femur'"),
+    ("<optimal_fiber_length>0.13400000000000001</optimal_fiber_length>",
+     "<optimal_fiber_length>-0.134</optimal_fiber_length>", "muscle TRIlong: optimal_fiber_length"),
+    ("<pennation_angle_at_optimal>0.20943951</pennation_angle_at_optimal>",
+     "<pennation_angle_at_optimal>1.6</pennation_angle_at_optimal>", "muscle TRIlong: pennation_angle_at_optimal"),
+    ("<FmaxTendonStrain>0.033000000000000002</FmaxTendonStrain>",
+     "<FmaxTendonStrain>0</FmaxTendonStrain>", "muscle TRIlong: FmaxTendonStrain"),
+    ("<max_isometric_force>798.51999999999998</max_isometric_force>",
+     "<max_isometric_force>-1</max_isometric_force>", "muscle TRIlong: max_isometric_force"),
+])
+def test_bad_path_point_or_law_parameter_in_the_osim_is_one_line(tmp_path, old, new, expected):
+    """A path point on an unknown body and muscle law parameters out of range (issue 15): one line
+    naming the file, the muscle and the OpenSim element, exit 2, no model file written (before, a
+    negative optimal_fiber_length or a zero FmaxTendonStrain was written into a model file that
+    could not be loaded, and an unknown body was reported without the muscle)."""
+    from pilotsim.cli import main
+    f = _edit_arm26(tmp_path, old, new, "bad.osim")
+    out = tmp_path / "m.yaml"
+    r = CliRunner().invoke(main, ["import-osim", str(f), "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    lines = [line for line in r.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and "bad.osim" in lines[0] and expected in lines[0], r.output
+    assert "Traceback" not in r.output and not out.exists()
+
+
+def test_wrap_object_the_backend_cannot_do_in_the_osim_is_reported_and_ignored(tmp_path):
+    """A WrapTorus in the .osim is not an error of the file: the import reports it as ignored for
+    each muscle that uses it (its path is shorter than OpenSim's where it would wrap) and writes
+    the rest; the model file itself refuses an unknown surface kind (test above)."""
+    text = ARM26.read_text()
+    i = text.index('<WrapCylinder name="TRIlongglen">')
+    j = text.index("</WrapCylinder>", i) + len("</WrapCylinder>")
+    block = text[i:j].replace("WrapCylinder", "WrapTorus")
+    f = tmp_path / "torus.osim"
+    f.write_text(text[:i] + block + text[j:])
+    d, rep = import_osim(f)
+    txt = "\n".join(rep.lines())
+    assert "TRIlongglen (WrapTorus: not supported by the backend)" in txt and "muscle TRIlong" in txt
+    tri = next(m for m in d["muscles"] if m["name"] == "TRIlong")
+    assert [w["name"] for w in tri["wrap"]] == ["TRI", "TRIlonghh"]

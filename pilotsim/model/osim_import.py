@@ -541,7 +541,13 @@ class OsimModel:
                 continue
             pts = []
             for p in gp.find("PathPointSet/objects"):
-                fr = self._resolve(p.findtext("socket_parent_frame").strip())
+                sock = (p.findtext("socket_parent_frame") or "").strip()
+                try:
+                    fr = self._resolve(sock)
+                except ValueError:
+                    raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: socket_parent_frame "
+                                     f"'{sock}' is not a body or frame of the model (bodies: "
+                                     f"{', '.join(self.bodies)})") from None
                 pp = PathPt(p.get("name"), p.tag, fr)
                 if p.tag == "MovingPathPoint":
                     pp.funcs = []
@@ -1082,7 +1088,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             md["wrap"] = wrap_specs
         elif wrap_specs:
             rep.approximated.append(f"muscle {mu.name}: wrap surfaces dropped with --straight-lines")
-        entry = muscle_law_entry(mu, rep, law=law, tendon=tendon)
+        try:
+            entry = muscle_law_entry(mu, rep, law=law, tendon=tendon)
+        except ModelError as e:
+            raise ModelError(f"{osim.path}: {e}") from None
         if "hill" in entry and len(pts) > 2 and straight_lines and rescale_l0:
             # the same operating range on the shorter line: scale both lengths as L0
             entry["hill"]["Lopt_m"] = round(mu.Lopt * Ls / Lp, 6)
@@ -1090,6 +1099,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         elif "L0_m" in entry:
             entry["L0_m"] = round(L0, 6)
         md.update(F0_N=round(mu.F0, 4), **entry, group=_group(mu, pts))
+        _check_muscle(osim, md)
         muscles.append(md)
     if law == "thelen2003" and any("hill" in m for m in muscles):
         rep.approximated.append(
@@ -1134,6 +1144,31 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
     if grip is not None:
         model["grip"] = _grip_spec(osim, grip, poses, P, bname, rep)
     return _plain(model), rep
+
+
+#: model-file muscle keys -> the OpenSim element they come from (for error messages)
+_OSIM_KEY = {"F0_N": "max_isometric_force", "L0_m": "optimal_fiber_length/tendon_slack_length",
+             "V0_m_s": "max_contraction_velocity", "Lopt_m": "optimal_fiber_length", "Lts_m": "tendon_slack_length",
+             "pennation_deg": "pennation_angle_at_optimal", "vmax_Lopt_s": "max_contraction_velocity",
+             **{v: k for k, v in THELEN_CURVE_PROPS.items()}}
+
+
+def _check_muscle(osim: OsimModel, md: dict) -> None:
+    """The imported muscle against the model-file schema's limits (pilotsim.model.spec.MuscleSpec),
+    so that a law parameter out of range stops the import with one line naming the file, the
+    muscle and the OpenSim element, and no model file is written that cannot be loaded."""
+    from pydantic import ValidationError
+
+    from pilotsim.model.spec import MuscleSpec
+    try:
+        MuscleSpec.model_validate(md)
+    except ValidationError as e:
+        err = e.errors()[0]
+        loc = [str(x) for x in err["loc"]]
+        key = next((_OSIM_KEY[x] for x in reversed(loc) if x in _OSIM_KEY), None)
+        val = err.get("input")
+        raise ModelError(f"{osim.path}: muscle {md['name']}: {key or '.'.join(loc)}"
+                         f"{f' ({chr(46).join(loc)} = {val!r})' if key else ''}: {err['msg']}") from None
 
 
 def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict) -> str | None:
