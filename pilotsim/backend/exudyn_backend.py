@@ -557,8 +557,9 @@ class _PathKinematics:
                         Df[a] = function_derivative(f, x) * cv[cn][1]
                 loc = loc0 + Lm @ fv
                 dpm = (A @ Lm if ix is not None else Lm) @ Df
-            # OpenSim's path-point labels count the active points (a PathWrap range refers to them)
-            eff.append([len(eff) + 1.0, ix, self.ref[r], loc, c + A @ loc if ix is not None else
+            # the label is the index in the muscle's path-point list, inactive conditional points
+            # included: a PathWrap range refers to it (OpenSim's GeometryPath::applyWrapObjects)
+            eff.append([k + 1.0, ix, self.ref[r], loc, c + A @ loc if ix is not None else
                         (loc if ex is not None and "moving" in ex else self.ref[r, :3]), None, dpm])
         # first pass: each surface, in order, wraps the first straight piece (within its range) it
         # crosses; its tangent points are inserted, tagged with the surface (eff[.][5])
