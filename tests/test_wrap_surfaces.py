@@ -120,3 +120,27 @@ def test_ellipsoid_wrapped_muscle_in_the_backend(tmp_path):
     KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
     K = p["K_i"] + p["K_r"]
     np.testing.assert_allclose(N.T @ K @ N, N.T @ KN, atol=1e-5 * np.abs(N.T @ K @ N).max())
+
+
+def test_ellipsoid_wrap_restarts_where_newton_stalls():
+    """Issue 15 (Seth 2019 Infraspinatus_I over hheadInfra, radii 29.8 x 23.4 x 30.2 mm, at
+    plane_elv 0.8, shoulder_elv 0.3, axial_rot 1.0; P = the Infra cylinder's exit point, S = the
+    insertion, in the ellipsoid's frame): the damped Newton from the great-circle start stalled at
+    |f| = 2.8e-5 m and the segment was left straight through the ellipsoid (closest point at 0.25
+    of the surface's scale). Now: a wrap that is tangent at both ends, and the shorter of the two
+    geodesics found from other starts (0.11785 m; the other 0.13790 m)."""
+    from pilotsim.model import wrapping as W
+
+    r = np.array([0.0298252, 0.0233659, 0.0302255])
+    P = np.array([0.05906097016593096, -0.01429841833714663, -0.04230315053350885])
+    S = np.array([-0.021026132432009657, 0.003496435038051837, 0.02766818461496161])
+    t = np.linspace(0.0, 1.0, 2001)[:, None]
+    assert np.sqrt((((P + t * (S - P)) / r) ** 2).sum(axis=1)).min() < 0.3    # the straight path penetrates
+    W._LAST.clear()
+    res = W.ellipsoid_wrap(P, S, r)
+    assert res is not None
+    for T, Q in ((res.T1, P), (res.T2, S)):
+        assert abs(float(np.sum((T / r) ** 2)) - 1.0) < 1e-9                 # on the surface
+        nrm = T / r ** 2
+        assert abs(float(nrm @ (Q - T))) / (np.linalg.norm(nrm) * np.linalg.norm(Q - T)) < 1e-6   # tangent
+    assert res.length == pytest.approx(0.117846, abs=2e-6)

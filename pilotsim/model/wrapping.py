@@ -347,34 +347,55 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
         d1 = t1 - c0
         z = np.array([math.atan2(float(d1 @ e2), float(d1 @ e1)),
                       float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
-    f, T1, T2, ahead = shoot(z)
     scale = float(r.max())
-    for _ in range(max_iter):
-        if np.linalg.norm(f) < tol * max(scale, 1.0):
-            break
-        J = np.zeros((2, 2))
-        hs = (1e-7, 1e-7 * max(z[1], scale))
-        for k in range(2):
-            zp = z.copy()
-            zp[k] += hs[k]
-            J[:, k] = (shoot(zp)[0] - f) / hs[k]
-        try:
-            dz = -np.linalg.solve(J, f)
-        except np.linalg.LinAlgError:
+
+    def newton(z):
+        f, T1, T2, ahead = shoot(z)
+        for _ in range(max_iter):
+            if np.linalg.norm(f) < tol * max(scale, 1.0):
+                break
+            J = np.zeros((2, 2))
+            hs = (1e-7, 1e-7 * max(z[1], scale))
+            for k in range(2):
+                zp = z.copy()
+                zp[k] += hs[k]
+                J[:, k] = (shoot(zp)[0] - f) / hs[k]
+            try:
+                dz = -np.linalg.solve(J, f)
+            except np.linalg.LinAlgError:
+                return None
+            lam = 1.0
+            while lam > 1e-4:
+                zn = z + lam * dz
+                if zn[1] > 0:
+                    fn, T1n, T2n, an = shoot(zn)
+                    if np.linalg.norm(fn) < np.linalg.norm(f):
+                        z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
+                        break
+                lam *= 0.5
+            else:
+                break
+        if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
             return None
-        lam = 1.0
-        while lam > 1e-4:
-            zn = z + lam * dz
-            if zn[1] > 0:
-                fn, T1n, T2n, an = shoot(zn)
-                if np.linalg.norm(fn) < np.linalg.norm(f):
-                    z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
-                    break
-            lam *= 0.5
-        else:
-            break
-    if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
-        return None
+        return z, T1, T2
+
+    sol = newton(z)
+    if sol is None:
+        # the damped Newton can stall at a minimum of |f| that is not a root (issue 15: Seth's
+        # Infraspinatus_I over hheadInfra at plane_elv 0.8, shoulder_elv 0.3, axial_rot 1.0, where the
+        # path was then left straight THROUGH the ellipsoid): restart from 12 tangent-point angles
+        # on the circle and keep the shortest path among the converged ones
+        best = None
+        for k in range(1, 12):
+            sk = newton(np.array([z[0] + k * math.pi / 6, z[1]]))
+            if sk is not None:
+                Lk = float(np.linalg.norm(sk[1] - P) + sk[0][1] + np.linalg.norm(S - sk[2]))
+                if best is None or Lk < best[0]:
+                    best = (Lk, sk)
+        if best is None:
+            return None
+        sol = best[1]
+    z, T1, T2 = sol
     _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
     arc = float(z[1])
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
