@@ -281,6 +281,11 @@ class _Limb:
         return na
 
     def muscle(self, m: dict) -> dict:
+        tracked = [k for k, v in [("origin", m["origin"]), *((f"via[{i}]", v) for i, v in enumerate(m.get("via") or [])),
+                                  ("insertion", m["insertion"])] if v.get("moving") or v.get("condition")]
+        if tracked:   # their frames and coordinate joints would have to be mirrored, placed and renamed
+            raise ModelError(f"{self.src}: muscle {m['name']}.{tracked[0]}: moving/conditional path points "
+                             f"(OpenSim MovingPathPoint/ConditionalPathPoint) cannot be composed yet")
         nm = dict(m)
         nm["name"] = self.part.prefix + m["name"]
         for k in ("origin", "insertion"):
