@@ -267,8 +267,12 @@ def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
     return np.array([x0, x1, x2]), np.array([v0, v1, v2])
 
 
-#: last solution (P, S, (theta, s), reference axis) per (radii, quadrant): the warm start
+#: recent solutions [(P, S, (theta, s), reference axis)] per (radii, quadrant): the warm starts.
+#: Several muscles wrap the same surface (Seth 2019: 13 over the thoracic ellipsoid); with one
+#: entry per surface each muscle overwrote the others' start and every evaluation started cold
+#: from the great circle (~8 Newton steps instead of 1-2). Up to _LAST_KEEP entries, newest first.
 _LAST: dict = {}
+_LAST_KEEP = 64
 
 
 def scale_of(r) -> float:
@@ -335,12 +339,15 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
     # start: the last solution of this surface and side if P and S moved little (Newton then needs
     # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
     key = (tuple(r), quadrant)
-    last = _LAST.get(key)
+    recent = _LAST.setdefault(key, [])
     z = None
     near = 1e-3 * scale_of(r)
-    if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
-            and np.abs(last[3] - ref).max() == 0.0:
-        z = last[2].copy()
+    hit = None
+    for m, last in enumerate(recent):
+        if np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
+                and np.abs(last[3] - ref).max() == 0.0:
+            z, hit = last[2].copy(), m
+            break
     if z is None:
         ks = np.linspace(0.0, 1.0, 33)
         arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
@@ -396,7 +403,10 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
             return None
         sol = best[1]
     z, T1, T2 = sol
-    _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
+    if hit is not None:
+        del recent[hit]
+    recent.insert(0, (P.copy(), S.copy(), z.copy(), ref))
+    del recent[_LAST_KEEP:]
     arc = float(z[1])
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 
