@@ -137,6 +137,9 @@ def test_import_keeps_moving_and_conditional_points(moving):
     assert np.abs(L - Lf)[:, :2].max() > 5e-3
     # (the conditional point is on the path at 1.2 rad, off at 0 rad: without its condition it is always on)
     assert np.abs(L - Lf)[FLEX.index(1.2), 2] < 1e-12 and np.abs(L - Lf)[FLEX.index(0.0), 2] > 1e-3
+    # the model pickles (batch workers) with its functions and coordinate joints
+    import pickle
+    np.testing.assert_allclose(_lengths(pickle.loads(pickle.dumps(model)), FLEX)[1], L, atol=1e-12)
 
 
 def test_lengths_and_moment_arms_equal_opensim(moving):

@@ -318,25 +318,49 @@ class SimmSpline:
         return float(D[i] + ((1 - 3 * a * a) * M[i] + (3 * b * b - 1) * M[i + 1]) * h / 6)
 
 
-def _piecewise_linear(x, y):
+class _PiecewiseLinear:
     """OpenSim's PiecewiseLinearFunction: linear between the knots, continued with the end
-    segments' slopes outside them (OpenSim 4.6, tests/test_osim_splines.py)."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    if len(x) < 2 or np.any(np.diff(x) <= 0):
-        raise ValueError(f"function knots must be at least 2 and strictly increasing, got x = {list(x)}")
+    segments' slopes outside them (OpenSim 4.6, tests/test_osim_splines.py). A class, not a
+    closure, so that models holding it (moving path points) can be pickled."""
 
-    def f(t):
+    def __init__(self, x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if len(x) < 2 or np.any(np.diff(x) <= 0):
+            raise ValueError(f"function knots must be at least 2 and strictly increasing, got x = {list(x)}")
+        self.x, self.y = x, y
+
+    def __call__(self, t):
+        x, y = self.x, self.y
         if t < x[0]:
             return float(y[0] + (y[1] - y[0]) / (x[1] - x[0]) * (t - x[0]))
         if t > x[-1]:
             return float(y[-1] + (y[-1] - y[-2]) / (x[-1] - x[-2]) * (t - x[-1]))
         return float(np.interp(t, x, y))
 
-    def deriv(t):   # the slope of the segment t lies in (at a knot: the one to its right)
+    def deriv(self, t):
+        """The slope of the segment t lies in (at a knot: the one to its right)."""
+        x, y = self.x, self.y
         i = min(max(int(np.searchsorted(x, t, side="right")) - 1, 0), len(x) - 2)
         return float((y[i + 1] - y[i]) / (x[i + 1] - x[i]))
-    f.deriv = deriv
-    return f
+
+
+def _piecewise_linear(x, y):
+    return _PiecewiseLinear(x, y)
+
+
+class _NaturalCubic:
+    """A natural cubic spline (NaturalCubicSpline / GCVSpline with > 2 knots, reported)."""
+
+    def __init__(self, x, y):
+        from scipy.interpolate import CubicSpline
+        self.cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
+        self.dcs = self.cs.derivative()
+
+    def __call__(self, t):
+        return float(self.cs(t))
+
+    def deriv(self, t):
+        return float(self.dcs(t))
 
 
 def _spline_function(tag, x, y):
@@ -346,14 +370,7 @@ def _spline_function(tag, x, y):
         return SimmSpline(x, y)
     if tag == "PiecewiseLinearFunction" or len(x) <= 2:
         return _piecewise_linear(x, y)
-    from scipy.interpolate import CubicSpline
-    cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
-    dcs = cs.derivative()
-
-    def f(t):
-        return float(cs(t))
-    f.deriv = lambda t: float(dcs(t))
-    return f
+    return _NaturalCubic(x, y)
 
 
 # --------------------------------------------------------------------------------------- model
