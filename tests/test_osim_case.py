@@ -146,14 +146,17 @@ def test_case_out_bad_input_is_one_line(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.skipif(not SETH.exists(), reason="Seth 2019 model absent")
-def test_seth2019_case_runs_inverse_with_a_spherical_grip(tmp_path):
+@pytest.mark.parametrize("paths", [["--straight-lines"], []], ids=["straight", "wrapped"])
+def test_seth2019_case_runs_inverse_with_a_spherical_grip(tmp_path, paths):
+    """Straight lines, and (2026-12-25) the wrapped paths with the moving points: the same
+    identities; the wrapped case costs minutes (docs/osim_import.md)."""
     from pilotsim.backend.exudyn_backend import ExudynSystem
     from pilotsim.case.load import load_case
     from pilotsim.model.assembly import build_from_case
     from pilotsim.stages.impedance import equilibrium_multipliers, impedance_at
     from pilotsim.stages.inverse import operating_point
 
-    r, _, case_file = _import(tmp_path, SETH, "--base", "thorax", "--straight-lines", "--grip", "hand:0,-0.07,0")
+    r, _, case_file = _import(tmp_path, SETH, "--base", "thorax", *paths, "--grip", "hand:0,-0.07,0")
     assert r.exit_code == 0, r.output
     d = yaml.safe_load(case_file.read_text())
     assert d["inceptor"]["grip"] == "spherical" and d["activation"]["shoulder_reserve"] is True
