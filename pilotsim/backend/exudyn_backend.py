@@ -1549,8 +1549,8 @@ class ExudynSystem:
             total = None
             for m, path in enumerate(paths):
                 i = d["via"][m]
-                pts = [point_terms(q, q_t, ix, rf, lc) for ix, rf, lc in path]
-                keys = [body_key(ix) for ix, _, _ in path]
+                pts = [point_terms(q, q_t, ix, rf, lc) for ix, rf, lc, *_ in path]
+                keys = [body_key(ix) for ix, *_ in path]
                 # a segment between two points of one body (or of the base) has a constant length
                 # and applies no net force to that rigid body: it enters only as its length
                 L_fixed = sum(float(np.linalg.norm(np.asarray(path[k + 1][2], float) - np.asarray(path[k][2], float)))
