@@ -27,7 +27,10 @@ Everything else (coupled translations, other joint types, other constraints, coo
 couplers) is welded at the pose or skipped, and listed in the report.
 
 Muscles: ``PathPoint`` as is (via points, built by the Exudyn backend); ``ConditionalPathPoint``
-kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``,
+and ``MovingPathPoint`` with their range / functions and coordinates (the model file's
+``condition`` / ``moving`` and ``coordinates``; pilotsim.model.osim_coords recovers the
+coordinates from the bodies' rotations), frozen at the pose only where the coordinate's joint
+is not followed (reported) or with ``straight_lines``; ``WrapCylinder``,
 ``WrapSphere`` and ``WrapEllipsoid`` uses written as ``wrap`` entries (infinite cylinder, sphere,
 ellipsoid; quadrant, range; pilotsim.model.wrapping); other wrap surfaces (tori, double
 cylinders) ignored. All approximations are listed in the
