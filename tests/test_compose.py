@@ -246,3 +246,20 @@ compose:
     mf, _ = load_model_file(str(p))
     assert set(mf.grips) == {"left", "right"}
     assert {m.name[:2] for m in mf.muscles if m.name[:2] in ("l_", "r_")} == {"l_", "r_"}
+
+
+def test_limb_with_moving_path_points_is_refused(tmp_path):
+    """Moving / conditional path points (issue 15) are not composed yet: one line naming the muscle
+    and the point, not a silently frozen point."""
+    arm = yaml.safe_load((MODELS / "upper_limb_pennestri2007.yaml").read_text())
+    arm["name"] = "my_arm"
+    m = arm["muscles"][0]
+    att = dict(m["insertion"])
+    att["moving"] = {"origin_m": [0.0, 0.0, 0.0], "axes": [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]],
+                     **{ax: {"coordinate": "", "function": {"kind": "Constant", "value": 0.0}} for ax in "xyz"}}
+    m["insertion"] = att
+    (tmp_path / "my_arm.yaml").write_text(yaml.safe_dump(arm))
+    with pytest.raises(ModelError) as e:
+        load_model_file(str(_write(tmp_path, BASE.replace("upper_limb_pennestri2007", "my_arm"))))
+    msg = str(e.value)
+    assert "\n" not in msg and f"muscle {m['name']}.insertion" in msg and "cannot be composed" in msg, msg
