@@ -27,7 +27,10 @@ Everything else (coupled translations, other joint types, other constraints, coo
 couplers) is welded at the pose or skipped, and listed in the report.
 
 Muscles: ``PathPoint`` as is (via points, built by the Exudyn backend); ``ConditionalPathPoint``
-kept if active at the pose; ``MovingPathPoint`` evaluated (frozen) at the pose; ``WrapCylinder``,
+and ``MovingPathPoint`` with their range / functions and coordinates (the model file's
+``condition`` / ``moving`` and ``coordinates``; pilotsim.model.osim_coords recovers the
+coordinates from the bodies' rotations), frozen at the pose only where the coordinate's joint
+is not followed (reported) or with ``straight_lines``; ``WrapCylinder``,
 ``WrapSphere`` and ``WrapEllipsoid`` uses written as ``wrap`` entries (infinite cylinder, sphere,
 ellipsoid; quadrant, range; pilotsim.model.wrapping); other wrap surfaces (tori, double
 cylinders) ignored. All approximations are listed in the
@@ -204,6 +207,56 @@ class Func:
             return float(np.polyval(self.coef, q))
         return float(self.spline(q))
 
+    def derivative(self, q: float) -> float:
+        """d f / d q (analytic)."""
+        k = self.kind
+        if k in ("constant0", "Constant"):
+            return 0.0
+        if k == "LinearFunction":
+            return float(self.a)
+        if k == "MultiplierFunction":
+            return self.scale * self.inner.derivative(q)
+        if k == "PolynomialFunction":
+            return float(np.polyval(np.polyder(self.coef), q)) if len(self.coef) > 1 else 0.0
+        return float(self.spline.deriv(q))
+
+
+def func_spec(f: Func) -> dict:
+    """The model-file form of an OpenSim function (``kind`` = the OpenSim element; full precision)."""
+    k = f.kind
+    if k == "constant0":
+        return {"kind": "Constant", "value": 0.0}
+    if k == "Constant":
+        return {"kind": k, "value": float(f.c)}
+    if k == "LinearFunction":
+        return {"kind": k, "coefficients": [float(f.a), float(f.b)]}
+    if k == "MultiplierFunction":
+        return {"kind": k, "scale": float(f.scale), "function": func_spec(f.inner)}
+    if k == "PolynomialFunction":
+        return {"kind": k, "coefficients": [float(c) for c in f.coef]}
+    return {"kind": k, "x": [float(v) for v in f.x], "y": [float(v) for v in f.y]}
+
+
+def func_from_spec(d: dict) -> Func:
+    """:class:`Func` from :func:`func_spec`'s dict (ValueError/ModelError on bad knots or kinds)."""
+    el = ET.Element(d["kind"])
+    k = d["kind"]
+    if k == "Constant":
+        ET.SubElement(el, "value").text = repr(float(d["value"]))
+    elif k in ("LinearFunction", "PolynomialFunction"):
+        ET.SubElement(el, "coefficients").text = " ".join(repr(float(c)) for c in d["coefficients"])
+    elif k == "MultiplierFunction":
+        ET.SubElement(el, "scale").text = repr(float(d.get("scale", 1.0)))
+        inner = ET.SubElement(el, "function")
+        inner.append(func_from_spec(d["function"]).el)
+    else:
+        x, y = list(d.get("x") or []), list(d.get("y") or [])
+        if len(x) != len(y) or len(x) < 2:
+            raise ValueError(f"{k}: x and y must have the same length >= 2 (got {len(x)} and {len(y)})")
+        ET.SubElement(el, "x").text = " ".join(repr(float(v)) for v in x)
+        ET.SubElement(el, "y").text = " ".join(repr(float(v)) for v in y)
+    return Func(el)
+
 
 def _divided_difference(x, y) -> float:
     c = list(y)
@@ -255,21 +308,62 @@ class SimmSpline:
         a, b = (x[i + 1] - t) / h, (t - x[i]) / h
         return float(a * y[i] + b * y[i + 1] + ((a ** 3 - a) * M[i] + (b ** 3 - b) * M[i + 1]) * h * h / 6)
 
+    def deriv(self, t: float) -> float:
+        """d/dt of :meth:`__call__` (the end slopes beyond the knots)."""
+        x, d, D, M = self.x, self.d, self.D, self.M
+        if t < x[0]:
+            return float(D[0] - d[0] * (2 * M[0] + M[1]) / 6)
+        if t > x[-1]:
+            return float(D[-1] + d[-1] * (M[-2] + 2 * M[-1]) / 6)
+        i = min(int(np.searchsorted(x, t, side="right")) - 1, len(x) - 2)
+        h = d[i]
+        a, b = (x[i + 1] - t) / h, (t - x[i]) / h
+        return float(D[i] + ((1 - 3 * a * a) * M[i] + (3 * b * b - 1) * M[i + 1]) * h / 6)
 
-def _piecewise_linear(x, y):
+
+class _PiecewiseLinear:
     """OpenSim's PiecewiseLinearFunction: linear between the knots, continued with the end
-    segments' slopes outside them (OpenSim 4.6, tests/test_osim_splines.py)."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    if len(x) < 2 or np.any(np.diff(x) <= 0):
-        raise ValueError(f"function knots must be at least 2 and strictly increasing, got x = {list(x)}")
+    segments' slopes outside them (OpenSim 4.6, tests/test_osim_splines.py). A class, not a
+    closure, so that models holding it (moving path points) can be pickled."""
 
-    def f(t):
+    def __init__(self, x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if len(x) < 2 or np.any(np.diff(x) <= 0):
+            raise ValueError(f"function knots must be at least 2 and strictly increasing, got x = {list(x)}")
+        self.x, self.y = x, y
+
+    def __call__(self, t):
+        x, y = self.x, self.y
         if t < x[0]:
             return float(y[0] + (y[1] - y[0]) / (x[1] - x[0]) * (t - x[0]))
         if t > x[-1]:
             return float(y[-1] + (y[-1] - y[-2]) / (x[-1] - x[-2]) * (t - x[-1]))
         return float(np.interp(t, x, y))
-    return f
+
+    def deriv(self, t):
+        """The slope of the segment t lies in (at a knot: the one to its right)."""
+        x, y = self.x, self.y
+        i = min(max(int(np.searchsorted(x, t, side="right")) - 1, 0), len(x) - 2)
+        return float((y[i + 1] - y[i]) / (x[i + 1] - x[i]))
+
+
+def _piecewise_linear(x, y):
+    return _PiecewiseLinear(x, y)
+
+
+class _NaturalCubic:
+    """A natural cubic spline (NaturalCubicSpline / GCVSpline with > 2 knots, reported)."""
+
+    def __init__(self, x, y):
+        from scipy.interpolate import CubicSpline
+        self.cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
+        self.dcs = self.cs.derivative()
+
+    def __call__(self, t):
+        return float(self.cs(t))
+
+    def deriv(self, t):
+        return float(self.dcs(t))
 
 
 def _spline_function(tag, x, y):
@@ -279,9 +373,7 @@ def _spline_function(tag, x, y):
         return SimmSpline(x, y)
     if tag == "PiecewiseLinearFunction" or len(x) <= 2:
         return _piecewise_linear(x, y)
-    from scipy.interpolate import CubicSpline
-    cs = CubicSpline(np.asarray(x, float), np.asarray(y, float), bc_type="natural")
-    return lambda t: float(cs(t))
+    return _NaturalCubic(x, y)
 
 
 # --------------------------------------------------------------------------------------- model
@@ -469,12 +561,22 @@ class OsimModel:
                 continue
             pts = []
             for p in gp.find("PathPointSet/objects"):
-                fr = self._resolve(p.findtext("socket_parent_frame").strip())
+                sock = (p.findtext("socket_parent_frame") or "").strip()
+                try:
+                    fr = self._resolve(sock)
+                except ValueError:
+                    raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: socket_parent_frame "
+                                     f"'{sock}' is not a body or frame of the model (bodies: "
+                                     f"{', '.join(self.bodies)})") from None
                 pp = PathPt(p.get("name"), p.tag, fr)
                 if p.tag == "MovingPathPoint":
                     pp.funcs = []
                     for ax in "xyz":
                         cs = (p.findtext(f"socket_{ax}_coordinate") or "").strip().split("/")[-1]
+                        if cs and cs not in self.coord_locked:
+                            raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: "
+                                             f"socket_{ax}_coordinate '{cs}' is not a coordinate of the model "
+                                             f"(coordinates: {', '.join(self.coord_locked)})")
                         fel = p.find(f"{ax}_location")
                         fel = next(iter(fel), None) if fel is not None else None
                         pp.funcs.append((cs, Func(fel)))
@@ -484,7 +586,17 @@ class OsimModel:
                     pp.location = _vec(p.findtext("location"), 3)
                 if p.tag == "ConditionalPathPoint":
                     cs = (p.findtext("socket_coordinate") or "").strip().split("/")[-1]
-                    rng = _vec(p.findtext("range"), 2)
+                    if cs not in self.coord_locked:
+                        raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: socket_coordinate "
+                                         f"'{cs}' is not a coordinate of the model (coordinates: "
+                                         f"{', '.join(self.coord_locked)})")
+                    try:
+                        rng = _vec(p.findtext("range"), 2)
+                    except ValueError:
+                        rng = np.array([np.nan, np.nan])
+                    if not rng[0] <= rng[1]:
+                        raise ValueError(f"muscle {f.get('name')}: path point {p.get('name')}: range "
+                                         f"{(p.findtext('range') or '').strip()!r}: expected 'min max' with min <= max")
                     pp.condition = (cs, float(rng[0]), float(rng[1]))
                 elif p.tag not in ("PathPoint", "MovingPathPoint"):
                     raise ValueError(f"muscle {f.get('name')}: unsupported path point <{p.tag}>")
@@ -909,16 +1021,56 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
 
     # ---- muscles
     muscles = []
+    coord_joints: dict[str, dict] = {}   # joint name -> model-file ``coordinates`` entry
     for mu in osim.muscles:
         pts = osim.path_points(mu, q, poses)
-        kinds = {p.kind for p, _ in pts}
-        for p in mu.points:
-            if p.kind == "ConditionalPathPoint":
-                active = any(pp is p for pp, _ in pts)
-                rep.approximated.append(f"muscle {mu.name}: conditional point {p.name} "
-                                        f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
-        if "MovingPathPoint" in kinds:
-            rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
+        tracked: dict[int, dict] = {}    # id(path point) -> its 'moving' / 'condition' entries
+        if not straight_lines:           # moving and conditional points follow their coordinates (issue 15)
+            pts = []
+            for k, p in enumerate(mu.points):
+                Xp = osim.frame_pose(poses, p.frame)
+                x = Xp.apply(np.array([f(q[c]) if c else 0.0 for c, f in p.funcs]) if p.funcs is not None
+                             else p.location)
+                extra = {}
+                if p.condition is not None:
+                    c, lo, hi = p.condition
+                    why = _coordinate_joint(osim, c, q, poses, bname, coord_joints)
+                    if why is None and 0 < k < len(mu.points) - 1:
+                        extra["condition"] = {"coordinate": c, "range": [lo, hi]}
+                        rep.mapped.append(f"muscle {mu.name}: conditional point {p.name} on the path while {c} "
+                                          f"is in [{lo:.6g}, {hi:.6g}]")
+                    else:
+                        active = lo <= q[c] <= hi
+                        rep.approximated.append(
+                            f"muscle {mu.name}: conditional point {p.name} {'kept (active)' if active else 'dropped (inactive)'} "
+                            f"at the pose ({why or 'an origin or insertion cannot be conditional in pilotsim'})")
+                        if not active:
+                            continue
+                if p.funcs is not None:
+                    cs = sorted({c for c, _ in p.funcs if c})
+                    whys = [w for w in (_coordinate_joint(osim, c, q, poses, bname, coord_joints)
+                                        for c in cs) if w]
+                    if not whys:
+                        A_p = A @ Xp.R
+                        extra["moving"] = {"origin_m": [float(v) for v in P(Xp.p)],
+                                           "axes": [[float(v) for v in row] for row in A_p.T]}
+                        for ax, (c, f) in zip("xyz", p.funcs):
+                            extra["moving"][ax] = {"coordinate": c, "function": func_spec(f)}
+                        rep.mapped.append(f"muscle {mu.name}: moving point {p.name} follows {', '.join(cs)}")
+                    else:
+                        rep.approximated.append(f"muscle {mu.name}: moving path point {p.name} frozen at the pose "
+                                                f"({'; '.join(whys)})")
+                if extra:
+                    tracked[id(p)] = extra
+                pts.append((p, x))
+        else:
+            for p in mu.points:
+                if p.kind == "ConditionalPathPoint":
+                    active = any(pp is p for pp, _ in pts)
+                    rep.approximated.append(f"muscle {mu.name}: conditional point {p.name} "
+                                            f"{'kept (active)' if active else 'dropped (inactive)'} at the pose")
+            if "MovingPathPoint" in {p.kind for p, _ in pts}:
+                rep.approximated.append(f"muscle {mu.name}: moving path point(s) frozen at the pose")
         wrap_specs, ignored = _wrap_specs(osim, mu, poses, rep, P, V, bname)
         if ignored:
             rep.approximated.append(f"muscle {mu.name}: wrap objects {', '.join(ignored)} ignored (the path is "
@@ -933,7 +1085,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             continue
 
         def att(p, x):
-            return {"body": bname(p.frame.body), "point_m": _r(P(x))}
+            return {"body": bname(p.frame.body), "point_m": _r(P(x)), **tracked.get(id(p), {})}
         md = {"name": mu.name, "origin": att(*pts[0]), "insertion": att(*pts[-1])}
         if len(pts) > 2:
             if straight_lines:
@@ -956,7 +1108,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
             md["wrap"] = wrap_specs
         elif wrap_specs:
             rep.approximated.append(f"muscle {mu.name}: wrap surfaces dropped with --straight-lines")
-        entry = muscle_law_entry(mu, rep, law=law, tendon=tendon)
+        try:
+            entry = muscle_law_entry(mu, rep, law=law, tendon=tendon)
+        except ModelError as e:
+            raise ModelError(f"{osim.path}: {e}") from None
         if "hill" in entry and len(pts) > 2 and straight_lines and rescale_l0:
             # the same operating range on the shorter line: scale both lengths as L0
             entry["hill"]["Lopt_m"] = round(mu.Lopt * Ls / Lp, 6)
@@ -964,6 +1119,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         elif "L0_m" in entry:
             entry["L0_m"] = round(L0, 6)
         md.update(F0_N=round(mu.F0, 4), **entry, group=_group(mu, pts))
+        _check_muscle(osim, md)
         muscles.append(md)
     if law == "thelen2003" and any("hill" in m for m in muscles):
         rep.approximated.append(
@@ -995,12 +1151,87 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "side": _side_of(osim, moving, poses, O, side, rep),
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
+    used = {e.get(k, {}).get("coordinate") for m in muscles for e in [m["origin"], *m.get("via", []), m["insertion"]]
+            for k in ("condition",)} | {e["moving"][ax]["coordinate"] for m in muscles
+                                          for e in [m["origin"], *m.get("via", []), m["insertion"]]
+                                          if "moving" in e for ax in "xyz"}
+    cj = [d for d in coord_joints.values() if any(r["coordinate"] in used for r in d["rotations"])]
+    if cj:
+        model["coordinates"] = cj
     ref = _reference_subject(osim, moving, joint_centre, rep)
     if ref is not None:
         model["reference_subject"] = ref
     if grip is not None:
         model["grip"] = _grip_spec(osim, grip, poses, P, bname, rep)
     return _plain(model), rep
+
+
+#: model-file muscle keys -> the OpenSim element they come from (for error messages)
+_OSIM_KEY = {"F0_N": "max_isometric_force", "L0_m": "optimal_fiber_length/tendon_slack_length",
+             "V0_m_s": "max_contraction_velocity", "Lopt_m": "optimal_fiber_length", "Lts_m": "tendon_slack_length",
+             "pennation_deg": "pennation_angle_at_optimal", "vmax_Lopt_s": "max_contraction_velocity",
+             **{v: k for k, v in THELEN_CURVE_PROPS.items()}}
+
+
+def _check_muscle(osim: OsimModel, md: dict) -> None:
+    """The imported muscle against the model-file schema's limits (pilotsim.model.spec.MuscleSpec),
+    so that a law parameter out of range stops the import with one line naming the file, the
+    muscle and the OpenSim element, and no model file is written that cannot be loaded."""
+    from pydantic import ValidationError
+
+    from pilotsim.model.spec import MuscleSpec
+    try:
+        MuscleSpec.model_validate(md)
+    except ValidationError as e:
+        err = e.errors()[0]
+        loc = [str(x) for x in err["loc"]]
+        key = next((_OSIM_KEY[x] for x in reversed(loc) if x in _OSIM_KEY), None)
+        val = err.get("input")
+        raise ModelError(f"{osim.path}: muscle {md['name']}: {key or '.'.join(loc)}"
+                         f"{f' ({chr(46).join(loc)} = {val!r})' if key else ''}: {err['msg']}") from None
+
+
+def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict) -> str | None:
+    """Add the ``coordinates`` entry of the joint of coordinate ``c`` to ``out`` (by joint name);
+    return None if pilotsim can follow ``c``, else why not (the point is then frozen at the pose).
+    Followed: PinJoint and CustomJoint rotations linear in their coordinates (constant
+    translations), between two bodies that are not both the base."""
+    j = next((jj for jj in osim.joints if c in jj.coords), None)
+    if j is None:
+        return f"coordinate {c} not found in the joints"
+    if bname(j.parent.body) == "base" and bname(j.child.body) == "base":
+        return f"coordinate {c} moves no pilotsim body (joint {j.name} within the base)"
+    if j.name in out:
+        return None
+    rots = []
+    if j.type == "PinJoint":
+        rots.append({"axis": [0.0, 0.0, 1.0], "coordinate": j.coords[0], "a": 1.0, "b": 0.0})
+    elif j.type == "CustomJoint":
+        for k in range(6):
+            f = j.funcs[k]
+            sc, g = (f.scale, f.inner) if f.kind == "MultiplierFunction" else (1.0, f)
+            cc = j.axis_coords[k][0] if j.axis_coords[k] else None
+            if k >= 3:
+                if not f.is_constant and cc is not None:
+                    return f"joint {j.name} has coordinate-driven translations"
+                continue
+            if g.kind == "LinearFunction" and cc is not None:
+                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": cc,
+                             "a": float(sc * g.a), "b": float(sc * g.b)})
+            elif g.kind in ("Constant", "constant0"):
+                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": "",
+                             "a": 0.0, "b": float(sc * (g.c if g.kind == "Constant" else 0.0))})
+            else:
+                return f"joint {j.name}: rotation {k + 1} is a {g.kind} of its coordinate (only linear ones are followed)"
+    else:
+        return f"coordinate {c} belongs to a {j.type} (only PinJoint and CustomJoint rotations are followed)"
+    F = A @ osim.frame_pose(poses, j.parent).R
+    M = A @ osim.frame_pose(poses, j.child).R
+    out[j.name] = {"name": j.name, "parent": bname(j.parent.body), "child": bname(j.child.body),
+                   "parent_frame": [[float(v) for v in row] for row in F.T],
+                   "child_frame": [[float(v) for v in row] for row in M.T], "rotations": rots,
+                   "default": {r["coordinate"]: float(q[r["coordinate"]]) for r in rots if r["coordinate"]}}
+    return None
 
 
 _R_NAME = re.compile(r"(^r_|_r$|_r_|^right|right$)", re.I)

@@ -267,8 +267,12 @@ def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
     return np.array([x0, x1, x2]), np.array([v0, v1, v2])
 
 
-#: last solution (P, S, (theta, s), reference axis) per (radii, quadrant): the warm start
+#: recent solutions [(P, S, (theta, s), reference axis)] per (radii, quadrant): the warm starts.
+#: Several muscles wrap the same surface (Seth 2019: 13 over the thoracic ellipsoid); with one
+#: entry per surface each muscle overwrote the others' start and every evaluation started cold
+#: from the great circle (~8 Newton steps instead of 1-2). Up to _LAST_KEEP entries, newest first.
 _LAST: dict = {}
+_LAST_KEEP = 64
 
 
 def scale_of(r) -> float:
@@ -335,47 +339,74 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
     # start: the last solution of this surface and side if P and S moved little (Newton then needs
     # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
     key = (tuple(r), quadrant)
-    last = _LAST.get(key)
+    recent = _LAST.setdefault(key, [])
     z = None
     near = 1e-3 * scale_of(r)
-    if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
-            and np.abs(last[3] - ref).max() == 0.0:
-        z = last[2].copy()
+    hit = None
+    for m, last in enumerate(recent):
+        if np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
+                and np.abs(last[3] - ref).max() == 0.0:
+            z, hit = last[2].copy(), m
+            break
     if z is None:
         ks = np.linspace(0.0, 1.0, 33)
         arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
         d1 = t1 - c0
         z = np.array([math.atan2(float(d1 @ e2), float(d1 @ e1)),
                       float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
-    f, T1, T2, ahead = shoot(z)
     scale = float(r.max())
-    for _ in range(max_iter):
-        if np.linalg.norm(f) < tol * max(scale, 1.0):
-            break
-        J = np.zeros((2, 2))
-        hs = (1e-7, 1e-7 * max(z[1], scale))
-        for k in range(2):
-            zp = z.copy()
-            zp[k] += hs[k]
-            J[:, k] = (shoot(zp)[0] - f) / hs[k]
-        try:
-            dz = -np.linalg.solve(J, f)
-        except np.linalg.LinAlgError:
+
+    def newton(z):
+        f, T1, T2, ahead = shoot(z)
+        for _ in range(max_iter):
+            if np.linalg.norm(f) < tol * max(scale, 1.0):
+                break
+            J = np.zeros((2, 2))
+            hs = (1e-7, 1e-7 * max(z[1], scale))
+            for k in range(2):
+                zp = z.copy()
+                zp[k] += hs[k]
+                J[:, k] = (shoot(zp)[0] - f) / hs[k]
+            try:
+                dz = -np.linalg.solve(J, f)
+            except np.linalg.LinAlgError:
+                return None
+            lam = 1.0
+            while lam > 1e-4:
+                zn = z + lam * dz
+                if zn[1] > 0:
+                    fn, T1n, T2n, an = shoot(zn)
+                    if np.linalg.norm(fn) < np.linalg.norm(f):
+                        z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
+                        break
+                lam *= 0.5
+            else:
+                break
+        if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
             return None
-        lam = 1.0
-        while lam > 1e-4:
-            zn = z + lam * dz
-            if zn[1] > 0:
-                fn, T1n, T2n, an = shoot(zn)
-                if np.linalg.norm(fn) < np.linalg.norm(f):
-                    z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
-                    break
-            lam *= 0.5
-        else:
-            break
-    if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
-        return None
-    _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
+        return z, T1, T2
+
+    sol = newton(z)
+    if sol is None:
+        # the damped Newton can stall at a minimum of |f| that is not a root (issue 15: Seth's
+        # Infraspinatus_I over hheadInfra at plane_elv 0.8, shoulder_elv 0.3, axial_rot 1.0, where the
+        # path was then left straight THROUGH the ellipsoid): restart from 12 tangent-point angles
+        # on the circle and keep the shortest path among the converged ones
+        best = None
+        for k in range(1, 12):
+            sk = newton(np.array([z[0] + k * math.pi / 6, z[1]]))
+            if sk is not None:
+                Lk = float(np.linalg.norm(sk[1] - P) + sk[0][1] + np.linalg.norm(S - sk[2]))
+                if best is None or Lk < best[0]:
+                    best = (Lk, sk)
+        if best is None:
+            return None
+        sol = best[1]
+    z, T1, T2 = sol
+    if hit is not None:
+        del recent[hit]
+    recent.insert(0, (P.copy(), S.copy(), z.copy(), ref))
+    del recent[_LAST_KEEP:]
     arc = float(z[1])
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 
