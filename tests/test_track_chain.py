@@ -616,7 +616,7 @@ def test_hand_load_from_the_recordings_channels(truth):
     Fl, Ml = R_LAB @ F, R_LAB @ Mo
     ch = {f"F{a}": 10.0 * f * Fl[i] for i, a in enumerate("xyz")}  # channel unit 0.1 N: channel_scale 0.1
     ch.update({f"M{a}": 10.0 * f * Ml[i] for i, a in enumerate("xyz")})
-    _write_c3d(d / "loadcell.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, ch, fa)
+    write_c3d(d / "loadcell.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, ch, fa)
     hl = {"force_channels": ["Fx", "Fy", "Fz"], "moment_channels": ["Mx", "My", "Mz"], "channel_scale": 0.1,
           "frame": "lab"}
     cf = _case_file(truth, "loadcell.yaml", file="loadcell.c3d", emg={}, hand_load=hl)
