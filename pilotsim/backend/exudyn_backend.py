@@ -417,8 +417,9 @@ class _PathKinematics:
             Cd = np.append(np.asarray(qd, float), 0.0)[self.idx]
             pd = Cd[:, :3] + np.einsum("nil,nl->ni", W, Cd[:, 3:7])
             ld = np.bincount(self.m, np.einsum("si,si->s", u, pd[self.b] - pd[self.a]), minlength=self.nm)
+        poses = {}
         for i in self.wrapped:
-            l[i], ld[i], _ = self._wrap_eval(i, q, qd)
+            l[i], ld[i], _ = self._wrap_eval(i, q, qd, poses)
         return l, ld, (e, A, ls, u, W)
 
     def generalised_force(self, cache, F) -> np.ndarray:
@@ -479,9 +480,9 @@ class _PathKinematics:
         sx, sy, sz = e2 * tz - e3 * ty, e3 * tx - e1 * tz, e1 * ty - e2 * tx
         wx, wy, wz = Cd[:, 0] + vx + 2 * (e0 * tx + sx), Cd[:, 1] + vy + 2 * (e0 * ty + sy), Cd[:, 2] + vz + 2 * (e0 * tz + sz)
         ld = self.S @ (ux * (wx[b] - wx[a]) + uy * (wy[b] - wy[a]) + uz * (wz[b] - wz[a]))
-        wb = {}
+        wb, poses = {}, {}
         for i in self.wrapped:
-            l[i], ld[i], wb[i] = self._wrap_eval(i, q, qd)
+            l[i], ld[i], wb[i] = self._wrap_eval(i, q, qd, poses)
         return l, ld, (e0, e1, e2, e3, ux, uy, uz, wb)
 
     def fast_force(self, cache, F) -> np.ndarray:
@@ -516,8 +517,107 @@ class _PathKinematics:
         e = C[3:7]
         return C[:3], _ep_A(e), e, quat_to_matrix(e)
 
-    def _wrap_eval(self, i, q, qd=None):
-        """(l, ldot, b) of wrapped muscle i."""
+    def _wrap_eval(self, i, q, qd=None, poses=None):
+        """(l, ldot, b) of wrapped muscle i (issue 15, speed): the same computation as
+        :meth:`_wrap_eval_reference` (equal to ~1e-15, tests/test_wrap_fast.py) with each body's
+        pose built once from scalars and shared by all points, surfaces and muscles of one
+        evaluation (``poses``: a dict the caller passes to share them; the reference built A(e),
+        G(e) and skew matrices per point with small-array numpy, ~60 % of its time), and the
+        virtual-work vector of a point as G(e)^T (r x A(e)^T u) instead of (-A ~r G)^T u."""
+        n = self.n
+        qx = np.append(np.asarray(q, float), 0.0)
+        if poses is None:
+            poses = {}
+
+        def pose(ix, ref):
+            key = int(ix[0])
+            p = poses.get(key)
+            if p is None:
+                C = ref + qx[ix]
+                e0, e1, e2, e3 = ev = C[3:7].tolist()
+                A = np.array([[1 - 2 * (e2 * e2 + e3 * e3), 2 * (e1 * e2 - e0 * e3), 2 * (e1 * e3 + e0 * e2)],
+                              [2 * (e1 * e2 + e0 * e3), 1 - 2 * (e1 * e1 + e3 * e3), 2 * (e2 * e3 - e0 * e1)],
+                              [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1), 1 - 2 * (e1 * e1 + e2 * e2)]])
+                p = poses[key] = (C[:3], A, ev, quat_to_matrix(ev))
+            return p
+
+        r0 = self._first[i]
+        eff = []   # (position label, idx | None, ref, loc, world position, surface tag)
+        for k in range(self._count[i]):
+            r = r0 + k
+            if self.idx[r, 0] == n:
+                eff.append([k + 1.0, None, self.ref[r], self.loc[r], self.ref[r, :3], None])
+            else:
+                ix = self.idx[r]
+                c, A, _, _ = pose(ix, self.ref[r])
+                eff.append([k + 1.0, ix, self.ref[r], self.loc[r], c + A @ self.loc[r], None])
+        arc_of, geo = {}, {}
+        for k, (wix, wref, wc, wM, R, quad, rng) in enumerate(self.wraps[i]):
+            if wix is None:
+                c, Rn, o, M = _ZERO3, _EYE3, wc, wM
+            else:
+                c, A, _, Rn = pose(wix, wref)
+                o, M = c + A @ wc, Rn @ wM
+            geo[k] = (c, Rn, o, M, wix, wref, R, quad)
+            MT = M.T
+            lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
+            for j in range(len(eff) - 1):
+                if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
+                    continue
+                res = surface_wrap(R[0], MT @ (eff[j][4] - o), MT @ (eff[j + 1][4] - o), R[1], quad)
+                if res is None:
+                    continue
+                eff[j + 1:j + 1] = self._wrap_points(geo[k], res, eff[j][0] + 0.5, k)
+                arc_of[k] = res.arc
+                break
+        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
+            moved = 0.0
+            for k in list(arc_of):
+                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
+                g = geo[k]
+                o, MT = g[2], g[3].T
+                res = surface_wrap(g[6][0], MT @ (eff[j - 1][4] - o), MT @ (eff[j + 2][4] - o), g[6][1], g[7])
+                if res is None:
+                    del eff[j:j + 2]
+                    del arc_of[k]
+                    moved = np.inf
+                    continue
+                new = self._wrap_points(g, res, eff[j][0], k)
+                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
+                eff[j:j + 2] = new
+                arc_of[k] = res.arc
+            if moved < WRAP_PASS_TOL:
+                break
+        l, gen = float(sum(arc_of.values())), np.zeros(n + 1)
+        for j in range(len(eff) - 1):
+            a_, b_ = eff[j], eff[j + 1]
+            if a_[5] is not None and a_[5] == b_[5]:   # the arc over a surface
+                continue
+            dx, dy, dz = (b_[4] - a_[4]).tolist()
+            lj = math.sqrt(dx * dx + dy * dy + dz * dz)
+            l += lj
+            u = (dx / lj, dy / lj, dz / lj)
+            for sign, pt in ((1.0, b_), (-1.0, a_)):
+                ix = pt[1]
+                if ix is None:
+                    continue
+                _, A, (e0, e1, e2, e3), _ = pose(ix, pt[2])
+                # A^T u, then m = r x (A^T u), then G(e)^T m (Exudyn's G = 2 [..]: see _ep_G)
+                gx = A[0, 0] * u[0] + A[1, 0] * u[1] + A[2, 0] * u[2]
+                gy = A[0, 1] * u[0] + A[1, 1] * u[1] + A[2, 1] * u[2]
+                gz = A[0, 2] * u[0] + A[1, 2] * u[1] + A[2, 2] * u[2]
+                rx, ry, rz = pt[3].tolist()
+                mx, my, mz = ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx
+                gen[ix] += (sign * u[0], sign * u[1], sign * u[2],
+                            sign * 2 * (-e1 * mx - e2 * my - e3 * mz), sign * 2 * (e0 * mx - e3 * my + e2 * mz),
+                            sign * 2 * (e3 * mx + e0 * my - e1 * mz), sign * 2 * (-e2 * mx + e1 * my + e0 * mz))
+        b = gen[:n]
+        ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
+        return l, ld, b
+
+    def _wrap_eval_reference(self, i, q, qd=None):
+        """(l, ldot, b) of wrapped muscle i: the original numpy implementation, kept as the
+        reference the fast :meth:`_wrap_eval` is tested against (tests/test_wrap_fast.py)."""
         n = self.n
         qx = np.append(np.asarray(q, float), 0.0)
         r0 = self._first[i]
@@ -683,6 +783,8 @@ def _wrap_shape(w) -> tuple:
     """(kind, radius | radii) of an assembly ``Wrap`` (older objects without ``shape``: cylinders)."""
     return w.shape() if hasattr(w, "shape") else ("cylinder", float(w.radius))
 
+
+_ZERO3, _EYE3 = np.zeros(3), np.eye(3)
 
 #: passes and tangent-point tolerance [m] of the re-wrapping of paths over several surfaces
 WRAP_PASSES, WRAP_PASS_TOL = 200, 1e-13

@@ -1,0 +1,74 @@
+"""Issue 15 (speed): the fast wrapped-path evaluation (scalar poses shared per evaluation, numba
+kernels where installed) gives the values of the original numpy implementation, kept as
+``_PathKinematics._wrap_eval_reference`` and ``wrapping.ellipsoid_wrap_reference``."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ARM26 = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim" / "arm26.osim"
+
+
+def _arm26_system(tmp_path, tendon="rigid"):
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    from pilotsim.model.assembly import build_model
+    from pilotsim.model.osim_import import import_osim
+
+    d, _ = import_osim(ARM26, tendon=tendon)
+    f = tmp_path / "arm26.yaml"
+    f.write_text(yaml.safe_dump(d, sort_keys=False))
+    model = build_model(str(f), side="right", gravity=(0.0, 0.0, -9.80665))
+    return model, ExudynSystem(model, inceptor=False, gravity=True)
+
+
+def _random_states(s, model, rng, k):
+    from pilotsim.stages.osim_fidelity import revolute_chain_q
+    out = []
+    for _ in range(k):
+        q = revolute_chain_q(s, model, {"r_shoulder_elev": rng.uniform(-0.6, 1.6), "r_elbow_flex": rng.uniform(0.0, 2.3)})
+        q = q + rng.normal(scale=1e-3, size=q.shape)   # off the constraint manifold too (unnormalised EPs)
+        out.append((q, rng.normal(size=q.shape)))
+    return out
+
+
+@pytest.mark.skipif(not ARM26.exists(), reason="../shared/reference/opensim is absent")
+def test_fast_wrap_eval_equals_reference_on_random_poses(tmp_path):
+    model, s = _arm26_system(tmp_path)
+    pk, _ = s._geo_arrays()
+    assert len(pk.wrapped) == 5
+    rng = np.random.default_rng(15)
+    n_wrapped = 0
+    for q, qd in _random_states(s, model, rng, 25):
+        poses = {}
+        for i in pk.wrapped:
+            l0, ld0, b0 = pk._wrap_eval_reference(i, q, qd)
+            l1, ld1, b1 = pk._wrap_eval(i, q, qd, poses)
+            assert abs(l1 - l0) < 1e-12 and abs(ld1 - ld0) < 1e-12 * max(1.0, abs(ld0))
+            np.testing.assert_allclose(b1, b0, rtol=0, atol=1e-12)
+            n_wrapped += l0 > 0
+    assert n_wrapped > 0
+
+
+@pytest.mark.skipif(not ARM26.exists(), reason="../shared/reference/opensim is absent")
+def test_path_object_force_equals_reference_force(tmp_path):
+    """The path object's user function (what the drop evaluates at every Newton iteration) equals
+    the generalised force -sum F_m b_m built from the reference wrapped-path implementation."""
+    model, s = _arm26_system(tmp_path, tendon="compliant")
+    s.set_activations(np.full(len(model.muscles), 0.3))
+    s.set_reflex(0.0, 0.0)
+    force_uf, _, pk = s._path_uf
+    rng = np.random.default_rng(7)
+    for q, qd in _random_states(s, model, rng, 8):
+        cols = np.concatenate([s.ltg[b] for b in s._path_bodies])
+        ql, qdl = q[cols], 0.05 * qd[cols]
+        f_fast = np.array(force_uf(s.mbs, 0.0, 0, ql, qdl))
+        pk._wrap_eval = lambda i, q_, qd_=None, poses=None: pk._wrap_eval_reference(i, q_, qd_)
+        try:
+            f_ref = np.array(force_uf(s.mbs, 0.0, 0, ql, qdl))
+        finally:
+            del pk._wrap_eval
+        assert np.abs(f_ref).max() > 1.0
+        np.testing.assert_allclose(f_fast, f_ref, rtol=0, atol=1e-10 * np.abs(f_ref).max())
