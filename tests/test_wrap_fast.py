@@ -72,3 +72,34 @@ def test_path_object_force_equals_reference_force(tmp_path):
             del pk._wrap_eval
         assert np.abs(f_ref).max() > 1.0
         np.testing.assert_allclose(f_fast, f_ref, rtol=0, atol=1e-10 * np.abs(f_ref).max())
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+z", "-y"])
+def test_ellipsoid_kernel_equals_reference(quadrant):
+    from pilotsim.model import wrapping as w
+    rng = np.random.default_rng(3)
+    radii = np.array([0.035, 0.02, 0.025])
+    n_wrapped = 0
+    for _ in range(60):
+        P = rng.uniform(-0.08, 0.08, 3)
+        S = -P + rng.uniform(-0.03, 0.03, 3)
+        w._LAST.clear()
+        a = w.ellipsoid_wrap_reference(P, S, radii, quadrant)
+        w._LAST.clear()
+        b = w.ellipsoid_wrap(P, S, radii, quadrant)
+        assert (a is None) == (b is None)
+        if a is None:
+            continue
+        n_wrapped += 1
+        assert abs(a.length - b.length) < 1e-12 and abs(a.arc - b.arc) < 1e-12
+        np.testing.assert_allclose(b.T1, a.T1, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b.T2, a.T2, rtol=0, atol=1e-12)
+        # warm start (the drop's case: P and S moved a little since the last call of this surface)
+        a2 = w.ellipsoid_wrap_reference(P + 1e-5, S, radii, quadrant)
+        w._LAST.clear()
+        w.ellipsoid_wrap(P, S, radii, quadrant)
+        b2 = w.ellipsoid_wrap(P + 1e-5, S, radii, quadrant)
+        assert (a2 is None) == (b2 is None)
+        if a2 is not None:
+            assert abs(a2.length - b2.length) < 1e-12
+    assert n_wrapped >= 10

@@ -275,9 +275,192 @@ def scale_of(r) -> float:
     return float(np.max(r))
 
 
+
+# ---------------------------------------------------------------- ellipsoid kernel (numba optional)
+# Issue 15 (speed): the ellipsoid's shooting Newton iteration in scalar code, compiled by numba
+# when it is installed (the optional extra ``fast``) and plain Python otherwise. Same arithmetic
+# as ellipsoid_wrap_reference's numpy code (the 2 x 2 Newton system by Cramer's rule instead of
+# LAPACK): equal to ~1e-15 m (tests/test_wrap_fast.py). Measured on arm26's drop (5 wrapped
+# muscles, 2 ellipsoids): numpy reference ~1.3 ms per ellipsoid wrap, this kernel in Python
+# ~0.5 ms, with numba ~10 us (docs/osim_import.md, "Speed").
+try:  # pragma: no cover - depends on the environment
+    from numba import njit as _njit
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+    def _njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+
+@_njit(cache=True)
+def _geo_acc(a0, a1, a2, x0, x1, x2, v0, v1, v2):
+    g0, g1, g2 = a0 * x0, a1 * x1, a2 * x2
+    k = (a0 * v0 * v0 + a1 * v1 * v1 + a2 * v2 * v2) / (g0 * g0 + g1 * g1 + g2 * g2)
+    return -k * g0, -k * g1, -k * g2
+
+
+@_njit(cache=True)
+def _geodesic_scalar(x0, x1, x2, v0, v1, v2, s, a0, a1, a2, steps):
+    """:func:`_geodesic` on scalars (the same RK4 steps)."""
+    h = s / steps
+    for _ in range(steps):
+        k10, k11, k12 = _geo_acc(a0, a1, a2, x0, x1, x2, v0, v1, v2)
+        h2 = 0.5 * h
+        y0, y1, y2 = x0 + h2 * v0, x1 + h2 * v1, x2 + h2 * v2
+        w0, w1, w2 = v0 + h2 * k10, v1 + h2 * k11, v2 + h2 * k12
+        k20, k21, k22 = _geo_acc(a0, a1, a2, y0, y1, y2, w0, w1, w2)
+        z0, z1, z2 = x0 + h2 * w0, x1 + h2 * w1, x2 + h2 * w2
+        u0, u1, u2 = v0 + h2 * k20, v1 + h2 * k21, v2 + h2 * k22
+        k30, k31, k32 = _geo_acc(a0, a1, a2, z0, z1, z2, u0, u1, u2)
+        c0, c1, c2 = x0 + h * u0, x1 + h * u1, x2 + h * u2
+        d0, d1, d2 = v0 + h * k30, v1 + h * k31, v2 + h * k32
+        k40, k41, k42 = _geo_acc(a0, a1, a2, c0, c1, c2, d0, d1, d2)
+        x0 += h / 6 * (v0 + 2 * w0 + 2 * u0 + d0)
+        x1 += h / 6 * (v1 + 2 * w1 + 2 * u1 + d1)
+        x2 += h / 6 * (v2 + 2 * w2 + 2 * u2 + d2)
+        v0 += h / 6 * (k10 + 2 * k20 + 2 * k30 + k40)
+        v1 += h / 6 * (k11 + 2 * k21 + 2 * k31 + k41)
+        v2 += h / 6 * (k12 + 2 * k22 + 2 * k32 + k42)
+    return x0, x1, x2, v0, v1, v2
+
+
+@_njit(cache=True)
+def _ellipsoid_shoot(theta, sl, P, S, r, r2inv, c0, rho, e1, e2):
+    """The shooting residual of :func:`ellipsoid_wrap` at (theta, s): (f0, f1, T1, T2, ahead)."""
+    ct, st = math.cos(theta), math.sin(theta)
+    t0 = r[0] * (c0[0] + rho * (ct * e1[0] + st * e2[0]))
+    t1 = r[1] * (c0[1] + rho * (ct * e1[1] + st * e2[1]))
+    t2 = r[2] * (c0[2] + rho * (ct * e1[2] + st * e2[2]))
+    v0, v1, v2 = t0 - P[0], t1 - P[1], t2 - P[2]
+    nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    v0, v1, v2 = v0 / nv, v1 / nv, v2 / nv
+    a0, a1, a2 = r2inv
+    x0, x1, x2, w0, w1, w2 = _geodesic_scalar(t0, t1, t2, v0, v1, v2, sl, a0, a1, a2, GEODESIC_STEPS)
+    sc = math.sqrt(x0 * x0 * a0 + x1 * x1 * a1 + x2 * x2 * a2)   # remove the integration drift (~1e-9)
+    x0, x1, x2 = x0 / sc, x1 / sc, x2 / sc
+    n0, n1, n2 = a0 * x0, a1 * x1, a2 * x2
+    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
+    vn = w0 * n0 + w1 * n1 + w2 * n2
+    w0, w1, w2 = w0 - vn * n0, w1 - vn * n1, w2 - vn * n2
+    nw = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    w0, w1, w2 = w0 / nw, w1 / nw, w2 / nw
+    d0, d1, d2 = S[0] - x0, S[1] - x1, S[2] - x2
+    ahead = d0 * w0 + d1 * w1 + d2 * w2
+    q0, q1, q2 = d0 - ahead * w0, d1 - ahead * w1, d2 - ahead * w2   # the part not along the tangent
+    b0, b1, b2 = w1 * n2 - w2 * n1, w2 * n0 - w0 * n2, w0 * n1 - w1 * n0
+    return (q0 * n0 + q1 * n1 + q2 * n2, q0 * b0 + q1 * b1 + q2 * b2, (t0, t1, t2), (x0, x1, x2), ahead)
+
+
+@_njit(cache=True)
+def _ellipsoid_newton(z0, z1, P, S, r, r2inv, c0, rho, e1, e2, tol, max_iter, scale):
+    """Damped Newton on (theta, s) of :func:`ellipsoid_wrap` (as ellipsoid_wrap_reference):
+    (converged-or-stopped flag (False: singular Jacobian), theta, s, |f|, T1, T2, ahead)."""
+    f0, f1, T1, T2, ahead = _ellipsoid_shoot(z0, z1, P, S, r, r2inv, c0, rho, e1, e2)
+    fn = math.sqrt(f0 * f0 + f1 * f1)
+    for _ in range(max_iter):
+        if fn < tol * max(scale, 1.0):
+            break
+        h0, h1 = 1e-7, 1e-7 * max(z1, scale)
+        g0, g1, _, _, _ = _ellipsoid_shoot(z0 + h0, z1, P, S, r, r2inv, c0, rho, e1, e2)
+        j00, j10 = (g0 - f0) / h0, (g1 - f1) / h0
+        g0, g1, _, _, _ = _ellipsoid_shoot(z0, z1 + h1, P, S, r, r2inv, c0, rho, e1, e2)
+        j01, j11 = (g0 - f0) / h1, (g1 - f1) / h1
+        det = j00 * j11 - j01 * j10
+        if det == 0.0 or not math.isfinite(det):
+            return False, z0, z1, fn, T1, T2, ahead
+        d0 = -(j11 * f0 - j01 * f1) / det
+        d1 = -(-j10 * f0 + j00 * f1) / det
+        lam = 1.0
+        accepted = False
+        while lam > 1e-4:
+            y0, y1 = z0 + lam * d0, z1 + lam * d1
+            if y1 > 0:
+                q0, q1, U1, U2, an = _ellipsoid_shoot(y0, y1, P, S, r, r2inv, c0, rho, e1, e2)
+                qn = math.sqrt(q0 * q0 + q1 * q1)
+                if qn < fn:
+                    z0, z1, f0, f1, fn, T1, T2, ahead = y0, y1, q0, q1, qn, U1, U2, an
+                    accepted = True
+                    break
+            lam *= 0.5
+        if not accepted:
+            break
+    return True, z0, z1, fn, T1, T2, ahead
+
+
 def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
                    max_iter: int = 40) -> SurfaceWrap | None:
     """Shortest path P -> S over the ellipsoid sum (x_i / r_i)^2 = 1 (wrap-frame coordinates,
+    ``radii`` along the frame's x, y, z), or None.
+
+    Method (written for pilotsim; OpenSim's WrapEllipsoid computes a different, planar path): the
+    path is straight from P to a tangent point T1, a geodesic of the ellipsoid from T1 to T2, and
+    straight from T2 to S; such a path is the shortest when it is tangent at both ends (the first
+    variation of its length vanishes). Under x = D u (D = diag(radii)) the points from which the
+    line to P touches the ellipsoid map onto a circle of the unit sphere ({u : u . D^-1 P = 1});
+    T1 is parametrised by its angle theta on that circle, the geodesic leaves T1 along
+    (T1 - P)/|T1 - P| and is integrated for an arc length s (RK4, :data:`GEODESIC_STEPS` fixed
+    steps, so the result is a smooth function of P and S); theta and s are solved by Newton
+    (finite-difference Jacobian, damped) so that the geodesic's end T2 sees S along its tangent.
+    Start: the great-circle wrap of D^-1 P -> D^-1 S over the unit sphere (exact for a sphere).
+    Wrap or not, and which side, as for :func:`sphere_wrap` in the mapped coordinates (no wrap if
+    P or S is inside or the straight segment misses the ellipsoid; one-sided: the side whose
+    middle lies in the allowed half-space)."""
+    P, S = np.asarray(P, float), np.asarray(S, float)
+    r = np.asarray(radii, float)
+    if np.ptp(r) <= 1e-12 * r.max():
+        return sphere_wrap(P, S, float(r.mean()), quadrant)
+    p, s = P / r, S / r
+    g = _great_circle(p, s, quadrant, scale=r)
+    if g is None:
+        return None
+    t1, t2, phi, n = g
+    r2inv = tuple((1.0 / r ** 2).tolist())
+    rp = float(np.linalg.norm(p))
+    c0 = p / rp ** 2
+    rho = math.sqrt(max(1.0 - 1.0 / rp ** 2, 0.0))
+    ph = p / rp
+    ref = np.eye(3)[int(np.argmin(np.abs(ph)))]
+    e1 = ref - (ref @ ph) * ph                # a fixed in-plane reference, so theta is a smooth coordinate
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(ph, e1)
+
+    # start: the last solution of this surface and side if P and S moved little (Newton then needs
+    # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
+    key = (tuple(r), quadrant)
+    last = _LAST.get(key)
+    z = None
+    near = 1e-3 * scale_of(r)
+    if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
+            and np.abs(last[3] - ref).max() == 0.0:
+        z = last[2].copy()
+    if z is None:
+        ks = np.linspace(0.0, 1.0, 33)
+        arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
+        d1 = t1 - c0
+        z = np.array([math.atan2(float(d1 @ e2), float(d1 @ e1)),
+                      float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
+    ok, z0, z1, fn, T1, T2, ahead = _ellipsoid_newton(
+        float(z[0]), float(z[1]), tuple(P.tolist()), tuple(S.tolist()), tuple(r.tolist()), r2inv,
+        tuple(c0.tolist()), rho, tuple(e1.tolist()), tuple(e2.tolist()), tol, max_iter, float(r.max()))
+    if not ok or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * float(r.max()):
+        return None
+    z = np.array([z0, z1])
+    T1, T2 = np.array(T1), np.array(T2)
+    _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
+    arc = float(z[1])
+    return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
+
+
+def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
+                             max_iter: int = 40) -> SurfaceWrap | None:
+    """The original numpy implementation of :func:`ellipsoid_wrap` (kept as the reference its
+    fast kernel is tested against, tests/test_wrap_fast.py).
+
+    Shortest path P -> S over the ellipsoid sum (x_i / r_i)^2 = 1 (wrap-frame coordinates,
     ``radii`` along the frame's x, y, z), or None.
 
     Method (written for pilotsim; OpenSim's WrapEllipsoid computes a different, planar path): the
