@@ -103,3 +103,26 @@ def test_ellipsoid_kernel_equals_reference(quadrant):
         if a2 is not None:
             assert abs(a2.length - b2.length) < 1e-12
     assert n_wrapped >= 10
+
+
+def test_ellipsoid_kernel_without_numba_equals_compiled():
+    """The plain-Python form of the kernel (used when numba is not installed) gives the compiled
+    kernel's values."""
+    from pilotsim.model import wrapping as w
+    if not w.HAVE_NUMBA:
+        pytest.skip("numba not installed: only the plain-Python kernel exists")
+    rng = np.random.default_rng(11)
+    r = (0.035, 0.02, 0.025)
+    n_ok = 0
+    for _ in range(40):
+        P = tuple(rng.uniform(-0.08, 0.08, 3).tolist())
+        S = tuple((-np.array(P) + rng.uniform(-0.03, 0.03, 3)).tolist())
+        for code in (0, 3, 5):
+            a = w._ellipsoid_core(P, S, r, code, False, 0.0, 0.0, 1e-13, 40)
+            b = w._ellipsoid_core.py_func(P, S, r, code, False, 0.0, 0.0, 1e-13, 40)
+            assert a[0] == b[0]
+            if a[0] == 1:
+                n_ok += 1
+                np.testing.assert_allclose(np.r_[a[1:4], a[4], a[5], a[6]], np.r_[b[1:4], b[4], b[5], b[6]],
+                                           rtol=0, atol=1e-12)
+    assert n_ok >= 10

@@ -2078,7 +2078,7 @@ class ExudynSystem:
     def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
                  integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
                  jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None,
-                 channels="coordinates", path_forces="symbolic", jacobian_refresh=False):
+                 channels="coordinates", path_forces="symbolic", jacobian_refresh=False, muscle_lengths=True):
         """Fixed-step implicit run from the initial state; returns stored channels.
 
         Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
@@ -2101,7 +2101,10 @@ class ExudynSystem:
         paths allow it: no wrap surfaces, no reflex delay, Pennestri law; else Python) or 'python'
         (the numpy user function with its analytic Jacobian, as statics and linearisation use).
         ``jacobian_refresh``: with modified Newton, a new Jacobian at the first step after the
-        reflex's start-up transient (t_transient) ends."""
+        reflex's start-up transient (t_transient) ends. ``muscle_lengths`` False: the output has no
+        ``muscle_length`` (for runs that use only the poses, e.g. the drop of
+        stages/osim_fidelity: recomputing the wrapped paths' lengths at every stored sample took
+        ~20 s of arm26's 1 s drop at dt 1 ms before issue 15's speed pass)."""
         mbs = self.mbs
         self.close_solver()
         if channels not in ("coordinates", "sensors"):
@@ -2304,7 +2307,9 @@ class ExudynSystem:
             out["body_rot"] = np.einsum("tij,tbjk->tbik", RcT, out["body_rot"])
             if "inceptor_R" in out:
                 out["inceptor_R"] = RcT @ out["inceptor_R"]
-        if by_coords and self.muscle_items:  # from the seat-frame poses (numpy, every muscle)
+        if not muscle_lengths:
+            out["muscle_length"] = None
+        elif by_coords and self.muscle_items:  # from the seat-frame poses (numpy, every muscle)
             out["muscle_length"] = self.lengths_from_poses(out["body_pos"], out["body_rot"])
         elif self._via and out["muscle_length"] is not None:  # their connector spans only the end points
             out["muscle_length"][:, self._via] = self.lengths_from_poses(out["body_pos"], out["body_rot"], self._via)

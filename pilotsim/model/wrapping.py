@@ -269,6 +269,7 @@ def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
 
 #: last solution (P, S, (theta, s), reference axis) per (radii, quadrant): the warm start
 _LAST: dict = {}
+_LAST_REF: dict = {}   # the reference implementation's
 
 
 def scale_of(r) -> float:
@@ -413,46 +414,126 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
     r = np.asarray(radii, float)
     if np.ptp(r) <= 1e-12 * r.max():
         return sphere_wrap(P, S, float(r.mean()), quadrant)
-    p, s = P / r, S / r
-    g = _great_circle(p, s, quadrant, scale=r)
-    if g is None:
-        return None
-    t1, t2, phi, n = g
-    r2inv = tuple((1.0 / r ** 2).tolist())
-    rp = float(np.linalg.norm(p))
-    c0 = p / rp ** 2
-    rho = math.sqrt(max(1.0 - 1.0 / rp ** 2, 0.0))
-    ph = p / rp
-    ref = np.eye(3)[int(np.argmin(np.abs(ph)))]
-    e1 = ref - (ref @ ph) * ph                # a fixed in-plane reference, so theta is a smooth coordinate
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(ph, e1)
-
+    Pt, St, rt = tuple(P.tolist()), tuple(S.tolist()), tuple(r.tolist())
+    a = [abs(Pt[k] / rt[k]) for k in range(3)]
+    iref = a.index(min(a))                    # the in-plane reference axis (see the kernel)
     # start: the last solution of this surface and side if P and S moved little (Newton then needs
     # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
-    key = (tuple(r), quadrant)
+    key = (rt, quadrant)
     last = _LAST.get(key)
-    z = None
     near = 1e-3 * scale_of(r)
-    if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
-            and np.abs(last[3] - ref).max() == 0.0:
-        z = last[2].copy()
-    if z is None:
-        ks = np.linspace(0.0, 1.0, 33)
-        arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
-        d1 = t1 - c0
-        z = np.array([math.atan2(float(d1 @ e2), float(d1 @ e1)),
-                      float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
-    ok, z0, z1, fn, T1, T2, ahead = _ellipsoid_newton(
-        float(z[0]), float(z[1]), tuple(P.tolist()), tuple(S.tolist()), tuple(r.tolist()), r2inv,
-        tuple(c0.tolist()), rho, tuple(e1.tolist()), tuple(e2.tolist()), tol, max_iter, float(r.max()))
-    if not ok or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * float(r.max()):
+    warm = (last is not None and last[3] == iref and max(abs(x - y) for x, y in zip(last[0], Pt)) < near
+            and max(abs(x - y) for x, y in zip(last[1], St)) < near)
+    z0, z1 = last[2] if warm else (0.0, 0.0)
+    st, z0, z1, fn, T1, T2, ahead = _ellipsoid_core(Pt, St, rt, _SIDE_CODE[quadrant], warm, z0, z1, tol, max_iter)
+    if st != 1 or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * float(r.max()):
         return None
-    z = np.array([z0, z1])
+    _LAST[key] = (Pt, St, (z0, z1), iref)
     T1, T2 = np.array(T1), np.array(T2)
-    _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
-    arc = float(z[1])
-    return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
+    return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + z1 + np.linalg.norm(S - T2)), float(z1))
+
+
+_SIDE_CODE = {q: k for k, q in enumerate(QUADRANTS_3D)}
+
+
+@_njit(cache=True)
+def _great_circle_scalar(p, s, side_code, sc):
+    """:func:`_great_circle` on 3-tuples (side_code: index in QUADRANTS_3D; sc: the scale):
+    (ok, t1, t2, phi, signed plane normal)."""
+    z3 = (0.0, 0.0, 0.0)
+    rp = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+    rs = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    if rp <= 1.0 or rs <= 1.0:
+        return False, z3, z3, 0.0, z3
+    d0, d1, d2 = s[0] - p[0], s[1] - p[1], s[2] - p[2]
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    t = 0.0 if dd == 0.0 else min(max(-(p[0] * d0 + p[1] * d1 + p[2] * d2) / dd, 0.0), 1.0)
+    c0, c1, c2 = p[0] + t * d0, p[1] + t * d1, p[2] + t * d2
+    if math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) >= 1.0:
+        return False, z3, z3, 0.0, z3
+    n0, n1, n2 = p[1] * s[2] - p[2] * s[1], p[2] * s[0] - p[0] * s[2], p[0] * s[1] - p[1] * s[0]
+    if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-12 * rp * rs:   # p, centre, s collinear
+        ap = (abs(p[0]), abs(p[1]), abs(p[2]))
+        k = 0 if ap[0] <= ap[1] and ap[0] <= ap[2] else (1 if ap[1] <= ap[2] else 2)
+        a0, a1, a2 = (1.0 if k == 0 else 0.0), (1.0 if k == 1 else 0.0), (1.0 if k == 2 else 0.0)
+        n0, n1, n2 = p[1] * a2 - p[2] * a1, p[2] * a0 - p[0] * a2, p[0] * a1 - p[1] * a0
+    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
+    e10, e11, e12 = p[0] / rp, p[1] / rp, p[2] / rp
+    e20, e21, e22 = n1 * e12 - n2 * e11, n2 * e10 - n0 * e12, n0 * e11 - n1 * e10
+    ang_s = math.atan2(s[0] * e20 + s[1] * e21 + s[2] * e22, s[0] * e10 + s[1] * e11 + s[2] * e12)
+    bp, bs = math.acos(1.0 / rp), math.acos(1.0 / rs)
+    two_pi = 2 * math.pi
+    # candidate ccw (about +n) and cw
+    th1a, th2a = bp, ang_s - bs
+    phia = (th2a - th1a) % two_pi
+    mida = th1a + 0.5 * phia
+    th1b, th2b = -bp, ang_s + bs
+    phib = (th1b - th2b) % two_pi
+    midb = th1b - 0.5 * phib
+    if side_code == 0:
+        ccw = phia <= phib
+    else:
+        k = (side_code - 1) // 2
+        sg = 1.0 if side_code % 2 == 1 else -1.0
+        oka = sg * sc[k] * (math.cos(mida) * (e10, e11, e12)[k] + math.sin(mida) * (e20, e21, e22)[k]) > 0.0
+        okb = sg * sc[k] * (math.cos(midb) * (e10, e11, e12)[k] + math.sin(midb) * (e20, e21, e22)[k]) > 0.0
+        if oka and not okb:
+            ccw = True
+        elif okb and not oka:
+            ccw = False
+        else:
+            ccw = phia <= phib
+    if ccw:
+        th1, th2, phi, sgn = th1a, th2a, phia, 1.0
+    else:
+        th1, th2, phi, sgn = th1b, th2b, phib, -1.0
+    c1_, s1_, c2_, s2_ = math.cos(th1), math.sin(th1), math.cos(th2), math.sin(th2)
+    t1 = (c1_ * e10 + s1_ * e20, c1_ * e11 + s1_ * e21, c1_ * e12 + s1_ * e22)
+    t2 = (c2_ * e10 + s2_ * e20, c2_ * e11 + s2_ * e21, c2_ * e12 + s2_ * e22)
+    return True, t1, t2, phi, (sgn * n0, sgn * n1, sgn * n2)
+
+
+@_njit(cache=True)
+def _ellipsoid_core(P, S, r, side_code, warm, z0, z1, tol, max_iter):
+    """The whole of :func:`ellipsoid_wrap` after the warm-start look-up (scalar, numba where
+    installed): (status 0 no wrap / 1 solved / 2 singular, theta, s, |f|, T1, T2, ahead)."""
+    z3 = (0.0, 0.0, 0.0)
+    p = (P[0] / r[0], P[1] / r[1], P[2] / r[2])
+    s = (S[0] / r[0], S[1] / r[1], S[2] / r[2])
+    ok, t1, t2, phi, n = _great_circle_scalar(p, s, side_code, r)
+    if not ok:
+        return 0, 0.0, 0.0, 0.0, z3, z3, 0.0
+    r2inv = (1.0 / r[0] ** 2, 1.0 / r[1] ** 2, 1.0 / r[2] ** 2)
+    rp = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+    c0 = (p[0] / rp ** 2, p[1] / rp ** 2, p[2] / rp ** 2)
+    rho = math.sqrt(max(1.0 - 1.0 / rp ** 2, 0.0))
+    ph = (p[0] / rp, p[1] / rp, p[2] / rp)
+    ap = (abs(ph[0]), abs(ph[1]), abs(ph[2]))
+    k = 0 if ap[0] <= ap[1] and ap[0] <= ap[2] else (1 if ap[1] <= ap[2] else 2)
+    rf = ((1.0 if k == 0 else 0.0), (1.0 if k == 1 else 0.0), (1.0 if k == 2 else 0.0))
+    dot = rf[0] * ph[0] + rf[1] * ph[1] + rf[2] * ph[2]
+    e1 = (rf[0] - dot * ph[0], rf[1] - dot * ph[1], rf[2] - dot * ph[2])
+    ne = math.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
+    e1 = (e1[0] / ne, e1[1] / ne, e1[2] / ne)
+    e2 = (ph[1] * e1[2] - ph[2] * e1[1], ph[2] * e1[0] - ph[0] * e1[2], ph[0] * e1[1] - ph[1] * e1[0])
+    scale = max(r[0], max(r[1], r[2]))
+    if not warm:
+        # the mapped great circle's arc, its length measured on the ellipsoid (32 chords)
+        m = (n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0])
+        L = 0.0
+        x_0, x_1, x_2 = r[0] * t1[0], r[1] * t1[1], r[2] * t1[2]
+        for i in range(1, 33):
+            kk = i / 32.0
+            ck, sk = math.cos(kk * phi), math.sin(kk * phi)
+            y0, y1, y2 = r[0] * (ck * t1[0] + sk * m[0]), r[1] * (ck * t1[1] + sk * m[1]), r[2] * (ck * t1[2] + sk * m[2])
+            L += math.sqrt((y0 - x_0) ** 2 + (y1 - x_1) ** 2 + (y2 - x_2) ** 2)
+            x_0, x_1, x_2 = y0, y1, y2
+        d0, d1, d2 = t1[0] - c0[0], t1[1] - c0[1], t1[2] - c0[2]
+        z0 = math.atan2(d0 * e2[0] + d1 * e2[1] + d2 * e2[2], d0 * e1[0] + d1 * e1[1] + d2 * e1[2])
+        z1 = L
+    ok2, z0, z1, fn, T1, T2, ahead = _ellipsoid_newton(z0, z1, P, S, r, r2inv, c0, rho, e1, e2, tol, max_iter, scale)
+    return (1 if ok2 else 2), z0, z1, fn, T1, T2, ahead
 
 
 def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
@@ -518,7 +599,7 @@ def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float =
     # start: the last solution of this surface and side if P and S moved little (Newton then needs
     # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
     key = (tuple(r), quadrant)
-    last = _LAST.get(key)
+    last = _LAST_REF.get(key)
     z = None
     near = 1e-3 * scale_of(r)
     if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
@@ -558,7 +639,7 @@ def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float =
             break
     if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
         return None
-    _LAST[key] = (P.copy(), S.copy(), z.copy(), ref)
+    _LAST_REF[key] = (P.copy(), S.copy(), z.copy(), ref)
     arc = float(z[1])
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 

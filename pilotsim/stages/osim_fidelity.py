@@ -158,11 +158,13 @@ def opensim_torques(path: Path, muscles: list[str], coords: list[str], grid: lis
 
 # ------------------------------------------------------------------------------------------ drop
 def pilotsim_drop(model, coords: list[str], start: dict, default: dict, *, activation: float, duration_s: float,
-                  dt_s: float = 1e-3):
+                  dt_s: float = 1e-3, simulate_kw: dict | None = None):
     """Free forward run of the imported model under gravity from rest at the joint coordinates
     ``start`` (offsets from the import pose ``default``), every muscle at ``activation``; returns
     (t, coordinate angles (T, nc) [rad, OpenSim's definition: default + rotation about each
-    revolute axis], seconds)."""
+    revolute axis], seconds). ``simulate_kw``: further integrator settings for
+    :meth:`ExudynSystem.simulate` (rel_tol, spectral_radius, ...; the speed benchmark's
+    settings study)."""
     from pilotsim.backend.exudyn_backend import ExudynSystem
     s = ExudynSystem(model, inceptor=False, gravity=True)
     s.set_activations(np.full(len(model.muscles), float(activation)))
@@ -170,7 +172,7 @@ def pilotsim_drop(model, coords: list[str], start: dict, default: dict, *, activ
     q0 = revolute_chain_q(s, model, {c: start[c] - default[c] for c in coords})
     s.set_initial(q0)
     t0 = time.perf_counter()
-    out = s.simulate(duration_s, dt_s)
+    out = s.simulate(duration_s, dt_s, muscle_lengths=False, **(simulate_kw or {}))
     sec = time.perf_counter() - t0
     s.close_solver()
     # relative rotation of each revolute joint's child to its parent about the joint axis
