@@ -1,15 +1,20 @@
 """Speed of the imported arm26 against OpenSim's forward integration of the same model (issue 15
 asks for the ratio): a 1 s gravity drop from the import pose at activation 0.05, OpenSim 4.6 (the
-`opensim` wheel) and pilotsim (Thelen2003 muscles with compliant or, with ``rigid``, rigid tendons;
-wrapped paths), one after the other in one process. Run on demand:
-``python benchmarks/bench_osim_drop.py [rigid]`` (needs ../shared/reference/opensim/arm26.osim).
+`opensim` wheel, its default integrator at accuracy 1e-6) and pilotsim (Thelen2003 muscles with
+compliant or, with ``rigid``, rigid tendons; wrapped paths), one after the other in one process,
+both timed in that run (wall and CPU time: the machine is shared). pilotsim runs at several
+integrator settings (dt, Newton relative tolerance) and at a converged reference (dt 0.125 ms,
+tolerance 1e-10); each setting's accuracy is its largest deviation from that reference [deg]
+over the stored samples (every 10 ms) and at 1 s. Run on demand:
+``python benchmarks/bench_osim_drop.py [compliant|rigid] [--no-reference]``
+(needs ../shared/reference/opensim/arm26.osim and the `opensim` wheel).
 
-Measured 2026-12-17 (load average ~0.5, 2-core machine): OpenSim 0.41 s; pilotsim compliant
-69.97 s (ratio 171, elbow ends at 14.03 deg vs OpenSim's 9.11 deg), rigid 55.81 s (ratio 153,
-27.53 deg). Most of pilotsim's time is the wrapped paths' kinematics in Python (and, compliant,
-the Python tendon equilibrium): the issue's target (at least as fast as OpenSim) is NOT met."""
+Measured numbers: docs/osim_import.md, "Speed of the imported arm26". Before issue 15's speed
+pass (2026-12-17, load ~0.5): OpenSim 0.41 s; pilotsim compliant 69.97 s (ratio 171), rigid
+55.81 s (ratio 153) at dt 1 ms."""
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -21,30 +26,66 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 ARM26 = ROOT.parent / "shared" / "reference" / "opensim" / "arm26.osim"
 C = ["r_shoulder_elev", "r_elbow_flex"]
+#: (dt [s], Newton relative tolerance) of the timed runs; the first is the default of pilotsim_drop
+SETTINGS = [(1e-3, 1e-6), (2e-3, 1e-6), (5e-3, 1e-6), (1e-2, 1e-6), (5e-3, 1e-4), (1e-2, 1e-4)]
+REFERENCE = (1.25e-4, 1e-10)
+
+
+def timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w, time.process_time() - c
 
 
 def main():
+    from pilotsim.model import wrapping
     from pilotsim.model.assembly import build_model
     from pilotsim.model.osim_import import import_osim
     from pilotsim.stages import osim_fidelity as of
 
     if not ARM26.is_file():
         sys.exit(f"{ARM26}: not found (../shared/reference/opensim)")
-    kw = {"tendon": sys.argv[1]} if len(sys.argv) > 1 else {}
-    d, _ = import_osim(ARM26, **kw)
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    tendon = args[0] if args else "compliant"
+    d, _ = import_osim(ARM26, tendon=tendon)
     f = Path(tempfile.mkdtemp()) / "arm26.yaml"
     f.write_text(yaml.safe_dump(d, sort_keys=False))
     model = build_model(str(f), side="right", gravity=(0.0, 0.0, -9.80665))
     pose = {c: 0.0 for c in C}
-    t0 = time.perf_counter()
-    _, ao, _ = of.opensim_drop(ARM26, C, pose, activation=0.05, duration_s=1.0)
-    t_os = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    _, ap, _ = of.pilotsim_drop(model, C, pose, pose, activation=0.05, duration_s=1.0)
-    t_ps = time.perf_counter() - t0
-    print(f"OpenSim 1 s drop: {t_os:.2f} s wall, elbow end {np.degrees(ao[-1, 1]):.2f} deg")
-    print(f"pilotsim 1 s drop ({kw.get('tendon', 'compliant')} tendon): {t_ps:.2f} s wall, elbow end "
-          f"{np.degrees(ap[-1, 1]):.2f} deg; ratio {t_ps / t_os:.1f}")
+    print(f"arm26, {tendon} tendon; numba {'on' if wrapping.HAVE_NUMBA else 'NOT installed'}; "
+          f"load average {os.getloadavg()[0]:.1f} (2 cores)")
+
+    def ps(dt, tol):
+        every = max(1, int(round(1e-2 / dt)))
+        return of.pilotsim_drop(model, C, pose, pose, activation=0.05, duration_s=1.0, dt_s=dt,
+                                simulate_kw={"rel_tol": tol, "sensors_every": every})
+    # warm-up: numba's compiled kernels load from its cache (compiled once per installation)
+    _, w_s, _ = timed(lambda: of.pilotsim_drop(model, C, pose, pose, activation=0.05, duration_s=0.01))
+    print(f"warm-up (numba kernels, first build): {w_s:.2f} s wall")
+    (to, ao, _), os_w, os_c = timed(lambda: of.opensim_drop(ARM26, C, pose, activation=0.05, duration_s=1.0))
+    print(f"OpenSim 1 s drop: {os_w:.3f} s wall, {os_c:.3f} s CPU; elbow at 1 s {np.degrees(ao[-1, 1]):.3f} deg")
+    ref = None
+    if "--no-reference" not in sys.argv:
+        (tr, ar, _), rw, rc = timed(lambda: ps(*REFERENCE))
+        ref = (tr, ar)
+        print(f"pilotsim reference dt {REFERENCE[0] * 1e3:g} ms tol {REFERENCE[1]:g}: {rw:.2f} s wall, {rc:.2f} s CPU; "
+              f"elbow at 1 s {np.degrees(ar[-1, 1]):.4f} deg, shoulder {np.degrees(ar[-1, 0]):.4f} deg")
+    print("dt_ms  rel_tol  wall_s  cpu_s  ratio_wall  ratio_cpu  elbow_1s_deg  err_1s_deg  err_max_deg")
+    for dt, tol in SETTINGS:
+        try:
+            (tp, ap, _), pw, pc = timed(lambda: ps(dt, tol))
+        except Exception as exc:  # noqa: BLE001 - a setting that fails is a result
+            print(f"{dt * 1e3:5g}  {tol:7.0e}  failed: {str(exc)[:100]}")
+            continue
+        err1 = errm = float("nan")
+        if ref is not None:
+            tr, ar = ref
+            k = [int(np.argmin(np.abs(tr - t))) for t in tp]
+            dev = np.degrees(np.abs(ap - ar[k]))
+            err1, errm = float(dev[-1].max()), float(dev.max())
+        print(f"{dt * 1e3:5g}  {tol:7.0e}  {pw:6.2f}  {pc:5.2f}  {pw / os_w:10.2f}  {pc / os_c:9.2f}  "
+              f"{np.degrees(ap[-1, 1]):12.4f}  {err1:10.2e}  {errm:11.2e}")
+    print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -126,3 +126,16 @@ def test_ellipsoid_kernel_without_numba_equals_compiled():
                 np.testing.assert_allclose(np.r_[a[1:4], a[4], a[5], a[6]], np.r_[b[1:4], b[4], b[5], b[6]],
                                            rtol=0, atol=1e-12)
     assert n_ok >= 10
+
+
+def test_scalar_rigid_thelen_force_equals_numpy_law():
+    from pilotsim.model.muscle_law import LawSet, Thelen2003, _thelen_rigid
+    rng = np.random.default_rng(5)
+    laws = [Thelen2003(0.134, 0.143, 0.209, 10.0), Thelen2003(0.1157, 0.2723, 0.0, 10.0)]
+    ls = LawSet(laws)
+    for _ in range(200):
+        l = np.array([lw.L0 for lw in laws]) * rng.uniform(0.7, 1.3, 2)
+        ld, a = rng.normal(scale=0.5, size=2), rng.uniform(0, 1, 2)
+        f = ls.evaluate(l, ld, a, derivatives=False)
+        for i, lw in enumerate(laws):
+            assert abs(f[i] - float(_thelen_rigid(lw, l[i], ld[i], a[i])[0])) < 1e-14
