@@ -6,7 +6,8 @@ both timed in that run (wall and CPU time: the machine is shared). pilotsim runs
 integrator settings (dt, Newton relative tolerance) and at a converged reference (dt 0.125 ms,
 tolerance 1e-10); each setting's accuracy is its largest deviation from that reference [deg]
 over the stored samples (every 10 ms) and at 1 s. Run on demand:
-``python benchmarks/bench_osim_drop.py [compliant|rigid] [--no-reference]``
+``python benchmarks/bench_osim_drop.py [compliant|rigid] [--no-reference]
+[--reference-file=F.npz] [--settings=DT_MS:TOL,...]``
 (needs ../shared/reference/opensim/arm26.osim and the `opensim` wheel).
 
 Measured numbers: docs/osim_import.md, "Speed of the imported arm26". Before issue 15's speed
@@ -65,13 +66,24 @@ def main():
     (to, ao, _), os_w, os_c = timed(lambda: of.opensim_drop(ARM26, C, pose, activation=0.05, duration_s=1.0))
     print(f"OpenSim 1 s drop: {os_w:.3f} s wall, {os_c:.3f} s CPU; elbow at 1 s {np.degrees(ao[-1, 1]):.3f} deg")
     ref = None
-    if "--no-reference" not in sys.argv:
+    cache = next((Path(a.split("=", 1)[1]) for a in sys.argv if a.startswith("--reference-file=")), None)
+    if cache is not None and cache.is_file():   # exploration: the converged run of an earlier call
+        z = np.load(cache)
+        ref = (z["t"], z["a"])
+        print(f"pilotsim reference read from {cache}")
+    elif "--no-reference" not in sys.argv:
         (tr, ar, _), rw, rc = timed(lambda: ps(*REFERENCE))
         ref = (tr, ar)
+        if cache is not None:
+            np.savez(cache, t=tr, a=ar)
         print(f"pilotsim reference dt {REFERENCE[0] * 1e3:g} ms tol {REFERENCE[1]:g}: {rw:.2f} s wall, {rc:.2f} s CPU; "
               f"elbow at 1 s {np.degrees(ar[-1, 1]):.4f} deg, shoulder {np.degrees(ar[-1, 0]):.4f} deg")
+    settings = SETTINGS
+    for a in sys.argv:
+        if a.startswith("--settings="):
+            settings = [(float(x.split(":")[0]) * 1e-3, float(x.split(":")[1])) for x in a.split("=", 1)[1].split(",")]
     print("dt_ms  rel_tol  wall_s  cpu_s  ratio_wall  ratio_cpu  elbow_1s_deg  err_1s_deg  err_max_deg")
-    for dt, tol in SETTINGS:
+    for dt, tol in settings:
         try:
             (tp, ap, _), pw, pc = timed(lambda: ps(dt, tol))
         except Exception as exc:  # noqa: BLE001 - a setting that fails is a result

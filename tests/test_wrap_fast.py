@@ -139,3 +139,24 @@ def test_scalar_rigid_thelen_force_equals_numpy_law():
         f = ls.evaluate(l, ld, a, derivatives=False)
         for i, lw in enumerate(laws):
             assert abs(f[i] - float(_thelen_rigid(lw, l[i], ld[i], a[i])[0])) < 1e-14
+
+
+@pytest.mark.parametrize("quadrant", ["all", "+x", "-x", "+y", "-y"])
+def test_cylinder_kernel_equals_reference(quadrant):
+    from pilotsim.model import wrapping as w
+    rng = np.random.default_rng(23)
+    R = 0.02
+    n_wrapped = 0
+    for _ in range(300):
+        P = rng.uniform(-0.07, 0.07, 3)
+        S = rng.uniform(-0.07, 0.07, 3)
+        for length in (None, 0.03):
+            a = w.cylinder_wrap_reference(P, S, R, quadrant, length)
+            b = w.cylinder_wrap(P, S, R, quadrant, length)
+            assert (a is None) == (b is None)
+            if a is not None:
+                n_wrapped += 1
+                assert abs(a.length - b.length) < 1e-13 and abs(a.arc - b.arc) < 1e-13
+                np.testing.assert_allclose(b.T1, a.T1, rtol=0, atol=1e-13)
+                np.testing.assert_allclose(b.T2, a.T2, rtol=0, atol=1e-13)
+    assert n_wrapped > 50

@@ -699,7 +699,8 @@ class _PathKinematics:
         out = []
         for T in (o + M @ res.T1, o + M @ res.T2):
             loc = Rn.T @ (T - c) if wix is not None else T
-            out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag])
+            out.append([label, wix, wref if wix is not None else np.array([T[0], T[1], T[2], 1.0, 0.0, 0.0, 0.0]),
+                        loc, T, tag])
         return out
 
     def _wrap_deps(self, i) -> np.ndarray:

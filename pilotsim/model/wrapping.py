@@ -96,8 +96,12 @@ def _one_sided_direction(p, s, R: float, a1, b1, a2, b2, quadrant: str) -> bool 
     return ccw
 
 
-def cylinder_wrap(P, S, radius: float, quadrant: str = "all", length: float | None = None) -> CylinderWrap | None:
-    """Wrap of the segment P -> S (wrap-frame coordinates) over the cylinder, or None.
+def cylinder_wrap_reference(P, S, radius: float, quadrant: str = "all",
+                            length: float | None = None) -> CylinderWrap | None:
+    """The original numpy/math implementation of :func:`cylinder_wrap`, kept as the reference
+    its scalar kernel is tested against (tests/test_wrap_fast.py).
+
+    Wrap of the segment P -> S (wrap-frame coordinates) over the cylinder, or None.
 
     ``length``: the cylinder's length (centred on the frame origin); a path whose two tangent
     points both fall beyond the ends is not wrapped (OpenSim 4.6's rule). None: infinite."""
@@ -294,6 +298,103 @@ except ImportError:  # pragma: no cover
         if args and callable(args[0]):
             return args[0]
         return lambda f: f
+
+
+def cylinder_wrap(P, S, radius: float, quadrant: str = "all", length: float | None = None) -> CylinderWrap | None:
+    """Wrap of the segment P -> S (wrap-frame coordinates) over the cylinder, or None.
+
+    ``length``: the cylinder's length (centred on the frame origin); a path whose two tangent
+    points both fall beyond the ends is not wrapped (OpenSim 4.6's rule). None: infinite.
+    Evaluated by the scalar kernel :func:`_cylinder_core` (numba where installed; the same
+    arithmetic as :func:`cylinder_wrap_reference`)."""
+    Pt = (float(P[0]), float(P[1]), float(P[2]))
+    St = (float(S[0]), float(S[1]), float(S[2]))
+    st, T1, T2, L, arc = _cylinder_core(Pt, St, float(radius), _QCODE[quadrant],
+                                        -1.0 if length is None else float(length))
+    if st == 0:
+        return None
+    return CylinderWrap(np.array(T1), np.array(T2), L, arc)
+
+
+_QCODE = {q: k for k, q in enumerate(QUADRANTS)}
+
+
+@_njit(cache=True)
+def _dsign_nb(v):
+    return 1.0 if v >= 0.0 else -1.0
+
+
+@_njit(cache=True)
+def _one_sided_code(p0, p1, s0, s1, R, a1, b1, a2, b2, qcode):
+    """:func:`_one_sided_direction` on scalars (qcode: index in QUADRANTS): 0 no wrap, 1 ccw, 2 cw."""
+    k = 0 if qcode <= 2 else 1
+    side = 1.0 if qcode % 2 == 1 else -1.0
+    pk, sk = (p0, s0) if k == 0 else (p1, s1)
+    if _dsign_nb(pk) == side or _dsign_nb(sk) == side:
+        d0, d1 = s0 - p0, s1 - p1
+        dd = d0 * d0 + d1 * d1
+        t = 0.0 if dd == 0.0 else -(p0 * d0 + p1 * d1) / dd
+        c0, c1 = p0 + t * d0, p1 + t * d1
+        hits = 0.0 < t < 1.0 and math.hypot(c0, c1) < R
+        ck = c0 if k == 0 else c1
+        if not hits and not (_dsign_nb(pk) != _dsign_nb(sk) and _dsign_nb(ck) != side):
+            return 0
+    act_a1 = _dsign_nb(math.cos(a1) if k == 0 else math.sin(a1)) == side
+    act_b1 = _dsign_nb(math.cos(b1) if k == 0 else math.sin(b1)) == side
+    act_a2 = _dsign_nb(math.cos(a2) if k == 0 else math.sin(a2)) == side
+    act_b2 = _dsign_nb(math.cos(b2) if k == 0 else math.sin(b2)) == side
+    if act_a1 and act_b1:
+        ccw = not act_a2
+    elif act_a1 or act_b1:
+        ccw = act_a1
+    elif act_a2 or act_b2:
+        ccw = not act_a2
+    else:
+        ccw = (math.acos(max(-1.0, min(1.0, math.cos(a1 - b2))))
+               > math.acos(max(-1.0, min(1.0, math.cos(b1 - a2)))))
+    return 1 if ccw else 2
+
+
+@_njit(cache=True)
+def _cylinder_core(P, S, R, qcode, length):
+    """:func:`cylinder_wrap_reference` on scalars (length < 0: infinite):
+    (status 0 no wrap / 1 wrapped, T1, T2, length, arc)."""
+    z3 = (0.0, 0.0, 0.0)
+    p0, p1, s0, s1 = P[0], P[1], S[0], S[1]
+    rp, rs = math.hypot(p0, p1), math.hypot(s0, s1)
+    if rp <= R or rs <= R:
+        return 0, z3, z3, 0.0, 0.0
+    d0, d1 = s0 - p0, s1 - p1
+    dd = d0 * d0 + d1 * d1
+    t = 0.0 if dd == 0.0 else min(max(-(p0 * d0 + p1 * d1) / dd, 0.0), 1.0)
+    dist = math.hypot(p0 + t * d0, p1 + t * d1)
+    ap, as_ = math.atan2(p1, p0), math.atan2(s1, s0)
+    bp, bs = math.acos(R / rp), math.acos(R / rs)
+    two_pi = 2 * math.pi
+    if qcode == 0:
+        if dist >= R:
+            return 0, z3, z3, 0.0, 0.0
+        ccw = (as_ - bs - ap - bp) % two_pi <= (ap - bp - as_ - bs) % two_pi
+    else:
+        c = _one_sided_code(p0, p1, s0, s1, R, ap + bp, ap - bp, as_ + bs, as_ - bs, qcode)
+        if c == 0:
+            return 0, z3, z3, 0.0, 0.0
+        ccw = c == 1
+    if ccw:
+        th1, th2 = ap + bp, as_ - bs
+        phi = (th2 - th1) % two_pi
+    else:
+        th1, th2 = ap - bp, as_ + bs
+        phi = (th1 - th2) % two_pi
+    lp, ls = math.sqrt(rp * rp - R * R), math.sqrt(rs * rs - R * R)
+    U = lp + R * phi + ls
+    dz = S[2] - P[2]
+    L = math.hypot(U, dz)
+    z1 = P[2] + dz * lp / U
+    z2 = P[2] + dz * (lp + R * phi) / U
+    if length >= 0.0 and min(abs(z1), abs(z2)) > 0.5 * length:
+        return 0, z3, z3, 0.0, 0.0
+    return 1, (R * math.cos(th1), R * math.sin(th1), z1), (R * math.cos(th2), R * math.sin(th2), z2), L, R * phi * L / U
 
 
 @_njit(cache=True)
@@ -649,7 +750,7 @@ def surface_wrap(kind: str, P, S, dims, quadrant: str = "all"):
     dims = radius or (radius, length or None); 'sphere': radius; 'ellipsoid': the 3 radii), or None.
     Results have T1, T2 and ``arc`` (the surface part's length)."""
     if kind == "cylinder":
-        if np.ndim(dims):   # (radius, length)
+        if isinstance(dims, (tuple, list)) or np.ndim(dims):   # (radius, length)
             return cylinder_wrap(P, S, float(dims[0]), quadrant, None if dims[1] is None else float(dims[1]))
         return cylinder_wrap(P, S, float(dims), quadrant)
     if kind == "sphere":
