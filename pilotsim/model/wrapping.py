@@ -511,27 +511,29 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
     Wrap or not, and which side, as for :func:`sphere_wrap` in the mapped coordinates (no wrap if
     P or S is inside or the straight segment misses the ellipsoid; one-sided: the side whose
     middle lies in the allowed half-space)."""
-    P, S = np.asarray(P, float), np.asarray(S, float)
-    r = np.asarray(radii, float)
-    if np.ptp(r) <= 1e-12 * r.max():
-        return sphere_wrap(P, S, float(r.mean()), quadrant)
-    Pt, St, rt = tuple(P.tolist()), tuple(S.tolist()), tuple(r.tolist())
+    Pt = (float(P[0]), float(P[1]), float(P[2]))
+    St = (float(S[0]), float(S[1]), float(S[2]))
+    rt = (float(radii[0]), float(radii[1]), float(radii[2]))
+    rmax = max(rt)
+    if max(rt) - min(rt) <= 1e-12 * rmax:
+        return sphere_wrap(P, S, float(np.mean(rt)), quadrant)
     a = [abs(Pt[k] / rt[k]) for k in range(3)]
     iref = a.index(min(a))                    # the in-plane reference axis (see the kernel)
     # start: the last solution of this surface and side if P and S moved little (Newton then needs
     # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
     key = (rt, quadrant)
     last = _LAST.get(key)
-    near = 1e-3 * scale_of(r)
+    near = 1e-3 * rmax
     warm = (last is not None and last[3] == iref and max(abs(x - y) for x, y in zip(last[0], Pt)) < near
             and max(abs(x - y) for x, y in zip(last[1], St)) < near)
     z0, z1 = last[2] if warm else (0.0, 0.0)
     st, z0, z1, fn, T1, T2, ahead = _ellipsoid_core(Pt, St, rt, _SIDE_CODE[quadrant], warm, z0, z1, tol, max_iter)
-    if st != 1 or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * float(r.max()):
+    if st != 1 or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * rmax:
         return None
     _LAST[key] = (Pt, St, (z0, z1), iref)
-    T1, T2 = np.array(T1), np.array(T2)
-    return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + z1 + np.linalg.norm(S - T2)), float(z1))
+    l1 = math.sqrt((T1[0] - Pt[0]) ** 2 + (T1[1] - Pt[1]) ** 2 + (T1[2] - Pt[2]) ** 2)
+    l2 = math.sqrt((St[0] - T2[0]) ** 2 + (St[1] - T2[1]) ** 2 + (St[2] - T2[2]) ** 2)
+    return SurfaceWrap(np.array(T1), np.array(T2), l1 + z1 + l2, float(z1))
 
 
 _SIDE_CODE = {q: k for k, q in enumerate(QUADRANTS_3D)}
