@@ -160,3 +160,25 @@ def test_cylinder_kernel_equals_reference(quadrant):
                 np.testing.assert_allclose(b.T1, a.T1, rtol=0, atol=1e-13)
                 np.testing.assert_allclose(b.T2, a.T2, rtol=0, atol=1e-13)
     assert n_wrapped > 50
+
+
+def test_compliant_force_kernel_equals_scalar_law():
+    from pilotsim.model.muscle_law import (LawSet, Thelen2003, _compliant_force_kernel, _compliant_params,
+                                           _compliant_scalar)
+    rng = np.random.default_rng(9)
+    laws = [Thelen2003(0.134, 0.143, 0.209, 10.0, "compliant"), Thelen2003(0.0858, 0.0535, 0.0, 10.0, "compliant")]
+    ls = LawSet(laws)
+    n_taut = 0
+    for _ in range(300):
+        l = np.array([lw.L0 for lw in laws]) * rng.uniform(0.8, 1.25, 2)
+        ld = rng.normal(scale=0.3, size=2) * (rng.uniform(size=2) > 0.2)   # some exactly 0
+        a = rng.uniform(0, 1, 2)
+        f = ls.evaluate(l, ld, a, derivatives=False)
+        for i, lw in enumerate(laws):
+            ref = _compliant_scalar(lw, float(l[i]), float(ld[i]), float(a[i]), derivatives=False)[0]
+            assert abs(f[i] - ref) < 1e-12
+            k = _compliant_force_kernel
+            py = getattr(k, "py_func", k)(_compliant_params(lw), float(l[i]), float(ld[i]), float(a[i]))
+            assert abs(py - ref) < 1e-12
+            n_taut += ref > 0
+    assert n_taut > 100

@@ -502,6 +502,120 @@ def _compliant_scalar(law, l, ld, a, curves=None, derivatives=True):
     return f, dfdl, dfdld, dfda
 
 
+# ------------------------------------------------ compliant tendon, force only (numba optional)
+# Issue 15 (speed): the force-only evaluation of the compliant law (the path object's force user
+# function calls it for every muscle at every Newton iteration) as one scalar kernel, compiled by
+# numba where it is installed: the same formulas and iteration as _compliant_scalar(derivatives=
+# False) with _scalar_curves (equal to 1e-14, tests/test_wrap_fast.py).
+try:  # pragma: no cover - depends on the environment
+    from numba import njit as _njit
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+    def _njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+
+@functools.lru_cache(maxsize=256)
+def _compliant_params(law):
+    g, kPE, e0, Af, Flen = law.gamma, law.kPE, law.eps0M, law.Af, law.Flen
+    c = (Flen - 1.0) / (2.0 + 2.0 / Af)
+    etoe = TENDON_TOE["ratio"] * law.eps0T
+    return (g, kPE, e0, Af, Flen, c, etoe, TENDON_TOE["k_toe"], TENDON_TOE["F_toe"],
+            TENDON_TOE["k_lin_eps"] / law.eps0T, math.exp(kPE) - 1.0, math.exp(TENDON_TOE["k_toe"]) - 1.0,
+            law.Lopt, law.Lts, law.V0, law.h ** 2, law.eps0T, W_FLOOR * law.Lopt, COMPLIANT_TOL, COMPLIANT_ITERS)
+
+
+@_njit(cache=True)
+def _cmp_G(pr, w, l, a, sv):
+    g, kPE, e0, Af, Flen, c, etoe, ktoe, Ftoe, klin, ekpe, ektoe, Lopt, Lts, V0, h2 = pr[:16]
+    lm = math.sqrt(w * w + h2)
+    ca = w / lm
+    x = lm / Lopt
+    v = sv * ca
+    e = (l - w - Lts) / Lts
+    FL = math.exp(-(x - 1.0) ** 2 / g)
+    dFL = -2.0 * (x - 1.0) / g * math.exp(-(x - 1.0) ** 2 / g)
+    FP = (math.exp(kPE * (x - 1.0) / e0) - 1.0) / ekpe if x > 1.0 else 0.0
+    dFP = kPE / e0 * math.exp(kPE * (x - 1.0) / e0) / ekpe if x > 1.0 else 0.0
+    if v > 0.0:
+        FV = (Flen * v + c) / (v + c)
+        dFV = c * (Flen - 1.0) / (v + c) ** 2
+    else:
+        vs = max(v, -1.0)
+        FV = (1.0 + vs) / (1.0 - vs / Af)
+        if v < 0.0:
+            dFV = (1.0 + 1.0 / Af) / (1.0 - v / Af) ** 2 if v > -1.0 else 0.0
+        else:
+            dFV = 0.5 * ((1.0 + 1.0 / Af) + (Flen - 1.0) / c)
+    if e > etoe:
+        FT, dFT = klin * (e - etoe) + Ftoe, klin
+    elif e > 0.0:
+        FT = Ftoe * (math.exp(ktoe * e / etoe) - 1.0) / ektoe
+        dFT = Ftoe * ktoe / etoe * math.exp(ktoe * e / etoe) / ektoe
+    else:
+        FT, dFT = 0.0, 0.0
+    P = a * FL * FV + FP
+    dca = h2 / lm ** 3
+    dP = (a * dFL * FV + dFP) * ca / Lopt + a * FL * dFV * sv * dca
+    return FT - P * ca, -dFT / Lts - (dP * ca + P * dca), dFT, FT
+
+
+@_njit(cache=True)
+def _cmp_solve(pr, l, a, share, ld):
+    """_compliant_solve_scalar: (w, slack, G_w, ft'(e), ft(e))."""
+    Lts, V0, eps0T, wfloor, tol, iters = pr[13], pr[14], pr[16], pr[17], pr[18], pr[19]
+    lo, hi = wfloor, l - Lts
+    if hi <= lo:
+        return lo, True, -1.0, 0.0, 0.0
+    sv = share * ld / V0
+    w = min(max(hi - Lts * eps0T * min(a + 0.05, 1.0), lo), hi)
+    gw, dft, ft = -1.0, 0.0, 0.0
+    for _ in range(int(iters)):
+        gg, gw, dft, ft = _cmp_G(pr, w, l, a, sv)
+        if abs(gg) < tol:
+            break
+        if gg > 0:
+            lo = w
+        else:
+            hi = w
+        wn = w - gg / gw if gw != 0.0 else 0.5 * (lo + hi)
+        if not (lo < wn < hi):
+            wn = 0.5 * (lo + hi)
+        if hi - lo < 1e-16:
+            break
+        w = wn
+    return w, False, gw, dft, ft
+
+
+@_njit(cache=True)
+def _compliant_force_kernel(pr, l, ld, a):
+    """f of _compliant_scalar(..., derivatives=False)."""
+    Lts = pr[13]
+    ws, slack, gw, _, _ = _cmp_solve(pr, l, a, 0.0, 0.0)
+    if slack:
+        return 0.0
+    e_ = (l - ws - Lts) / Lts
+    etoe, ktoe, Ftoe, klin, ektoe = pr[6], pr[7], pr[8], pr[9], pr[11]
+    if e_ > etoe:
+        dft = klin
+    elif e_ > 0.0:
+        dft = Ftoe * ktoe / etoe * math.exp(ktoe * e_ / etoe) / ektoe
+    else:
+        dft = 0.0
+    share = min(max((dft / Lts) / -gw, 0.0), 1.0) if gw < 0 else 1.0
+    w = ws
+    if ld != 0.0:
+        w, _, _, _, _ = _cmp_solve(pr, l, a, share, ld)
+    e = (l - w - Lts) / Lts
+    if e > etoe:
+        return klin * (e - etoe) + Ftoe
+    return Ftoe * (math.exp(ktoe * e / etoe) - 1.0) / ektoe if e > 0.0 else 0.0
+
+
 def _thelen_compliant_force(law, l, ld, a):
     """Normalised force of the compliant-tendon law (no fibre state), per element: the fibre takes
     the share s = dw/dl of the musculotendon velocity that the static (fv = 1) equilibrium implies
@@ -587,6 +701,8 @@ class LawSet:
                 out[:, i] = [float(np.asarray(y)) for y in evaluate(self.laws[i], l[i], ld[i], a[i])]
             elif self.laws[i].tendon == "rigid":
                 out[0, i] = _thelen_rigid_force_scalar(self.laws[i], float(l[i]), float(ld[i]), float(a[i]))
+            elif self.laws[i].kind == "thelen2003":
+                out[0, i] = _compliant_force_kernel(_compliant_params(self.laws[i]), float(l[i]), float(ld[i]), float(a[i]))
             else:
                 out[0, i] = float(evaluate(self.laws[i], l[i], ld[i], a[i], derivatives=False))
         return out if derivatives else out[0]
