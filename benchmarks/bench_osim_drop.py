@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ARM26 = ROOT.parent / "shared" / "reference" / "opensim" / "arm26.osim"
 C = ["r_shoulder_elev", "r_elbow_flex"]
 #: (dt [s], Newton relative tolerance) of the timed runs; the first is the default of pilotsim_drop
-SETTINGS = [(1e-3, 1e-6), (2e-3, 1e-6), (5e-3, 1e-6), (1e-2, 1e-6), (5e-3, 1e-4), (1e-2, 1e-4)]
+SETTINGS = [(1e-3, 1e-6), (2e-3, 1e-6), (5e-3, 1e-6), (1e-2, 1e-6), (1e-2, 1e-5), (1e-2, 1e-4), (2e-2, 1e-6),
+            (2e-2, 1e-5)]
 REFERENCE = (1.25e-4, 1e-10)
 
 
@@ -63,8 +64,9 @@ def main():
     # warm-up: numba's compiled kernels load from its cache (compiled once per installation)
     _, w_s, _ = timed(lambda: of.pilotsim_drop(model, C, pose, pose, activation=0.05, duration_s=0.01))
     print(f"warm-up (numba kernels, first build): {w_s:.2f} s wall")
-    (to, ao, _), os_w, os_c = timed(lambda: of.opensim_drop(ARM26, C, pose, activation=0.05, duration_s=1.0))
-    print(f"OpenSim 1 s drop: {os_w:.3f} s wall, {os_c:.3f} s CPU; elbow at 1 s {np.degrees(ao[-1, 1]):.3f} deg")
+    (to, ao, os_i), os_w, os_c = timed(lambda: of.opensim_drop(ARM26, C, pose, activation=0.05, duration_s=1.0))
+    print(f"OpenSim 1 s drop: {os_w:.3f} s wall, {os_c:.3f} s CPU (model load, init, integration); integration "
+          f"alone {os_i:.3f} s wall; elbow at 1 s {np.degrees(ao[-1, 1]):.3f} deg")
     ref = None
     cache = next((Path(a.split("=", 1)[1]) for a in sys.argv if a.startswith("--reference-file=")), None)
     if cache is not None and cache.is_file():   # exploration: the converged run of an earlier call
@@ -82,10 +84,11 @@ def main():
     for a in sys.argv:
         if a.startswith("--settings="):
             settings = [(float(x.split(":")[0]) * 1e-3, float(x.split(":")[1])) for x in a.split("=", 1)[1].split(",")]
-    print("dt_ms  rel_tol  wall_s  cpu_s  ratio_wall  ratio_cpu  elbow_1s_deg  err_1s_deg  err_max_deg")
+    print("total = build/load + integration (both tools); integ = the integration alone (wall)")
+    print("dt_ms  rel_tol  wall_s  cpu_s  integ_s  ratio_wall  ratio_cpu  ratio_integ  elbow_1s_deg  err_1s_deg  err_max_deg")
     for dt, tol in settings:
         try:
-            (tp, ap, _), pw, pc = timed(lambda: ps(dt, tol))
+            (tp, ap, pi), pw, pc = timed(lambda: ps(dt, tol))
         except Exception as exc:  # noqa: BLE001 - a setting that fails is a result
             print(f"{dt * 1e3:5g}  {tol:7.0e}  failed: {str(exc)[:100]}")
             continue
@@ -95,7 +98,8 @@ def main():
             k = [int(np.argmin(np.abs(tr - t))) for t in tp]
             dev = np.degrees(np.abs(ap - ar[k]))
             err1, errm = float(dev[-1].max()), float(dev.max())
-        print(f"{dt * 1e3:5g}  {tol:7.0e}  {pw:6.2f}  {pc:5.2f}  {pw / os_w:10.2f}  {pc / os_c:9.2f}  "
+        print(f"{dt * 1e3:5g}  {tol:7.0e}  {pw:6.2f}  {pc:5.2f}  {pi:7.2f}  {pw / os_w:10.2f}  {pc / os_c:9.2f}  "
+              f"{pi / os_i:11.2f}  "
               f"{np.degrees(ap[-1, 1]):12.4f}  {err1:10.2e}  {errm:11.2e}")
     print(f"load average after: {os.getloadavg()[0]:.1f}")
 

@@ -491,7 +491,9 @@ class _PathKinematics:
         Fs = F[self.m]
         if wb:
             Fs = Fs.copy()
-            Fs[np.isin(self.m, list(wb))] = 0.0
+            if not hasattr(self, "_wmask"):   # segments of wrapped muscles (wb always holds all of them)
+                self._wmask = np.isin(self.m, self.wrapped)
+            Fs[self._wmask] = 0.0
         inc = self._inc
         fx, fy, fz = inc @ (Fs * ux), inc @ (Fs * uy), inc @ (Fs * uz)
         # A^T f = f - 2 e0 (w x f) + 2 w x (w x f); local moment m = r x (A^T f); EP force G^T m
