@@ -521,7 +521,7 @@ class _PathKinematics:
 
     def _wrap_eval(self, i, q, qd=None, poses=None):
         """(l, ldot, b) of wrapped muscle i (issue 15, speed): the same computation as
-        :meth:`_wrap_eval_reference` (equal to ~1e-15, tests/test_wrap_fast.py) with each body's
+        :meth:`_wrap_eval_reference` (equal to 1e-12 on random poses, tests/test_wrap_fast.py) with each body's
         pose built once from scalars and shared by all points, surfaces and muscles of one
         evaluation (``poses``: a dict the caller passes to share them; the reference built A(e),
         G(e) and skew matrices per point with small-array numpy, ~60 % of its time), and the

@@ -285,9 +285,9 @@ def scale_of(r) -> float:
 # Issue 15 (speed): the ellipsoid's shooting Newton iteration in scalar code, compiled by numba
 # when it is installed (the optional extra ``fast``) and plain Python otherwise. Same arithmetic
 # as ellipsoid_wrap_reference's numpy code (the 2 x 2 Newton system by Cramer's rule instead of
-# LAPACK): equal to ~1e-15 m (tests/test_wrap_fast.py). Measured on arm26's drop (5 wrapped
-# muscles, 2 ellipsoids): numpy reference ~1.3 ms per ellipsoid wrap, this kernel in Python
-# ~0.5 ms, with numba ~10 us (docs/osim_import.md, "Speed").
+# LAPACK): equal to 1e-12 m (tests/test_wrap_fast.py). Measured (docs/osim_import.md, "Speed of
+# the imported arm26"): a cold-started ellipsoid wrap 7.4 ms (numpy reference), 0.4 ms (this
+# kernel as plain Python), 26 us (numba); warm-started as in a drop ~1.3 ms -> ~12 us.
 try:  # pragma: no cover - depends on the environment
     from numba import njit as _njit
     HAVE_NUMBA = True
