@@ -45,9 +45,9 @@ def test_fast_wrap_eval_equals_reference_on_random_poses(tmp_path):
         poses = {}
         for i in pk.wrapped:
             l0, ld0, b0 = pk._wrap_eval_reference(i, q, qd)
-            l1, ld1, b1 = pk._wrap_eval(i, q, qd, poses)
-            assert abs(l1 - l0) < 1e-12 and abs(ld1 - ld0) < 1e-12 * max(1.0, abs(ld0))
-            np.testing.assert_allclose(b1, b0, rtol=0, atol=1e-12)
+            for l1, ld1, b1 in (pk._wrap_eval(i, q, qd, poses), pk._wrap_eval_python(i, q, qd, {})):
+                assert abs(l1 - l0) < 1e-12 and abs(ld1 - ld0) < 1e-12 * max(1.0, abs(ld0))
+                np.testing.assert_allclose(b1, b0, rtol=0, atol=1e-12)
             n_wrapped += l0 > 0
     assert n_wrapped > 0
 

@@ -113,6 +113,7 @@ from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
 from pilotsim.model.muscle_law import LawSet, law_of, make_law, make_law_lean, thelen_rigid_symbolic  # noqa: E402
 from pilotsim.model.muscle_law import evaluate as law_evaluate  # noqa: E402
 from pilotsim.model.wrapping import surface_wrap  # noqa: E402
+from pilotsim.model import wrapping as _wrapping  # noqa: E402
 
 esym = exu.symbolic
 CUR = exu.ConfigurationType.Current
@@ -520,6 +521,74 @@ class _PathKinematics:
         return C[:3], _ep_A(e), e, quat_to_matrix(e)
 
     def _wrap_eval(self, i, q, qd=None, poses=None):
+        """(l, ldot, b) of wrapped muscle i: the compiled kernel
+        (:func:`pilotsim.model.wrapping.wrapped_path_kernel`) where numba is installed, else
+        :meth:`_wrap_eval_python`; both equal :meth:`_wrap_eval_reference` to 1e-12
+        (tests/test_wrap_fast.py)."""
+        if not _wrapping.HAVE_NUMBA:
+            return self._wrap_eval_python(i, q, qd, poses)
+        kd = self._kernel_data(i)
+        qx = np.append(np.asarray(q, float), 0.0)
+        l, b = _wrapping.wrapped_path_kernel(qx, self._kb_cols, self._kb_ref, *kd, _wrapping._WARM, self.n,
+                                             WRAP_PASSES, WRAP_PASS_TOL)
+        ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
+        return float(l), ld, b
+
+    def _kernel_data(self, i):
+        """Static arrays of wrapped muscle i for the compiled kernel (built once)."""
+        if not hasattr(self, "_kd"):
+            self._kd, slots, cols, refs = {}, {}, [], []
+
+            def slot(ix, ref):
+                key = int(ix[0])
+                if key not in slots:
+                    slots[key] = len(cols)
+                    cols.append(np.asarray(ix, np.int64))
+                    refs.append(np.asarray(ref, float))
+                return slots[key]
+            for k in self.wrapped:
+                r0 = self._first[k]
+                pb, pl = [], []
+                for r in range(r0, r0 + self._count[k]):
+                    if self.idx[r, 0] == self.n:
+                        pb.append(-1)
+                        pl.append(self.ref[r, :3])
+                    else:
+                        pb.append(slot(self.idx[r], self.ref[r]))
+                        pl.append(self.loc[r])
+                wb, wc, wM, wk, wd, wq, wlo, whi, ws = [], [], [], [], [], [], [], [], []
+                for (wix, wref, c, M, R, quad, rng) in self.wraps[k]:
+                    wb.append(-1 if wix is None else slot(wix, wref))
+                    wc.append(np.asarray(c, float))
+                    wM.append(np.asarray(M, float))
+                    kind, dims = R
+                    if kind == "cylinder":
+                        if isinstance(dims, (tuple, list)) or np.ndim(dims):
+                            d = (float(dims[0]), -1.0 if dims[1] is None else float(dims[1]), 0.0)
+                        else:
+                            d = (float(dims), -1.0, 0.0)
+                        wk.append(0)
+                    elif kind == "sphere":
+                        d, _ = (float(dims), 0.0, 0.0), wk.append(1)
+                    elif kind == "ellipsoid":
+                        d, _ = tuple(float(x) for x in dims), wk.append(2)
+                    else:
+                        raise ModelError(f"unknown wrap surface kind {kind!r}")
+                    wd.append(d)
+                    wq.append(_wrapping.QUADRANTS_3D.index(quad))
+                    wlo.append(1.0 if rng is None else float(rng[0]))
+                    whi.append(1e300 if rng is None else float(rng[1]))
+                    ws.append(_wrapping.warm_slot(d, quad) if kind == "ellipsoid" else 0)
+                nw = len(wb)
+                self._kd[k] = (np.array(pb, np.int64), np.array(pl, float).reshape(-1, 3), np.array(wb, np.int64),
+                               np.array(wc, float).reshape(nw, 3), np.array(wM, float).reshape(nw, 3, 3),
+                               np.array(wk, np.int64), np.array(wd, float).reshape(nw, 3), np.array(wq, np.int64),
+                               np.array(wlo, float), np.array(whi, float), np.array(ws, np.int64))
+            self._kb_cols = np.array(cols, np.int64).reshape(-1, 7)
+            self._kb_ref = np.array(refs, float).reshape(-1, 7)
+        return self._kd[i]
+
+    def _wrap_eval_python(self, i, q, qd=None, poses=None):
         """(l, ldot, b) of wrapped muscle i (issue 15, speed): the same computation as
         :meth:`_wrap_eval_reference` (equal to 1e-12 on random poses, tests/test_wrap_fast.py) with each body's
         pose built once from scalars and shared by all points, surfaces and muscles of one

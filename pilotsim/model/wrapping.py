@@ -760,3 +760,242 @@ def surface_wrap(kind: str, P, S, dims, quadrant: str = "all"):
     if kind == "ellipsoid":
         return ellipsoid_wrap(P, S, dims, quadrant)
     raise ValueError(f"unknown wrap surface kind {kind!r}")
+
+
+# ------------------------------------------------------- a whole wrapped path (numba only)
+# Issue 15 (speed): _PathKinematics._wrap_eval's algorithm (points, first pass of each surface,
+# re-wrap passes over several surfaces, length and virtual-work vector) as ONE compiled kernel,
+# used only where numba is installed (plain Python would be slower than the list-based method).
+# The ellipsoids' warm starts live in _WARM (one row per (radii, quadrant), as _LAST). Equal to
+# _wrap_eval_reference to 1e-12 (tests/test_wrap_fast.py).
+_WARM_SLOTS: dict = {}
+_WARM = np.zeros((16, 10))
+
+
+def warm_slot(radii, quadrant: str) -> int:
+    """Row of _WARM for an ellipsoid (radii, quadrant): [valid, P, S, theta, s, iref]."""
+    global _WARM
+    key = (tuple(float(x) for x in radii), quadrant)
+    if key not in _WARM_SLOTS:
+        _WARM_SLOTS[key] = len(_WARM_SLOTS)
+        if len(_WARM_SLOTS) > _WARM.shape[0]:
+            _WARM = np.vstack([_WARM, np.zeros((_WARM.shape[0], 10))])
+    return _WARM_SLOTS[key]
+
+
+@_njit(cache=True)
+def _surface_nb(kind, P, S, d0, d1, d2, quad, slot, warm):
+    """surface_wrap on 3-tuples: (status, T1, T2, arc). kind 0 cylinder (d0 radius, d1 length or
+    -1), 1 sphere (d0), 2 ellipsoid (d0, d1, d2); quad: QUADRANTS (cylinder) or QUADRANTS_3D index."""
+    z3 = (0.0, 0.0, 0.0)
+    if kind == 0:
+        st, T1, T2, L, arc = _cylinder_core(P, S, d0, quad, d1)
+        return st, T1, T2, arc
+    if kind == 2:
+        rmax = max(d0, max(d1, d2))
+        if rmax - min(d0, min(d1, d2)) > 1e-12 * rmax:
+            r = (d0, d1, d2)
+            a0, a1, a2 = abs(P[0] / d0), abs(P[1] / d1), abs(P[2] / d2)
+            iref = 0 if a0 <= a1 and a0 <= a2 else (1 if a1 <= a2 else 2)
+            near = 1e-3 * rmax
+            w = warm[slot]
+            ok = (w[0] == 1.0 and int(w[9]) == iref
+                  and max(abs(w[1] - P[0]), max(abs(w[2] - P[1]), abs(w[3] - P[2]))) < near
+                  and max(abs(w[4] - S[0]), max(abs(w[5] - S[1]), abs(w[6] - S[2]))) < near)
+            z0, z1 = (w[7], w[8]) if ok else (0.0, 0.0)
+            st, z0, z1, fn, T1, T2, ahead = _ellipsoid_core(P, S, r, quad, ok, z0, z1, 1e-13, 40)
+            if st != 1 or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * rmax:
+                return 0, z3, z3, 0.0
+            w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9] = 1.0, P[0], P[1], P[2], S[0], S[1], S[2], z0, z1, iref
+            return 1, T1, T2, z1
+        d0 = (d0 + d1 + d2) / 3.0
+    # sphere of radius d0
+    R = d0
+    ok, t1, t2, phi, _ = _great_circle_scalar((P[0] / R, P[1] / R, P[2] / R), (S[0] / R, S[1] / R, S[2] / R),
+                                              quad, (1.0, 1.0, 1.0))
+    if not ok:
+        return 0, z3, z3, 0.0
+    return 1, (R * t1[0], R * t1[1], R * t1[2]), (R * t2[0], R * t2[1], R * t2[2]), R * phi
+
+
+@_njit(cache=True)
+def wrapped_path_kernel(qx, bcols, bref, pt_body, pt_loc, w_body, w_c, w_M, w_kind, w_dims, w_quad, w_lo, w_hi,
+                        w_slot, warm, n, passes, pass_tol):
+    """Length l and virtual-work vector b (n,) of one wrapped muscle at coordinates qx (n + 1,
+    last entry 0); bodies: bcols (nb, 7) columns, bref (nb, 7) reference coordinates; points:
+    pt_body (-1: base, pt_loc its position), pt_loc; surfaces: body, centre, axes, kind, dims,
+    quadrant code, point range [lo, hi], warm-start row."""
+    nb = bcols.shape[0]
+    Cb = np.empty((nb, 3))
+    Ab = np.empty((nb, 3, 3))
+    Rb = np.empty((nb, 3, 3))
+    Eb = np.empty((nb, 4))
+    for k in range(nb):
+        for j in range(3):
+            Cb[k, j] = bref[k, j] + qx[bcols[k, j]]
+        e0 = bref[k, 3] + qx[bcols[k, 3]]
+        e1 = bref[k, 4] + qx[bcols[k, 4]]
+        e2 = bref[k, 5] + qx[bcols[k, 5]]
+        e3 = bref[k, 6] + qx[bcols[k, 6]]
+        Eb[k, 0], Eb[k, 1], Eb[k, 2], Eb[k, 3] = e0, e1, e2, e3
+        for t in range(2):
+            if t == 1:
+                s_ = 1.0 / math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3)
+                e0, e1, e2, e3 = e0 * s_, e1 * s_, e2 * s_, e3 * s_
+            M = Ab[k] if t == 0 else Rb[k]
+            M[0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
+            M[0, 1] = 2 * (e1 * e2 - e0 * e3)
+            M[0, 2] = 2 * (e1 * e3 + e0 * e2)
+            M[1, 0] = 2 * (e1 * e2 + e0 * e3)
+            M[1, 1] = 1 - 2 * (e1 * e1 + e3 * e3)
+            M[1, 2] = 2 * (e2 * e3 - e0 * e1)
+            M[2, 0] = 2 * (e1 * e3 - e0 * e2)
+            M[2, 1] = 2 * (e2 * e3 + e0 * e1)
+            M[2, 2] = 1 - 2 * (e1 * e1 + e2 * e2)
+    npt = pt_body.shape[0]
+    nw = w_body.shape[0]
+    cap = npt + 2 * nw
+    lab = np.empty(cap)
+    bod = np.empty(cap, np.int64)
+    loc = np.empty((cap, 3))
+    X = np.empty((cap, 3))
+    tag = np.empty(cap, np.int64)
+    m = npt
+    for k in range(npt):
+        lab[k] = k + 1.0
+        b = pt_body[k]
+        bod[k] = b
+        tag[k] = -1
+        for j in range(3):
+            loc[k, j] = pt_loc[k, j]
+        if b < 0:
+            for j in range(3):
+                X[k, j] = pt_loc[k, j]
+        else:
+            for j in range(3):
+                X[k, j] = Cb[b, j] + Ab[b, j, 0] * pt_loc[k, 0] + Ab[b, j, 1] * pt_loc[k, 1] + Ab[b, j, 2] * pt_loc[k, 2]
+    O = np.empty((nw, 3))
+    MM = np.empty((nw, 3, 3))
+    wr = np.zeros(nw, np.bool_)
+    arc = np.zeros(nw)
+    Tn = np.empty((2, 3))
+    Ln = np.empty((2, 3))
+
+    def tangent(k, T1, T2):   # world positions and body-fixed locations of a surface's tangent points
+        b = w_body[k]
+        for t in range(2):
+            T = T1 if t == 0 else T2
+            for j in range(3):
+                Tn[t, j] = O[k, j] + MM[k, j, 0] * T[0] + MM[k, j, 1] * T[1] + MM[k, j, 2] * T[2]
+            for j in range(3):
+                if b < 0:
+                    Ln[t, j] = Tn[t, j]
+                else:
+                    Ln[t, j] = (Rb[b, 0, j] * (Tn[t, 0] - Cb[b, 0]) + Rb[b, 1, j] * (Tn[t, 1] - Cb[b, 1])
+                                + Rb[b, 2, j] * (Tn[t, 2] - Cb[b, 2]))
+
+    def local(k, x):
+        y0, y1, y2 = x[0] - O[k, 0], x[1] - O[k, 1], x[2] - O[k, 2]
+        return (MM[k, 0, 0] * y0 + MM[k, 1, 0] * y1 + MM[k, 2, 0] * y2,
+                MM[k, 0, 1] * y0 + MM[k, 1, 1] * y1 + MM[k, 2, 1] * y2,
+                MM[k, 0, 2] * y0 + MM[k, 1, 2] * y1 + MM[k, 2, 2] * y2)
+
+    for k in range(nw):
+        b = w_body[k]
+        if b < 0:
+            for j in range(3):
+                O[k, j] = w_c[k, j]
+                for i in range(3):
+                    MM[k, j, i] = w_M[k, j, i]
+        else:
+            for j in range(3):
+                O[k, j] = Cb[b, j] + Ab[b, j, 0] * w_c[k, 0] + Ab[b, j, 1] * w_c[k, 1] + Ab[b, j, 2] * w_c[k, 2]
+                for i in range(3):
+                    MM[k, j, i] = Rb[b, j, 0] * w_M[k, 0, i] + Rb[b, j, 1] * w_M[k, 1, i] + Rb[b, j, 2] * w_M[k, 2, i]
+        for j in range(m - 1):
+            if (tag[j] >= 0 and tag[j] == tag[j + 1]) or not (w_lo[k] <= lab[j] and lab[j + 1] <= w_hi[k]):
+                continue
+            st, T1, T2, a_ = _surface_nb(w_kind[k], local(k, X[j]), local(k, X[j + 1]), w_dims[k, 0], w_dims[k, 1],
+                                         w_dims[k, 2], w_quad[k], w_slot[k], warm)
+            if st == 0:
+                continue
+            tangent(k, T1, T2)
+            for r in range(m - 1, j, -1):   # shift the entries after j by 2
+                lab[r + 2], bod[r + 2], tag[r + 2] = lab[r], bod[r], tag[r]
+                for i in range(3):
+                    loc[r + 2, i], X[r + 2, i] = loc[r, i], X[r, i]
+            for t in range(2):
+                lab[j + 1 + t], bod[j + 1 + t], tag[j + 1 + t] = lab[j] + 0.5, b, k
+                for i in range(3):
+                    loc[j + 1 + t, i], X[j + 1 + t, i] = Ln[t, i], Tn[t, i]
+            m += 2
+            wr[k] = True
+            arc[k] = a_
+            break
+    nwr = 0
+    for k in range(nw):
+        nwr += wr[k]
+    for _ in range(passes if nwr > 1 else 0):
+        moved = 0.0
+        for k in range(nw):
+            if not wr[k]:
+                continue
+            j = 0
+            while tag[j] != k:
+                j += 1
+            st, T1, T2, a_ = _surface_nb(w_kind[k], local(k, X[j - 1]), local(k, X[j + 2]), w_dims[k, 0], w_dims[k, 1],
+                                         w_dims[k, 2], w_quad[k], w_slot[k], warm)
+            if st == 0:
+                for r in range(j, m - 2):
+                    lab[r], bod[r], tag[r] = lab[r + 2], bod[r + 2], tag[r + 2]
+                    for i in range(3):
+                        loc[r, i], X[r, i] = loc[r + 2, i], X[r + 2, i]
+                m -= 2
+                wr[k] = False
+                moved = np.inf
+                continue
+            tangent(k, T1, T2)
+            for t in range(2):
+                for i in range(3):
+                    moved = max(moved, abs(Tn[t, i] - X[j + t, i]))
+            for t in range(2):
+                bod[j + t], tag[j + t] = w_body[k], k
+                for i in range(3):
+                    loc[j + t, i], X[j + t, i] = Ln[t, i], Tn[t, i]
+            arc[k] = a_
+        if moved < pass_tol:
+            break
+    l = 0.0
+    for k in range(nw):
+        if wr[k]:
+            l += arc[k]
+    gen = np.zeros(n + 1)
+    for j in range(m - 1):
+        if tag[j] >= 0 and tag[j] == tag[j + 1]:
+            continue
+        d0, d1, d2 = X[j + 1, 0] - X[j, 0], X[j + 1, 1] - X[j, 1], X[j + 1, 2] - X[j, 2]
+        lj = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        l += lj
+        u0, u1, u2 = d0 / lj, d1 / lj, d2 / lj
+        for t in range(2):
+            pt = j + 1 if t == 0 else j
+            sg = 1.0 if t == 0 else -1.0
+            b = bod[pt]
+            if b < 0:
+                continue
+            A = Ab[b]
+            gx = A[0, 0] * u0 + A[1, 0] * u1 + A[2, 0] * u2
+            gy = A[0, 1] * u0 + A[1, 1] * u1 + A[2, 1] * u2
+            gz = A[0, 2] * u0 + A[1, 2] * u1 + A[2, 2] * u2
+            rx, ry, rz = loc[pt, 0], loc[pt, 1], loc[pt, 2]
+            mx, my, mz = ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx
+            e0, e1, e2, e3 = Eb[b, 0], Eb[b, 1], Eb[b, 2], Eb[b, 3]
+            c = bcols[b]
+            gen[c[0]] += sg * u0
+            gen[c[1]] += sg * u1
+            gen[c[2]] += sg * u2
+            gen[c[3]] += sg * 2 * (-e1 * mx - e2 * my - e3 * mz)
+            gen[c[4]] += sg * 2 * (e0 * mx - e3 * my + e2 * mz)
+            gen[c[5]] += sg * 2 * (e3 * mx + e0 * my - e1 * mz)
+            gen[c[6]] += sg * 2 * (-e2 * mx + e1 * my + e0 * mz)
+    return l, gen[:n].copy()
