@@ -61,15 +61,25 @@ def test_path_object_force_equals_reference_force(tmp_path):
     s.set_reflex(0.0, 0.0)
     force_uf, _, pk = s._path_uf
     rng = np.random.default_rng(7)
+    from pilotsim.model import wrapping
     for q, qd in _random_states(s, model, rng, 8):
         cols = np.concatenate([s.ltg[b] for b in s._path_bodies])
         ql, qdl = q[cols], 0.05 * qd[cols]
         f_fast = np.array(force_uf(s.mbs, 0.0, 0, ql, qdl))
+        l1, ld1, _ = pk.fast_state(ql, qdl)
+        # the implementation before issue 15's speed pass: vectorised numpy straight paths and the
+        # reference wrapped-path evaluation
+        have = wrapping.HAVE_NUMBA
+        wrapping.HAVE_NUMBA = False
         pk._wrap_eval = lambda i, q_, qd_=None, poses=None: pk._wrap_eval_reference(i, q_, qd_)
         try:
             f_ref = np.array(force_uf(s.mbs, 0.0, 0, ql, qdl))
+            l0, ld0, _ = pk.fast_state(ql, qdl)
         finally:
             del pk._wrap_eval
+            wrapping.HAVE_NUMBA = have
+        np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ld1, ld0, rtol=0, atol=1e-12)
         assert np.abs(f_ref).max() > 1.0
         np.testing.assert_allclose(f_fast, f_ref, rtol=0, atol=1e-10 * np.abs(f_ref).max())
 
@@ -182,3 +192,22 @@ def test_compliant_force_kernel_equals_scalar_law():
             assert abs(py - ref) < 1e-12
             n_taut += ref > 0
     assert n_taut > 100
+
+
+@pytest.mark.skipif(not ARM26.exists(), reason="../shared/reference/opensim is absent")
+def test_multi_surface_path_equals_reference(tmp_path):
+    """TRIlong over its three surfaces at shoulder 1.5 rad (where it wraps TRIlongglen and then
+    TRIlonghh: the re-wrap passes, docs/osim_import.md) and at other poses of the fidelity grid."""
+    from pilotsim.stages.osim_fidelity import revolute_chain_q
+    model, s = _arm26_system(tmp_path)
+    pk, _ = s._geo_arrays()
+    i = [m.name for m in model.muscles].index("TRIlong")
+    assert len(pk.wraps[i]) == 3
+    for sh in (0.0, 1.0, 1.5):
+        for el in (0.05, 1.0, 2.0):
+            q = revolute_chain_q(s, model, {"r_shoulder_elev": sh, "r_elbow_flex": el})
+            qd = np.linspace(-1.0, 1.0, q.size)
+            l0, ld0, b0 = pk._wrap_eval_reference(i, q, qd)
+            for l1, ld1, b1 in (pk._wrap_eval(i, q, qd), pk._wrap_eval_python(i, q, qd, {})):
+                assert abs(l1 - l0) < 1e-12 and abs(ld1 - ld0) < 1e-12
+                np.testing.assert_allclose(b1, b0, rtol=0, atol=1e-12)

@@ -452,7 +452,20 @@ class _PathKinematics:
         self._buf = np.zeros(self.n + 1)
 
     def fast_state(self, q, qd):
-        """(l, ldot, cache) with the same values as :meth:`state` (ldot = b qd)."""
+        """(l, ldot, cache) with the same values as :meth:`state` (ldot = b qd). With numba every
+        muscle (wrapped or not) is evaluated by the compiled path kernel (equal to 1e-12: the
+        vectorised numpy form below cost ~40 % of a force call on arm26 after the wrapped paths
+        were compiled)."""
+        if _wrapping.HAVE_NUMBA:
+            qx = np.append(np.asarray(q, float), 0.0)
+            qdv = np.asarray(qd, float)
+            l, ld, bs = np.empty(self.nm), np.empty(self.nm), []
+            for i in range(self.nm):
+                li, bi = _wrapping.wrapped_path_kernel(qx, *self._kernel_all(i), _wrapping._WARM, self.n,
+                                                       WRAP_PASSES, WRAP_PASS_TOL)
+                l[i], ld[i] = li, bi @ qdv
+                bs.append(bi)
+            return l, ld, ("kernel", np.array(bs))
         if not hasattr(self, "_rc"):
             self._prep_fast()
         buf = self._buf
@@ -488,6 +501,8 @@ class _PathKinematics:
 
     def fast_force(self, cache, F) -> np.ndarray:
         """-sum_m F_m b_m (n,) from :meth:`fast_state`'s cache (equal to :meth:`generalised_force`)."""
+        if isinstance(cache[0], str):   # ("kernel", b of every muscle)
+            return -(np.asarray(F, float) @ cache[1])
         e0, e1, e2, e3, ux, uy, uz, wb = cache
         Fs = F[self.m]
         if wb:
@@ -534,6 +549,11 @@ class _PathKinematics:
         ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
         return float(l), ld, b
 
+    def _kernel_all(self, i):
+        """(body columns, body references, static arrays of muscle i) for the kernel."""
+        kd = self._kernel_data(i)
+        return (self._kb_cols, self._kb_ref) + kd
+
     def _kernel_data(self, i):
         """Static arrays of wrapped muscle i for the compiled kernel (built once)."""
         if not hasattr(self, "_kd"):
@@ -546,7 +566,7 @@ class _PathKinematics:
                     cols.append(np.asarray(ix, np.int64))
                     refs.append(np.asarray(ref, float))
                 return slots[key]
-            for k in self.wrapped:
+            for k in range(self.nm):
                 r0 = self._first[k]
                 pb, pl = [], []
                 for r in range(r0, r0 + self._count[k]):
