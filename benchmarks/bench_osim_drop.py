@@ -12,7 +12,10 @@ over the stored samples (every 10 ms) and at 1 s. Run on demand:
 
 Measured numbers: docs/osim_import.md, "Speed of the imported arm26". Before issue 15's speed
 pass (2026-12-17, load ~0.5): OpenSim 0.41 s; pilotsim compliant 69.97 s (ratio 171), rigid
-55.81 s (ratio 153) at dt 1 ms."""
+55.81 s (ratio 153) at dt 1 ms. After it (2026-12-25, numba 0.68, load ~2): OpenSim 0.43 s CPU
+for the whole call, 0.13 s CPU for its integration (its log's 'CPU time elapsed'); pilotsim
+compliant / rigid 0.85 / 0.92 s at dt 1 ms, 0.11 / 0.12 s at dt 10 ms (0.004 deg from the
+converged run), 0.06 / 0.09 s at dt 20 ms (0.015-0.017 deg)."""
 from __future__ import annotations
 
 import os
@@ -63,7 +66,7 @@ def main():
                                 simulate_kw={"rel_tol": tol, "sensors_every": every})
     # warm-up: numba's compiled kernels load from its cache (compiled once per installation)
     _, w_s, _ = timed(lambda: of.pilotsim_drop(model, C, pose, pose, activation=0.05, duration_s=0.01))
-    print(f"warm-up (numba kernels, first build): {w_s:.2f} s wall")
+    print(f"warm-up (numba kernels: cache load, or compilation after a code change): {w_s:.2f} s wall")
     (to, ao, os_i), os_w, os_c = timed(lambda: of.opensim_drop(ARM26, C, pose, activation=0.05, duration_s=1.0))
     print(f"OpenSim 1 s drop: {os_w:.3f} s wall, {os_c:.3f} s CPU (model load, init, integration); integration "
           f"alone {os_i:.3f} s wall; elbow at 1 s {np.degrees(ao[-1, 1]):.3f} deg")
