@@ -11,8 +11,6 @@ must give the transform back, the tracked chain the true chain's activations, th
 activations. The real shared trial is run when present (skip otherwise)."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -21,61 +19,15 @@ from scipy.spatial.transform import Rotation
 from pilotsim.stages import registration as rg
 from pilotsim.stages.tau import time_to_closure
 
+from helpers_recordings import HAND, MARKERS, ROOT, SHARED_TRIAL, case_raw, rotated_posture, shoulder_centre, write_c3d
+
 ezc3d = pytest.importorskip("ezc3d")
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "emg" / "pyomeca_markers_analogs.c3d"
-ROOT = Path(__file__).resolve().parents[1]
 
 # the lab frame of the synthetic recording: x_lab = R_LAB x_seat + T_LAB
 R_LAB = Rotation.from_rotvec([0.2, -0.4, 1.9]).as_matrix()
 T_LAB = np.array([1.2, -0.4, 0.3])
 TRUNK = {"STER": [0.12, 0.0, 0.45], "T1": [-0.10, 0.0, 0.52], "XIPH": [0.14, 0.0, 0.28]}   # seat frame [m]
-HAND = {"hand_grip": {"body": "hand", "point": "grip"},
-        "hand_top": {"body": "hand", "point": "grip", "offset_m": [0.0, 0.0, 0.03]}}
-MARKERS = {"ACRO": "acromion", "EPIC": "lateral_elbow", "STYLu": "medial_wrist", "STYLr": "lateral_wrist",
-           "HAND1": "hand_grip", "HAND2": "hand_top"}
 T_S, RATE = 1.2, 20.0
-
-
-def _rotated(s, o, q, R):
-    from pilotsim.backend.exudyn_backend import quat_to_matrix
-
-    q = q.copy()
-    for b, idx in s.ltg.items():
-        if b == "base":
-            continue
-        c, Rb = s.pose(q, b)
-        e = Rotation.from_matrix(R @ Rb).as_quat()
-        e = np.array([e[3], e[0], e[1], e[2]])
-        if e @ (s.ref[b][3:7] + q[idx[3:7]]) < 0:
-            e = -e
-        q[idx[:3]] = o + R @ (c - o) - s.ref[b][:3]
-        q[idx[3:7]] = e - s.ref[b][3:7]
-        assert np.allclose(quat_to_matrix(e), R @ Rb, atol=1e-12)
-    return q
-
-
-def _case_raw(**recording):
-    import yaml
-
-    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
-    raw["recording"] = recording
-    return raw
-
-
-def _write_c3d(path, X, names, rate, channels=None, analog_rate=2000.0):
-    c = ezc3d.c3d()
-    pts = np.ones((4, len(names), X.shape[0]))
-    pts[:3] = np.transpose(X * 1000.0, (2, 1, 0))
-    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(names)
-    c.add_parameter("POINT", "UNITS", ["mm"])
-    c["data"]["points"] = pts
-    if channels:
-        c["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate]
-        c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(channels)
-        c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple("V" for _ in channels)
-        c["data"]["analogs"] = np.array(list(channels.values()))[None, :, :]
-    c.write(str(path))
 
 
 @pytest.fixture(scope="module")
@@ -91,12 +43,12 @@ def truth(tmp_path_factory):
     model = model_at(case, None)
     q0 = run_inverse(case, model, np.array([lever_path_angles(model, 50.0)])).q[0]
     s = _free_arm(model)
-    o = next(j.position for j in model.joints if j.parent == "base")
+    o = shoulder_centre(model)
     t = np.arange(int(round(T_S * RATE)) + 1) / RATE
     ang = 0.6 * 0.5 * (1 - np.cos(2 * np.pi * t / T_S))          # 0 -> 34 deg -> 0, at rest at both ends
     axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
-    Q = np.array([_rotated(s, o, q0, Rotation.from_rotvec(a * axis).as_matrix()) for a in ang])
-    raw = _case_raw(file="x.c3d", markers=MARKERS, extra_markers=HAND)
+    Q = np.array([rotated_posture(s, o, q0, Rotation.from_rotvec(a * axis).as_matrix()) for a in ang])
+    raw = case_raw(file="x.c3d", markers=MARKERS, extra_markers=HAND)
     (d / "probe.yaml").write_text(__import__("yaml").safe_dump(raw))
     probe = load_case(str(d / "probe.yaml"))
     table = resolve_markers(model, list(MARKERS.values()), case_extra_markers(probe, model))
@@ -114,10 +66,10 @@ def truth(tmp_path_factory):
     rng = np.random.default_rng(2)
     carrier = {f"M{k}": rng.standard_normal(len(ta)) for k in range(3)}
     channels = {f"M{k}.EMG{k}": 1e-4 * np.interp(ta, t, a_true[:, i]) * carrier[f"M{k}"] for k, i in enumerate(top)}
-    _write_c3d(d / "task.c3d", X, list(MARKERS) + list(TRUNK), RATE, channels, fa)
+    write_c3d(d / "task.c3d", X, list(MARKERS) + list(TRUNK), RATE, channels, fa)
     # MVC trial: every channel at full activation (a = 1), the same carrier statistics
     mvc = {f"M{k}.EMG{k}": 1e-4 * np.random.default_rng(10 + k).standard_normal(len(ta)) for k in range(3)}
-    _write_c3d(d / "mvc.c3d", X, list(MARKERS) + list(TRUNK), RATE, mvc, fa)
+    write_c3d(d / "mvc.c3d", X, list(MARKERS) + list(TRUNK), RATE, mvc, fa)
     return {"dir": d, "case": case, "model": model, "t": t, "Q": Q, "ang": ang, "axis": axis, "o": o,
             "chain": chain, "top": top, "X": X, "Xs": Xs}
 
@@ -131,7 +83,7 @@ def _case_file(truth, name="c.yaml", **extra):
            "marker_filter_hz": None}
     rec.update(extra)
     p = truth["dir"] / name
-    p.write_text(yaml.safe_dump(_case_raw(**rec), sort_keys=False))
+    p.write_text(yaml.safe_dump(case_raw(**rec), sort_keys=False))
     return p
 
 
@@ -241,7 +193,7 @@ def test_subject_scaling_from_marker_distances(truth, tmp_path):
     from pilotsim.stages.inverse import _free_arm
     from pilotsim.stages.markers import case_extra_markers, marker_positions, resolve_markers, track_markers
 
-    raw = _case_raw(file="big.c3d", markers=MARKERS, extra_markers=HAND)
+    raw = case_raw(file="big.c3d", markers=MARKERS, extra_markers=HAND)
     raw["pilot"] = {"sex": "male", "stature_m": 1.85}
     (tmp_path / "big.yaml").write_text(yaml.safe_dump(raw))
     big = load_case(str(tmp_path / "big.yaml"))
@@ -250,12 +202,12 @@ def test_subject_scaling_from_marker_distances(truth, tmp_path):
     table = resolve_markers(model, list(MARKERS.values()), case_extra_markers(big, model))
     # the truth's posture sequence, expressed on the bigger arm: scale the coordinates' positions
     # is not a posture; instead take the reference posture rotated, as the truth does
-    o = next(j.position for j in model.joints if j.parent == "base")
-    Q = np.array([_rotated(s, o, np.zeros(s.n), Rotation.from_rotvec(a * truth["axis"]).as_matrix())
+    o = shoulder_centre(model)
+    Q = np.array([rotated_posture(s, o, np.zeros(s.n), Rotation.from_rotvec(a * truth["axis"]).as_matrix())
                   for a in truth["ang"][::4]])
     X = np.array([marker_positions(s, q, table) for q in Q])
     s.close_solver()
-    _write_c3d(tmp_path / "big.c3d", X, list(MARKERS), RATE / 4)
+    write_c3d(tmp_path / "big.c3d", X, list(MARKERS), RATE / 4)
     raw["pilot"] = {"sex": "male"}
     raw["recording"]["scaling"] = {"segments": [
         {"recorded": ["EPIC", "STYLr"], "model": ["lateral_elbow", "lateral_wrist"]},
@@ -300,7 +252,7 @@ def test_mvc_normalisation(truth):
         assert 0.6 < ratio < 1.0, ratio
     # a twice as strong MVC trial halves the normalised envelopes
     mvc2 = {lab: 2 * mv.channel(lab) for lab in mv.analog_names}
-    _write_c3d(truth["dir"] / "mvc2.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, mvc2)
+    write_c3d(truth["dir"] / "mvc2.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, mvc2)
     c2 = load_case(str(_case_file(truth, "mvc2.yaml", mvc={"file": "mvc2.c3d"})))
     env2, _ = emg.mapped_envelopes(c2, rec, t, where="task.c3d")
     for ch in env2:
@@ -363,7 +315,7 @@ def test_track_chain_command_and_bad_input(truth):
     r = _cli("track", str(cf), "--chain", "--set", "recording.processing.band_hz=[20, 1200]", "--out", str(bad))
     _one_line_error(r, bad, "task.c3d", "twice the band-pass upper edge")
     # an MVC trial without the channel
-    _write_c3d(d / "mvc_other.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE,
+    write_c3d(d / "mvc_other.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE,
                {"Other.EMG1": np.random.default_rng(0).standard_normal(len(truth["t"]) * 100)})
     r = _cli("track", str(cf), "--chain", "--set", "recording.mvc={file: mvc_other.c3d}", "--out", str(bad))
     _one_line_error(r, bad, "mvc_other.c3d", "M0")
@@ -378,7 +330,7 @@ def test_emg_compare_bad_channels_and_rate(tmp_path):
     fa = 2000.0
     n = 201 * 20
     rng = np.random.default_rng(1)
-    _write_c3d(tmp_path / "lever.c3d", np.zeros((201, 1, 3)), ["X"], 100.0,
+    write_c3d(tmp_path / "lever.c3d", np.zeros((201, 1, 3)), ["X"], 100.0,
                {"Lever": np.full(n, 50.0), "Biceps.EMG1": 1e-4 * rng.standard_normal(n)}, fa)
     raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50.yaml").read_text())
     raw["recording"] = {"file": "lever.c3d", "lever": {"channel": "Lever"}, "emg": {"Triceps": ["TricepsBrachii1"]}}
@@ -391,7 +343,7 @@ def test_emg_compare_bad_channels_and_rate(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not SHARED.is_file(), reason="../shared/reference/emg/ not available")
+@pytest.mark.skipif(not SHARED_TRIAL.is_file(), reason="../shared/reference/emg/ not available")
 def test_the_real_trial(tmp_path):
     """The shared box-handling trial: ISB-thorax registration, scaling, IK, chain (every 10th
     frame). Residuals are what they are (docs/recordings.md); checked: it runs, the registration
@@ -399,7 +351,7 @@ def test_the_real_trial(tmp_path):
     import yaml
 
     raw = yaml.safe_load((ROOT / "tools" / "pyomeca_trial_case.yaml").read_text())
-    raw["recording"]["file"] = str(SHARED)
+    raw["recording"]["file"] = str(SHARED_TRIAL)
     (tmp_path / "real.yaml").write_text(yaml.safe_dump(raw))
     out = tmp_path / "real.h5"
     r = _cli("track", str(tmp_path / "real.yaml"), "--every", "10", "--chain", "--out", str(out))
@@ -420,7 +372,7 @@ def test_emg_spm_trials_of_different_lengths(tmp_path):
     for k in range(5):
         dur = 2.0 if k != 3 else 1.5
         n = int(100 * dur)
-        _write_c3d(tmp_path / f"t{k}.c3d", np.zeros((n, 1, 3)), ["X"], 100.0,
+        write_c3d(tmp_path / f"t{k}.c3d", np.zeros((n, 1, 3)), ["X"], 100.0,
                    {"Biceps.EMG1": 1e-4 * rng.standard_normal(20 * n)}, 2000.0)
         lines.append(f"  - {{file: t{k}.c3d, score: {k + 1}}}")
     f = tmp_path / "trials.yaml"
@@ -446,7 +398,7 @@ def test_reflex_along_the_motion(truth):
 
     # (a) static: the first posture held for 10 frames
     X0 = np.broadcast_to(truth["X"][0], (10,) + truth["X"].shape[1:])
-    _write_c3d(truth["dir"] / "static.c3d", X0, list(MARKERS) + list(TRUNK), RATE)
+    write_c3d(truth["dir"] / "static.c3d", X0, list(MARKERS) + list(TRUNK), RATE)
     p = _case_file(truth, "static.yaml", file="static.c3d", emg={}, reflex=True)
     case = load_case(str(p))
     ik = track_markers(case, for_chain=True)
@@ -502,3 +454,192 @@ def test_reflex_along_the_motion(truth):
 
     with pytest.raises(CaseError, match="reflex is disabled"):
         chain_along(load_case(str(p)), model, t[:4], Q[:4], objectives=["min_norm"])
+
+
+ILLUSTRATION = "illustration of the mechanism (tests), not a physiological value"
+
+
+def test_gain_schedule_along_the_tracked_motion(truth):
+    """track --chain with a gain schedule: K(tau) of the grip-point path's tau on the TLAM and reflex
+    contributions (pilotsim.stages.gain_schedule). Known answers on the true rigid-rotation motion:
+    a constant K = c gives a0 + c (a - a0) and a0 + c (a - a0 + a_r); a two-knot schedule gives the
+    interpolated K at the measured tau, the rest gain where tau is undefined (the turning frame);
+    no schedule: the chain of the fixture to 1e-12."""
+    import dataclasses
+
+    from pilotsim.case.schema import GainScheduleSpec, RecordingSpec
+    from pilotsim.stages.markers import chain_along
+
+    case, model, t, Q = truth["case"], truth["model"], truth["t"], truth["Q"]
+    rec = RecordingSpec(file="x.c3d", tlam_variants={"cc": {"tlam_level": 0.1}}, reflex=True)
+
+    def with_(sched):
+        spec = case.spec.model_copy(update={"recording": rec, "gain_schedule": None if sched is None else
+                                            GainScheduleSpec(variable="tau", source=ILLUSTRATION, **sched)})
+        return dataclasses.replace(case, spec=spec)
+
+    c0 = chain_along(with_(None), model, t, Q)
+    np.testing.assert_allclose(c0.activation["min_norm"], truth["chain"].activation["min_norm"], atol=1e-12)
+    a0, a = c0.info["baseline"]["min_norm"], c0.activation["min_norm+cc"]
+    a_r = c0.info["reflex"].term
+    assert np.abs(a - a0).max() > 1e-3 and np.abs(a_r).max() > 1e-3
+    c1 = chain_along(with_({"table": [[-1.0, 0.6]]}), model, t, Q)
+    np.testing.assert_allclose(c1.activation["min_norm+cc"], a0 + 0.6 * (a - a0), atol=1e-12)
+    np.testing.assert_allclose(c1.activation["min_norm+cc+reflex"], np.clip(a0 + 0.6 * (a - a0 + a_r), 0, 1),
+                               atol=1e-12)
+    np.testing.assert_allclose(c1.activation["min_norm+reflex"], np.clip(a0 + 0.6 * a_r, 0, 1), atol=1e-12)
+    c2 = chain_along(with_({"table": [[-0.6, 0.5], [-0.15, 1.4]]}), model, t, Q)
+    g = c2.info["gain_schedule"]
+    tau = c2.info["tau"].tau_s
+    fin = np.isfinite(tau)
+    assert (~fin).sum() >= 1 and ((tau > -0.6) & (tau < -0.15)).sum() >= 2   # undefined at the turn
+    np.testing.assert_allclose(g.gain[fin], np.interp(tau[fin], [-0.6, -0.15], [0.5, 1.4]), atol=1e-15)
+    np.testing.assert_allclose(g.gain[~fin], 0.5, atol=1e-15)     # rest gain: saturation towards tau -> -inf
+    np.testing.assert_allclose(c2.activation["min_norm+cc"], a0 + g.gain[:, None] * (a - a0), atol=1e-12)
+    # the command: the line, K(t), the table and the source in marker_chain
+    from pilotsim.io.hdf5 import read_stage
+
+    cf = _case_file(truth, "sched.yaml")
+    out = truth["dir"] / "sched.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "4", "--out", str(out), "--set",
+             f"gain_schedule={{variable: tau, table: [[-0.6, 0.5], [-0.15, 1.4]], source: '{ILLUSTRATION}'}}")
+    assert r.exit_code == 0, r.output
+    assert "gain schedule K(tau) of the grip-point path" in r.output and ILLUSTRATION in r.output
+    ch = read_stage(out, "marker_chain")
+    assert ch["_attrs"]["gain_schedule_source"] == ILLUSTRATION
+    assert ch["gain_schedule"]["_attrs"]["source"] == ILLUSTRATION
+    K = np.asarray(ch["gain_schedule"]["gain"])
+    tau_h5 = np.asarray(ch["tau"])
+    np.testing.assert_allclose(K, np.where(np.isfinite(tau_h5), np.interp(tau_h5, [-0.6, -0.15], [0.5, 1.4]), 0.5),
+                               atol=1e-15)
+
+
+def test_hand_load_in_the_marker_driven_chain(truth):
+    """recording.hand_load: a known force and moment on the hand enter the inverse dynamics; the
+    motor-joint torques change by -J_theta^T [F; M] (J_theta: the grip point's and the hand's
+    rotation's Jacobians with respect to the motor angles on the constraint manifold, computed here
+    by central differences along the manifold's tangent basis) to 1e-9. The CLI run on the
+    model-made recording writes the loaded torques and the load."""
+    import dataclasses
+
+    from scipy.linalg import null_space
+
+    from pilotsim.case.schema import RecordingSpec
+    from pilotsim.io.hdf5 import read_stage
+    from pilotsim.stages.inverse import _free_arm, angle_jacobian
+    from pilotsim.stages.markers import chain_along
+
+    case, model = truth["case"], truth["model"]
+    t, Q = truth["t"], truth["Q"]
+    F, Mo = np.array([3.0, -5.0, -40.0]), np.array([0.4, -1.2, 0.7])
+    rec = RecordingSpec(file="x.c3d", hand_load={"force_n": F.tolist(), "moment_n_m": Mo.tolist()})
+    cl = dataclasses.replace(case, spec=case.spec.model_copy(update={"recording": rec}))
+    c0 = chain_along(case, model, t, Q)
+    c1 = chain_along(cl, model, t, Q)
+    s = _free_arm(model)
+    h = 1e-6
+    for j, q in list(enumerate(Q))[::3]:
+        N = null_space(s.C(q))
+        Th = angle_jacobian(s, q) @ N                         # d theta = Th dz (square)
+        dp = np.array([(s.point(q + h * n, model.grip_body, model.grip_point)
+                        - s.point(q - h * n, model.grip_body, model.grip_point)) / (2 * h) for n in N.T]).T
+        dw = np.array([Rotation.from_matrix(s.pose(q + h * n, model.grip_body)[1]
+                                            @ s.pose(q - h * n, model.grip_body)[1].T).as_rotvec() / (2 * h)
+                       for n in N.T]).T
+        J_theta_p, J_theta_w = dp @ np.linalg.inv(Th), dw @ np.linalg.inv(Th)
+        expected = -(J_theta_p.T @ F + J_theta_w.T @ Mo)
+        np.testing.assert_allclose(c1.torque[j] - c0.torque[j], expected, rtol=0,
+                                   atol=1e-9 * max(1.0, np.abs(expected).max()))
+        assert np.abs(expected).max() > 1.0
+    s.close_solver()
+    assert c1.info["hand_load"].body == model.grip_body
+    # the command on the model-made recording: HDF5 torques are those of the loaded chain on its IK
+    cf = _case_file(truth, "load.yaml", hand_load={"force_n": F.tolist(), "moment_n_m": Mo.tolist()})
+    out = truth["dir"] / "load.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "4", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert "hand load (recording.hand_load) on hand" in r.output
+    ik, ch = read_stage(out, "marker_ik"), read_stage(out, "marker_chain")
+    np.testing.assert_allclose(np.asarray(ch["hand_load"]["force"]), F)
+    c_free = chain_along(case, model, np.asarray(ik["time"]), np.asarray(ik["q"]))
+    c_load = chain_along(cl, model, np.asarray(ik["time"]), np.asarray(ik["q"]))
+    np.testing.assert_allclose(np.asarray(ch["torque"]), c_load.torque, atol=1e-9)
+    assert np.abs(c_load.torque - c_free.torque).max() > 1.0
+    # bad input: one line naming the file and the key, exit 2, nothing written
+    bad = truth["dir"] / "bad_load.h5"
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: nobody, point: grip}",
+             "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load.body", "nobody")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: hand, point: nopoint}",
+             "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load.point", "nopoint")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={force_n: [0, 0, .nan]}", "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load.force_n")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load={body: hand}", "--out", str(bad))
+    _one_line_error(r, bad, "load.yaml", "recording.hand_load", "both or neither")
+
+
+def test_six_body_limb_refuses_per_segment_scaling(truth):
+    """Per-segment scaling exists for the 4-body arm only: the 6-body case refuses it (and the
+    marker IK, which does not support bushing joints) with one line before anything is read."""
+    import yaml
+
+    raw = yaml.safe_load((ROOT / "cases" / "collective_left_p50_6body.yaml").read_text())
+    raw["recording"] = {"file": "task.c3d", "markers": {"ACRO": "acromion"},
+                        "scaling": {"mode": "per_segment", "segments": [{"recorded": ["ACRO", "EPIC"],
+                                                                         "model": ["acromion", "lateral_elbow"]}]}}
+    cf = truth["dir"] / "six.yaml"
+    cf.write_text(yaml.safe_dump(raw, sort_keys=False))
+    out = truth["dir"] / "six.h5"
+    r = _cli("track", str(cf), "--out", str(out))
+    _one_line_error(r, out, "six.yaml", "recording.scaling.mode", "4-body arm only")
+    r = _cli("track", str(cf), "--out", str(out), "--set", "recording.scaling.mode=uniform")
+    _one_line_error(r, out, "six.yaml", "bushing joints")
+
+
+def test_hand_load_from_the_recordings_channels(truth):
+    """recording.hand_load with analog channels (a load cell) in the lab frame: the force and moment
+    f(t) x [F; M] (lab components = R_LAB [F; M]) of a model-made C3D, rotated back by the
+    registration, give torque changes f(t_k) x those of the constant seat-frame load [F; M] on the
+    same tracked motion (the C3D stores float32: 1e-5 relative)."""
+    import dataclasses
+
+    from pilotsim.case.schema import RecordingSpec
+    from pilotsim.io.hdf5 import read_stage
+    from pilotsim.stages.markers import chain_along
+
+    d = truth["dir"]
+    F, Mo = np.array([2.0, -4.0, -30.0]), np.array([0.3, -0.9, 0.5])
+    fa = 2000.0
+    ta = np.arange(len(truth["t"]) * int(fa / RATE)) / fa
+    f = 0.5 + 0.5 * np.sin(2 * np.pi * ta / T_S)                   # 0..1, time-varying
+    Fl, Ml = R_LAB @ F, R_LAB @ Mo
+    ch = {f"F{a}": 10.0 * f * Fl[i] for i, a in enumerate("xyz")}  # channel unit 0.1 N: channel_scale 0.1
+    ch.update({f"M{a}": 10.0 * f * Ml[i] for i, a in enumerate("xyz")})
+    _write_c3d(d / "loadcell.c3d", truth["X"], list(MARKERS) + list(TRUNK), RATE, ch, fa)
+    hl = {"force_channels": ["Fx", "Fy", "Fz"], "moment_channels": ["Mx", "My", "Mz"], "channel_scale": 0.1,
+          "frame": "lab"}
+    cf = _case_file(truth, "loadcell.yaml", file="loadcell.c3d", emg={}, hand_load=hl)
+    out = d / "loadcell.h5"
+    r = _cli("track", str(cf), "--chain", "--every", "3", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    assert "from the recording's channels" in r.output
+    ik, res = read_stage(out, "marker_ik"), read_stage(out, "marker_chain")
+    t, q = np.asarray(ik["time"]), np.asarray(ik["q"])
+    fk = 0.5 + 0.5 * np.sin(2 * np.pi * t / T_S)
+    np.testing.assert_allclose(np.asarray(res["hand_load"]["force"]), fk[:, None] * F, rtol=1e-5, atol=1e-5)
+    case, model = truth["case"], truth["model"]
+    cl = dataclasses.replace(case, spec=case.spec.model_copy(update={"recording": RecordingSpec(
+        file="x.c3d", hand_load={"force_n": F.tolist(), "moment_n_m": Mo.tolist()})}))
+    c_free, c_const = chain_along(case, model, t, q), chain_along(cl, model, t, q)
+    dc = np.asarray(res["torque"]) - c_free.torque
+    np.testing.assert_allclose(dc, fk[:, None] * (c_const.torque - c_free.torque), rtol=0,
+                               atol=1e-5 * np.abs(c_const.torque - c_free.torque).max())
+    assert np.ptp(fk) > 0.5
+    # a missing load channel, and lab components without a registration: one line, nothing written
+    bad = d / "bad_lc.h5"
+    r = _cli("track", str(cf), "--chain", "--set", "recording.hand_load.force_channels=[Fx, Fy, Nope]",
+             "--out", str(bad))
+    _one_line_error(r, bad, "loadcell.c3d", "Nope")
+    r = _cli("track", str(cf), "--chain", "--set", "recording.registration=null", "--out", str(bad))
+    _one_line_error(r, bad, "loadcell.yaml", "recording.hand_load.frame")

@@ -271,9 +271,13 @@ def _geodesic(x, v, s, r2inv, steps=GEODESIC_STEPS):
     return np.array([x0, x1, x2]), np.array([v0, v1, v2])
 
 
-#: last solution (P, S, (theta, s), reference axis) per (radii, quadrant): the warm start
+#: recent solutions [(P, S, (theta, s), reference axis)] per (radii, quadrant): the warm starts.
+#: Several muscles wrap the same surface (Seth 2019: 13 over the thoracic ellipsoid); with one
+#: entry per surface each muscle overwrote the others' start and every evaluation started cold
+#: from the great circle (~8 Newton steps instead of 1-2). Up to _LAST_KEEP entries, newest first.
 _LAST: dict = {}
 _LAST_REF: dict = {}   # the reference implementation's
+_LAST_KEEP = 64
 
 
 def scale_of(r) -> float:
@@ -519,21 +523,41 @@ def ellipsoid_wrap(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
         return sphere_wrap(P, S, float(np.mean(rt)), quadrant)
     a = [abs(Pt[k] / rt[k]) for k in range(3)]
     iref = a.index(min(a))                    # the in-plane reference axis (see the kernel)
-    # start: the last solution of this surface and side if P and S moved little (Newton then needs
-    # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
+    # start: a recent solution of this surface and side where P and S moved little (Newton then
+    # needs one or two steps; up to _LAST_KEEP per surface, newest first), else the mapped great
+    # circle; a stalled Newton restarts from 12 tangent-point angles (ellipsoid_wrap_reference)
     key = (rt, quadrant)
-    last = _LAST.get(key)
+    recent = _LAST.setdefault(key, [])
     near = 1e-3 * rmax
-    warm = (last is not None and last[3] == iref and max(abs(x - y) for x, y in zip(last[0], Pt)) < near
-            and max(abs(x - y) for x, y in zip(last[1], St)) < near)
-    z0, z1 = last[2] if warm else (0.0, 0.0)
-    st, z0, z1, fn, T1, T2, ahead = _ellipsoid_core(Pt, St, rt, _SIDE_CODE[quadrant], warm, z0, z1, tol, max_iter)
-    if st != 1 or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * rmax:
+    hit, z0, z1 = None, 0.0, 0.0
+    for m, last in enumerate(recent):
+        if last[3] == iref and max(abs(x - y) for x, y in zip(last[0], Pt)) < near \
+                and max(abs(x - y) for x, y in zip(last[1], St)) < near:
+            (z0, z1), hit = last[2], m
+            break
+    code = _SIDE_CODE[quadrant]
+    st, z0n, z1n, fn, T1, T2, ahead, zs0, zs1 = _ellipsoid_core(Pt, St, rt, code, hit is not None, z0, z1, tol, max_iter)
+    if st == 0:
         return None
-    _LAST[key] = (Pt, St, (z0, z1), iref)
+    if st != 1 or ahead <= 0.0 or z1n <= 0.0 or fn > 1e-9 * rmax:
+        best = None
+        for k in range(1, 12):
+            sk = _ellipsoid_core(Pt, St, rt, code, True, zs0 + k * math.pi / 6, zs1, tol, max_iter)
+            if sk[0] == 1 and sk[6] > 0.0 and sk[2] > 0.0 and sk[3] <= 1e-9 * rmax:
+                Lk = (math.sqrt(sum((a_ - b_) ** 2 for a_, b_ in zip(sk[4], Pt))) + sk[2]
+                      + math.sqrt(sum((a_ - b_) ** 2 for a_, b_ in zip(St, sk[5]))))
+                if best is None or Lk < best[0]:
+                    best = (Lk, sk)
+        if best is None:
+            return None
+        _, z0n, z1n, fn, T1, T2, ahead, _, _ = best[1]
+    if hit is not None:
+        del recent[hit]
+    recent.insert(0, (Pt, St, (z0n, z1n), iref))
+    del recent[_LAST_KEEP:]
     l1 = math.sqrt((T1[0] - Pt[0]) ** 2 + (T1[1] - Pt[1]) ** 2 + (T1[2] - Pt[2]) ** 2)
     l2 = math.sqrt((St[0] - T2[0]) ** 2 + (St[1] - T2[1]) ** 2 + (St[2] - T2[2]) ** 2)
-    return SurfaceWrap(np.array(T1), np.array(T2), l1 + z1 + l2, float(z1))
+    return SurfaceWrap(np.array(T1), np.array(T2), l1 + z1n + l2, float(z1n))
 
 
 _SIDE_CODE = {q: k for k, q in enumerate(QUADRANTS_3D)}
@@ -600,13 +624,14 @@ def _great_circle_scalar(p, s, side_code, sc):
 @_njit(cache=True)
 def _ellipsoid_core(P, S, r, side_code, warm, z0, z1, tol, max_iter):
     """The whole of :func:`ellipsoid_wrap` after the warm-start look-up (scalar, numba where
-    installed): (status 0 no wrap / 1 solved / 2 singular, theta, s, |f|, T1, T2, ahead)."""
+    installed): (status 0 no wrap / 1 solved / 2 singular, theta, s, |f|, T1, T2, ahead, start
+    theta, start s)."""
     z3 = (0.0, 0.0, 0.0)
     p = (P[0] / r[0], P[1] / r[1], P[2] / r[2])
     s = (S[0] / r[0], S[1] / r[1], S[2] / r[2])
     ok, t1, t2, phi, n = _great_circle_scalar(p, s, side_code, r)
     if not ok:
-        return 0, 0.0, 0.0, 0.0, z3, z3, 0.0
+        return 0, 0.0, 0.0, 0.0, z3, z3, 0.0, 0.0, 0.0
     r2inv = (1.0 / r[0] ** 2, 1.0 / r[1] ** 2, 1.0 / r[2] ** 2)
     rp = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
     c0 = (p[0] / rp ** 2, p[1] / rp ** 2, p[2] / rp ** 2)
@@ -635,8 +660,8 @@ def _ellipsoid_core(P, S, r, side_code, warm, z0, z1, tol, max_iter):
         d0, d1, d2 = t1[0] - c0[0], t1[1] - c0[1], t1[2] - c0[2]
         z0 = math.atan2(d0 * e2[0] + d1 * e2[1] + d2 * e2[2], d0 * e1[0] + d1 * e1[1] + d2 * e1[2])
         z1 = L
-    ok2, z0, z1, fn, T1, T2, ahead = _ellipsoid_newton(z0, z1, P, S, r, r2inv, c0, rho, e1, e2, tol, max_iter, scale)
-    return (1 if ok2 else 2), z0, z1, fn, T1, T2, ahead
+    ok2, y0, y1, fn, T1, T2, ahead = _ellipsoid_newton(z0, z1, P, S, r, r2inv, c0, rho, e1, e2, tol, max_iter, scale)
+    return (1 if ok2 else 2), y0, y1, fn, T1, T2, ahead, z0, z1
 
 
 def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
@@ -702,47 +727,74 @@ def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float =
     # start: the last solution of this surface and side if P and S moved little (Newton then needs
     # one or two steps), else the mapped great circle, its arc length measured on the ellipsoid
     key = (tuple(r), quadrant)
-    last = _LAST_REF.get(key)
+    recent = _LAST_REF.setdefault(key, [])
     z = None
     near = 1e-3 * scale_of(r)
-    if last is not None and np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
-            and np.abs(last[3] - ref).max() == 0.0:
-        z = last[2].copy()
+    hit = None
+    for m, last in enumerate(recent):
+        if np.abs(last[0] - P).max() < near and np.abs(last[1] - S).max() < near \
+                and np.abs(last[3] - ref).max() == 0.0:
+            z, hit = last[2].copy(), m
+            break
     if z is None:
         ks = np.linspace(0.0, 1.0, 33)
         arc_pts = np.array([r * (math.cos(k * phi) * t1 + math.sin(k * phi) * np.cross(n, t1)) for k in ks])
         d1 = t1 - c0
         z = np.array([math.atan2(float(d1 @ e2), float(d1 @ e1)),
                       float(np.sum(np.linalg.norm(np.diff(arc_pts, axis=0), axis=1)))])
-    f, T1, T2, ahead = shoot(z)
     scale = float(r.max())
-    for _ in range(max_iter):
-        if np.linalg.norm(f) < tol * max(scale, 1.0):
-            break
-        J = np.zeros((2, 2))
-        hs = (1e-7, 1e-7 * max(z[1], scale))
-        for k in range(2):
-            zp = z.copy()
-            zp[k] += hs[k]
-            J[:, k] = (shoot(zp)[0] - f) / hs[k]
-        try:
-            dz = -np.linalg.solve(J, f)
-        except np.linalg.LinAlgError:
+
+    def newton(z):
+        f, T1, T2, ahead = shoot(z)
+        for _ in range(max_iter):
+            if np.linalg.norm(f) < tol * max(scale, 1.0):
+                break
+            J = np.zeros((2, 2))
+            hs = (1e-7, 1e-7 * max(z[1], scale))
+            for k in range(2):
+                zp = z.copy()
+                zp[k] += hs[k]
+                J[:, k] = (shoot(zp)[0] - f) / hs[k]
+            try:
+                dz = -np.linalg.solve(J, f)
+            except np.linalg.LinAlgError:
+                return None
+            lam = 1.0
+            while lam > 1e-4:
+                zn = z + lam * dz
+                if zn[1] > 0:
+                    fn, T1n, T2n, an = shoot(zn)
+                    if np.linalg.norm(fn) < np.linalg.norm(f):
+                        z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
+                        break
+                lam *= 0.5
+            else:
+                break
+        if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
             return None
-        lam = 1.0
-        while lam > 1e-4:
-            zn = z + lam * dz
-            if zn[1] > 0:
-                fn, T1n, T2n, an = shoot(zn)
-                if np.linalg.norm(fn) < np.linalg.norm(f):
-                    z, f, T1, T2, ahead = zn, fn, T1n, T2n, an
-                    break
-            lam *= 0.5
-        else:
-            break
-    if ahead <= 0.0 or z[1] <= 0.0 or np.linalg.norm(f) > 1e-9 * scale:
-        return None
-    _LAST_REF[key] = (P.copy(), S.copy(), z.copy(), ref)
+        return z, T1, T2
+
+    sol = newton(z)
+    if sol is None:
+        # the damped Newton can stall at a minimum of |f| that is not a root (issue 15: Seth's
+        # Infraspinatus_I over hheadInfra at plane_elv 0.8, shoulder_elv 0.3, axial_rot 1.0, where the
+        # path was then left straight THROUGH the ellipsoid): restart from 12 tangent-point angles
+        # on the circle and keep the shortest path among the converged ones
+        best = None
+        for k in range(1, 12):
+            sk = newton(np.array([z[0] + k * math.pi / 6, z[1]]))
+            if sk is not None:
+                Lk = float(np.linalg.norm(sk[1] - P) + sk[0][1] + np.linalg.norm(S - sk[2]))
+                if best is None or Lk < best[0]:
+                    best = (Lk, sk)
+        if best is None:
+            return None
+        sol = best[1]
+    z, T1, T2 = sol
+    if hit is not None:
+        del recent[hit]
+    recent.insert(0, (P.copy(), S.copy(), z.copy(), ref))
+    del recent[_LAST_KEEP:]
     arc = float(z[1])
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 
@@ -769,17 +821,18 @@ def surface_wrap(kind: str, P, S, dims, quadrant: str = "all"):
 # The ellipsoids' warm starts live in _WARM (one row per (radii, quadrant), as _LAST). Equal to
 # _wrap_eval_reference to 1e-12 (tests/test_wrap_fast.py).
 _WARM_SLOTS: dict = {}
-_WARM = np.zeros((16, 10))
+_WARM = np.zeros((16, _LAST_KEEP, 10))
 
 
 def warm_slot(radii, quadrant: str) -> int:
-    """Row of _WARM for an ellipsoid (radii, quadrant): [valid, P, S, theta, s, iref]."""
+    """Slot of _WARM for an ellipsoid (radii, quadrant): up to _LAST_KEEP rows [valid, P, S, theta,
+    s, iref], newest first (ellipsoid_wrap's list of recent solutions)."""
     global _WARM
     key = (tuple(float(x) for x in radii), quadrant)
     if key not in _WARM_SLOTS:
         _WARM_SLOTS[key] = len(_WARM_SLOTS)
         if len(_WARM_SLOTS) > _WARM.shape[0]:
-            _WARM = np.vstack([_WARM, np.zeros((_WARM.shape[0], 10))])
+            _WARM = np.concatenate([_WARM, np.zeros_like(_WARM)])
     return _WARM_SLOTS[key]
 
 
@@ -798,16 +851,39 @@ def _surface_nb(kind, P, S, d0, d1, d2, quad, slot, warm):
             a0, a1, a2 = abs(P[0] / d0), abs(P[1] / d1), abs(P[2] / d2)
             iref = 0 if a0 <= a1 and a0 <= a2 else (1 if a1 <= a2 else 2)
             near = 1e-3 * rmax
-            w = warm[slot]
-            ok = (w[0] == 1.0 and int(w[9]) == iref
-                  and max(abs(w[1] - P[0]), max(abs(w[2] - P[1]), abs(w[3] - P[2]))) < near
-                  and max(abs(w[4] - S[0]), max(abs(w[5] - S[1]), abs(w[6] - S[2]))) < near)
-            z0, z1 = (w[7], w[8]) if ok else (0.0, 0.0)
-            st, z0, z1, fn, T1, T2, ahead = _ellipsoid_core(P, S, r, quad, ok, z0, z1, 1e-13, 40)
-            if st != 1 or ahead <= 0.0 or z1 <= 0.0 or fn > 1e-9 * rmax:
+            W = warm[slot]
+            keep = W.shape[0]
+            hit = -1
+            z0, z1 = 0.0, 0.0
+            for m in range(keep):
+                w = W[m]
+                if w[0] != 1.0:
+                    break
+                if (int(w[9]) == iref and max(abs(w[1] - P[0]), max(abs(w[2] - P[1]), abs(w[3] - P[2]))) < near
+                        and max(abs(w[4] - S[0]), max(abs(w[5] - S[1]), abs(w[6] - S[2]))) < near):
+                    hit, z0, z1 = m, w[7], w[8]
+                    break
+            st, y0, y1, fn, T1, T2, ahead, zs0, zs1 = _ellipsoid_core(P, S, r, quad, hit >= 0, z0, z1, 1e-13, 40)
+            if st == 0:
                 return 0, z3, z3, 0.0
-            w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9] = 1.0, P[0], P[1], P[2], S[0], S[1], S[2], z0, z1, iref
-            return 1, T1, T2, z1
+            if st != 1 or ahead <= 0.0 or y1 <= 0.0 or fn > 1e-9 * rmax:
+                found, bestL = False, 0.0
+                for k in range(1, 12):
+                    sk, q0, q1, qf, U1, U2, qa, _, _ = _ellipsoid_core(P, S, r, quad, True, zs0 + k * math.pi / 6, zs1,
+                                                                       1e-13, 40)
+                    if sk == 1 and qa > 0.0 and q1 > 0.0 and qf <= 1e-9 * rmax:
+                        Lk = (math.sqrt((U1[0] - P[0]) ** 2 + (U1[1] - P[1]) ** 2 + (U1[2] - P[2]) ** 2) + q1
+                              + math.sqrt((S[0] - U2[0]) ** 2 + (S[1] - U2[1]) ** 2 + (S[2] - U2[2]) ** 2))
+                        if not found or Lk < bestL:
+                            found, bestL, y0, y1, T1, T2 = True, Lk, q0, q1, U1, U2
+                if not found:
+                    return 0, z3, z3, 0.0
+            top = hit if hit >= 0 else keep - 1
+            for m in range(top, 0, -1):
+                W[m, :] = W[m - 1, :]
+            W[0, 0], W[0, 1], W[0, 2], W[0, 3], W[0, 4], W[0, 5], W[0, 6] = 1.0, P[0], P[1], P[2], S[0], S[1], S[2]
+            W[0, 7], W[0, 8], W[0, 9] = y0, y1, iref
+            return 1, T1, T2, y1
         d0 = (d0 + d1 + d2) / 3.0
     # sphere of radius d0
     R = d0
