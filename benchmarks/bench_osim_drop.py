@@ -12,10 +12,10 @@ over the stored samples (every 10 ms) and at 1 s. Run on demand:
 
 Measured numbers: docs/osim_import.md, "Speed of the imported arm26". Before issue 15's speed
 pass (2026-12-17, load ~0.5): OpenSim 0.41 s; pilotsim compliant 69.97 s (ratio 171), rigid
-55.81 s (ratio 153) at dt 1 ms. After it (2026-12-25, numba 0.68, load ~2): OpenSim 0.43 s CPU
-for the whole call, 0.13 s CPU for its integration (its log's 'CPU time elapsed'); pilotsim
-compliant / rigid 0.85 / 0.92 s at dt 1 ms, 0.11 / 0.12 s at dt 10 ms (0.004 deg from the
-converged run), 0.06 / 0.09 s at dt 20 ms (0.015-0.017 deg)."""
+55.81 s (ratio 153) at dt 1 ms. After it (2026-12-25, numba 0.68, load 1.0): OpenSim 0.40-0.63 s
+CPU for the whole call, 0.12-0.21 s CPU for its integration (its log's 'CPU time elapsed');
+pilotsim compliant / rigid 0.63 / 0.63 s at dt 1 ms, 0.11 / 0.12 s at dt 5 ms (0.001 deg from the
+converged run), 0.06 / 0.07 s at dt 10 ms (0.004 deg)."""
 from __future__ import annotations
 
 import os
