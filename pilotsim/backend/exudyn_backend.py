@@ -114,6 +114,7 @@ from pilotsim.model.muscle_law import LawSet, law_of, make_law, make_law_lean, t
 from pilotsim.model.muscle_law import evaluate as law_evaluate  # noqa: E402
 from pilotsim.model.osim_coords import function_derivative  # noqa: E402
 from pilotsim.model.wrapping import surface_wrap  # noqa: E402
+from pilotsim.model import wrapping as _wrapping  # noqa: E402
 
 esym = exu.symbolic
 CUR = exu.ConfigurationType.Current
@@ -440,8 +441,9 @@ class _PathKinematics:
             Cd = np.append(np.asarray(qd, float), 0.0)[self.idx]
             pd = Cd[:, :3] + np.einsum("nil,nl->ni", W, Cd[:, 3:7])
             ld = np.bincount(self.m, np.einsum("si,si->s", u, pd[self.b] - pd[self.a]), minlength=self.nm)
+        poses = {}
         for i in self.wrapped:
-            l[i], ld[i], _ = self._wrap_eval(i, q, qd)
+            l[i], ld[i], _ = self._wrap_eval(i, q, qd, poses)
         return l, ld, (e, A, ls, u, W)
 
     def generalised_force(self, cache, F) -> np.ndarray:
@@ -473,7 +475,23 @@ class _PathKinematics:
         self._buf = np.zeros(self.n + 1)
 
     def fast_state(self, q, qd):
-        """(l, ldot, cache) with the same values as :meth:`state` (ldot = b qd)."""
+        """(l, ldot, cache) with the same values as :meth:`state` (ldot = b qd). With numba every
+        muscle (wrapped or not) is evaluated by the compiled path kernel (equal to 1e-12: the
+        vectorised numpy form below cost ~40 % of a force call on arm26 after the wrapped paths
+        were compiled)."""
+        if _wrapping.HAVE_NUMBA:
+            qx = np.append(np.asarray(q, float), 0.0)
+            qdv = np.asarray(qd, float)
+            l, ld, bs = np.empty(self.nm), np.empty(self.nm), []
+            for i in range(self.nm):
+                if self._has_extra(i):
+                    li, _, bi = self._wrap_eval_reference(i, q)
+                else:
+                    li, bi = _wrapping.wrapped_path_kernel(qx, *self._kernel_all(i), _wrapping._WARM, self.n,
+                                                           WRAP_PASSES, WRAP_PASS_TOL)
+                l[i], ld[i] = li, bi @ qdv
+                bs.append(bi)
+            return l, ld, ("kernel", np.array(bs))
         if not hasattr(self, "_rc"):
             self._prep_fast()
         buf = self._buf
@@ -502,18 +520,22 @@ class _PathKinematics:
         sx, sy, sz = e2 * tz - e3 * ty, e3 * tx - e1 * tz, e1 * ty - e2 * tx
         wx, wy, wz = Cd[:, 0] + vx + 2 * (e0 * tx + sx), Cd[:, 1] + vy + 2 * (e0 * ty + sy), Cd[:, 2] + vz + 2 * (e0 * tz + sz)
         ld = self.S @ (ux * (wx[b] - wx[a]) + uy * (wy[b] - wy[a]) + uz * (wz[b] - wz[a]))
-        wb = {}
+        wb, poses = {}, {}
         for i in self.wrapped:
-            l[i], ld[i], wb[i] = self._wrap_eval(i, q, qd)
+            l[i], ld[i], wb[i] = self._wrap_eval(i, q, qd, poses)
         return l, ld, (e0, e1, e2, e3, ux, uy, uz, wb)
 
     def fast_force(self, cache, F) -> np.ndarray:
         """-sum_m F_m b_m (n,) from :meth:`fast_state`'s cache (equal to :meth:`generalised_force`)."""
+        if isinstance(cache[0], str):   # ("kernel", b of every muscle)
+            return -(np.asarray(F, float) @ cache[1])
         e0, e1, e2, e3, ux, uy, uz, wb = cache
         Fs = F[self.m]
         if wb:
             Fs = Fs.copy()
-            Fs[np.isin(self.m, list(wb))] = 0.0
+            if not hasattr(self, "_wmask"):   # segments of wrapped muscles (wb always holds all of them)
+                self._wmask = np.isin(self.m, self.wrapped)
+            Fs[self._wmask] = 0.0
         inc = self._inc
         fx, fy, fz = inc @ (Fs * ux), inc @ (Fs * uy), inc @ (Fs * uz)
         # A^T f = f - 2 e0 (w x f) + 2 w x (w x f); local moment m = r x (A^T f); EP force G^T m
@@ -539,8 +561,188 @@ class _PathKinematics:
         e = C[3:7]
         return C[:3], _ep_A(e), e, quat_to_matrix(e)
 
-    def _wrap_eval(self, i, q, qd=None):
-        """(l, ldot, b) of wrapped muscle i."""
+    def _wrap_eval(self, i, q, qd=None, poses=None):
+        """(l, ldot, b) of wrapped muscle i: the compiled kernel
+        (:func:`pilotsim.model.wrapping.wrapped_path_kernel`) where numba is installed, else
+        :meth:`_wrap_eval_python`; both equal :meth:`_wrap_eval_reference` to 1e-12
+        (tests/test_wrap_fast.py)."""
+        if self._has_extra(i):   # OpenSim moving / conditional points: the numpy implementation
+            return self._wrap_eval_reference(i, q, qd)
+        if not _wrapping.HAVE_NUMBA:
+            return self._wrap_eval_python(i, q, qd, poses)
+        kd = self._kernel_data(i)
+        qx = np.append(np.asarray(q, float), 0.0)
+        l, b = _wrapping.wrapped_path_kernel(qx, self._kb_cols, self._kb_ref, *kd, _wrapping._WARM, self.n,
+                                             WRAP_PASSES, WRAP_PASS_TOL)
+        ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
+        return float(l), ld, b
+
+    def _has_extra(self, i) -> bool:
+        """Muscle i has OpenSim moving or conditional path points (evaluated by
+        :meth:`_wrap_eval_reference` only: the fast paths do not carry them)."""
+        r0 = self._first[i]
+        return any(r0 + k in self.extra for k in range(self._count[i]))
+
+    def _kernel_all(self, i):
+        """(body columns, body references, static arrays of muscle i) for the kernel."""
+        kd = self._kernel_data(i)
+        return (self._kb_cols, self._kb_ref) + kd
+
+    def _kernel_data(self, i):
+        """Static arrays of wrapped muscle i for the compiled kernel (built once)."""
+        if not hasattr(self, "_kd"):
+            self._kd, slots, cols, refs = {}, {}, [], []
+
+            def slot(ix, ref):
+                key = int(ix[0])
+                if key not in slots:
+                    slots[key] = len(cols)
+                    cols.append(np.asarray(ix, np.int64))
+                    refs.append(np.asarray(ref, float))
+                return slots[key]
+            for k in range(self.nm):
+                r0 = self._first[k]
+                pb, pl = [], []
+                for r in range(r0, r0 + self._count[k]):
+                    if self.idx[r, 0] == self.n:
+                        pb.append(-1)
+                        pl.append(self.ref[r, :3])
+                    else:
+                        pb.append(slot(self.idx[r], self.ref[r]))
+                        pl.append(self.loc[r])
+                wb, wc, wM, wk, wd, wq, wlo, whi, ws = [], [], [], [], [], [], [], [], []
+                for (wix, wref, c, M, R, quad, rng) in self.wraps[k]:
+                    wb.append(-1 if wix is None else slot(wix, wref))
+                    wc.append(np.asarray(c, float))
+                    wM.append(np.asarray(M, float))
+                    kind, dims = R
+                    if kind == "cylinder":
+                        if isinstance(dims, (tuple, list)) or np.ndim(dims):
+                            d = (float(dims[0]), -1.0 if dims[1] is None else float(dims[1]), 0.0)
+                        else:
+                            d = (float(dims), -1.0, 0.0)
+                        wk.append(0)
+                    elif kind == "sphere":
+                        d, _ = (float(dims), 0.0, 0.0), wk.append(1)
+                    elif kind == "ellipsoid":
+                        d, _ = tuple(float(x) for x in dims), wk.append(2)
+                    else:
+                        raise ModelError(f"unknown wrap surface kind {kind!r}")
+                    wd.append(d)
+                    wq.append(_wrapping.QUADRANTS_3D.index(quad))
+                    wlo.append(1.0 if rng is None else float(rng[0]))
+                    whi.append(1e300 if rng is None else float(rng[1]))
+                    ws.append(_wrapping.warm_slot(d, quad) if kind == "ellipsoid" else 0)
+                nw = len(wb)
+                self._kd[k] = (np.array(pb, np.int64), np.array(pl, float).reshape(-1, 3), np.array(wb, np.int64),
+                               np.array(wc, float).reshape(nw, 3), np.array(wM, float).reshape(nw, 3, 3),
+                               np.array(wk, np.int64), np.array(wd, float).reshape(nw, 3), np.array(wq, np.int64),
+                               np.array(wlo, float), np.array(whi, float), np.array(ws, np.int64))
+            self._kb_cols = np.array(cols, np.int64).reshape(-1, 7)
+            self._kb_ref = np.array(refs, float).reshape(-1, 7)
+        return self._kd[i]
+
+    def _wrap_eval_python(self, i, q, qd=None, poses=None):
+        """(l, ldot, b) of wrapped muscle i (issue 15, speed): the same computation as
+        :meth:`_wrap_eval_reference` (equal to 1e-12 on random poses, tests/test_wrap_fast.py) with each body's
+        pose built once from scalars and shared by all points, surfaces and muscles of one
+        evaluation (``poses``: a dict the caller passes to share them; the reference built A(e),
+        G(e) and skew matrices per point with small-array numpy, ~60 % of its time), and the
+        virtual-work vector of a point as G(e)^T (r x A(e)^T u) instead of (-A ~r G)^T u."""
+        n = self.n
+        qx = np.append(np.asarray(q, float), 0.0)
+        if poses is None:
+            poses = {}
+
+        def pose(ix, ref):
+            key = int(ix[0])
+            p = poses.get(key)
+            if p is None:
+                C = ref + qx[ix]
+                e0, e1, e2, e3 = ev = C[3:7].tolist()
+                A = np.array([[1 - 2 * (e2 * e2 + e3 * e3), 2 * (e1 * e2 - e0 * e3), 2 * (e1 * e3 + e0 * e2)],
+                              [2 * (e1 * e2 + e0 * e3), 1 - 2 * (e1 * e1 + e3 * e3), 2 * (e2 * e3 - e0 * e1)],
+                              [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1), 1 - 2 * (e1 * e1 + e2 * e2)]])
+                p = poses[key] = (C[:3], A, ev, quat_to_matrix(ev))
+            return p
+
+        r0 = self._first[i]
+        eff = []   # (position label, idx | None, ref, loc, world position, surface tag)
+        for k in range(self._count[i]):
+            r = r0 + k
+            if self.idx[r, 0] == n:
+                eff.append([k + 1.0, None, self.ref[r], self.loc[r], self.ref[r, :3], None])
+            else:
+                ix = self.idx[r]
+                c, A, _, _ = pose(ix, self.ref[r])
+                eff.append([k + 1.0, ix, self.ref[r], self.loc[r], c + A @ self.loc[r], None])
+        arc_of, geo = {}, {}
+        for k, (wix, wref, wc, wM, R, quad, rng) in enumerate(self.wraps[i]):
+            if wix is None:
+                c, Rn, o, M = _ZERO3, _EYE3, wc, wM
+            else:
+                c, A, _, Rn = pose(wix, wref)
+                o, M = c + A @ wc, Rn @ wM
+            geo[k] = (c, Rn, o, M, wix, wref, R, quad)
+            MT = M.T
+            lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
+            for j in range(len(eff) - 1):
+                if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
+                    continue
+                res = surface_wrap(R[0], MT @ (eff[j][4] - o), MT @ (eff[j + 1][4] - o), R[1], quad)
+                if res is None:
+                    continue
+                eff[j + 1:j + 1] = self._wrap_points(geo[k], res, eff[j][0] + 0.5, k)
+                arc_of[k] = res.arc
+                break
+        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
+            moved = 0.0
+            for k in list(arc_of):
+                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
+                g = geo[k]
+                o, MT = g[2], g[3].T
+                res = surface_wrap(g[6][0], MT @ (eff[j - 1][4] - o), MT @ (eff[j + 2][4] - o), g[6][1], g[7])
+                if res is None:
+                    del eff[j:j + 2]
+                    del arc_of[k]
+                    moved = np.inf
+                    continue
+                new = self._wrap_points(g, res, eff[j][0], k)
+                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
+                eff[j:j + 2] = new
+                arc_of[k] = res.arc
+            if moved < WRAP_PASS_TOL:
+                break
+        l, gen = float(sum(arc_of.values())), np.zeros(n + 1)
+        for j in range(len(eff) - 1):
+            a_, b_ = eff[j], eff[j + 1]
+            if a_[5] is not None and a_[5] == b_[5]:   # the arc over a surface
+                continue
+            dx, dy, dz = (b_[4] - a_[4]).tolist()
+            lj = math.sqrt(dx * dx + dy * dy + dz * dz)
+            l += lj
+            u = (dx / lj, dy / lj, dz / lj)
+            for sign, pt in ((1.0, b_), (-1.0, a_)):
+                ix = pt[1]
+                if ix is None:
+                    continue
+                _, A, (e0, e1, e2, e3), _ = pose(ix, pt[2])
+                # A^T u, then m = r x (A^T u), then G(e)^T m (Exudyn's G = 2 [..]: see _ep_G)
+                gx = A[0, 0] * u[0] + A[1, 0] * u[1] + A[2, 0] * u[2]
+                gy = A[0, 1] * u[0] + A[1, 1] * u[1] + A[2, 1] * u[2]
+                gz = A[0, 2] * u[0] + A[1, 2] * u[1] + A[2, 2] * u[2]
+                rx, ry, rz = pt[3].tolist()
+                mx, my, mz = ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx
+                gen[ix] += (sign * u[0], sign * u[1], sign * u[2],
+                            sign * 2 * (-e1 * mx - e2 * my - e3 * mz), sign * 2 * (e0 * mx - e3 * my + e2 * mz),
+                            sign * 2 * (e3 * mx + e0 * my - e1 * mz), sign * 2 * (-e2 * mx + e1 * my + e0 * mz))
+        b = gen[:n]
+        ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
+        return l, ld, b
+
+    def _wrap_eval_reference(self, i, q, qd=None):
+        """(l, ldot, b) of wrapped muscle i: the original numpy implementation, kept as the
+        reference the fast :meth:`_wrap_eval` is tested against (tests/test_wrap_fast.py)."""
         n = self.n
         qx = np.append(np.asarray(q, float), 0.0)
         r0 = self._first[i]
@@ -643,7 +845,8 @@ class _PathKinematics:
         out = []
         for T in (o + M @ res.T1, o + M @ res.T2):
             loc = Rn.T @ (T - c) if wix is not None else T
-            out.append([label, wix, wref if wix is not None else np.r_[T, 1.0, 0, 0, 0], loc, T, tag, None])
+            out.append([label, wix, wref if wix is not None else np.array([T[0], T[1], T[2], 1.0, 0.0, 0.0, 0.0]),
+                        loc, T, tag, None])
         return out
 
     def _coordinate_values(self, qx) -> dict:
@@ -759,6 +962,8 @@ def _wrap_shape(w) -> tuple:
     """(kind, radius | radii) of an assembly ``Wrap`` (older objects without ``shape``: cylinders)."""
     return w.shape() if hasattr(w, "shape") else ("cylinder", float(w.radius))
 
+
+_ZERO3, _EYE3 = np.zeros(3), np.eye(3)
 
 #: passes and tangent-point tolerance [m] of the re-wrapping of paths over several surfaces
 WRAP_PASSES, WRAP_PASS_TOL = 200, 1e-13
@@ -2096,7 +2301,7 @@ class ExudynSystem:
     def simulate(self, t_end, dt, *, sensors_every=1, progress=None, rel_tol=1e-6, linear_solver="auto",
                  integrator="generalized_alpha", spectral_radius=0.8, abs_tol=None, modified_newton=True,
                  jacobian_updates=None, max_newton_iterations=None, stats=None, exudyn_settings=None,
-                 channels="coordinates", path_forces="symbolic", jacobian_refresh=False):
+                 channels="coordinates", path_forces="symbolic", jacobian_refresh=False, muscle_lengths=True):
         """Fixed-step implicit run from the initial state; returns stored channels.
 
         Integrator settings (case ``direct:``, docs/methods.md 5): ``integrator`` 'generalized_alpha'
@@ -2119,7 +2324,10 @@ class ExudynSystem:
         paths allow it: no wrap surfaces, no reflex delay, Pennestri law; else Python) or 'python'
         (the numpy user function with its analytic Jacobian, as statics and linearisation use).
         ``jacobian_refresh``: with modified Newton, a new Jacobian at the first step after the
-        reflex's start-up transient (t_transient) ends."""
+        reflex's start-up transient (t_transient) ends. ``muscle_lengths`` False: the output has no
+        ``muscle_length`` (for runs that use only the poses, e.g. the drop of
+        stages/osim_fidelity: recomputing the wrapped paths' lengths at every stored sample took
+        ~20 s of arm26's 1 s drop at dt 1 ms before issue 15's speed pass)."""
         mbs = self.mbs
         self.close_solver()
         if channels not in ("coordinates", "sensors"):
@@ -2322,7 +2530,9 @@ class ExudynSystem:
             out["body_rot"] = np.einsum("tij,tbjk->tbik", RcT, out["body_rot"])
             if "inceptor_R" in out:
                 out["inceptor_R"] = RcT @ out["inceptor_R"]
-        if by_coords and self.muscle_items:  # from the seat-frame poses (numpy, every muscle)
+        if not muscle_lengths:
+            out["muscle_length"] = None
+        elif by_coords and self.muscle_items:  # from the seat-frame poses (numpy, every muscle)
             out["muscle_length"] = self.lengths_from_poses(out["body_pos"], out["body_rot"])
         elif self._via and out["muscle_length"] is not None:  # their connector spans only the end points
             out["muscle_length"][:, self._via] = self.lengths_from_poses(out["body_pos"], out["body_rot"], self._via)
