@@ -10,13 +10,39 @@
 #   mapped: joint radioulnar (CustomJoint, 1 rotations) -> revolute
 #   mapped: joint rc (WeldJoint) -> weld
 #   mapped: constraint AC (PointConstraint clavicle-scapula) -> spherical (gap at the pose 0.00 mm, joint at the midpoint)
-#   mapped: muscle TeresMajor: wrap cylinders Tmajscapula (infinite cylinders; OpenSim's wrapping method and cylinder length not used)
-#   mapped: muscle Infraspinatus_I: wrap cylinders Infra (infinite cylinders; OpenSim's wrapping method and cylinder length not used)
-#   mapped: muscle Infraspinatus_S: wrap cylinders Infra (infinite cylinders; OpenSim's wrapping method and cylinder length not used)
-#   mapped: muscle Subscapularis_S: wrap cylinders Subscapuralis (infinite cylinders; OpenSim's wrapping method and cylinder length not used)
-#   mapped: muscle Subscapularis_M: wrap cylinders Subscapuralis (infinite cylinders; OpenSim's wrapping method and cylinder length not used)
-#   mapped: muscle Subscapularis_I: wrap cylinders Subscapuralis (infinite cylinders; OpenSim's wrapping method and cylinder length not used)
+#   mapped: muscle TrapeziusScapula_M: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle TrapeziusScapula_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle TrapeziusScapula_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle TrapeziusClavicle_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle SerratusAnterior_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle SerratusAnterior_M: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle SerratusAnterior_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Rhomboideus_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Rhomboideus_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle LevatorScapulae: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle DeltoideusClavicle_A: wrap surfaces deltsca (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle DeltoideusScapula_P: wrap surfaces deltsca (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle DeltoideusScapula_M: wrap surfaces deltsca (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle LatissimusDorsi_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle LatissimusDorsi_M: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle LatissimusDorsi_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle PectoralisMajorClavicle_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle PectoralisMajorThorax_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle PectoralisMajorThorax_M: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle TeresMajor: wrap surfaces Thorax (ellipsoid), Tmajscapula (cylinder) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Infraspinatus_I: wrap surfaces Infra (cylinder), hheadInfra (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Infraspinatus_S: wrap surfaces Infra (cylinder), hheadInfra (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle PectoralisMinor: wrap surfaces Thorax (ellipsoid) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle TeresMinor: wrap surfaces hheadsupraTminor (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Subscapularis_S: wrap surfaces Subscapuralis (cylinder), hhead (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Subscapularis_M: wrap surfaces Subscapuralis (cylinder), hhead (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Subscapularis_I: wrap surfaces Subscapuralis (cylinder), hhead (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Supraspinatus_P: wrap surfaces hheadsupraTminor (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle Supraspinatus_A: wrap surfaces Thorax (ellipsoid), hheadsupraTminor (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
+#   mapped: muscle BIC_long: wrap surfaces hhead (sphere) (cylinders of the source's length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim's planar ellipsoid method)
 #   mapped: 33 muscles (with via points); L0 = Lopt cos(pennation) + tendon slack, V0 = vmax * Lopt
+#   mapped: side: right (detected from the lateral position of the bodies' mass centres, +179.7 mm along OpenSim +z = right; give --side if wrong)
+#   mapped: reference_subject: male, 1.797 m, 71.5 kg (derived by pilotsim import-osim: body mass = 3.532 kg of forearm, hand, upper_arm / de Leva 1996 Table 4 male mass fractions (0.0494); stature = upper-arm length 290.7 mm / de Leva mean 281.7 mm x reference stature)
 #   APPROXIMATED: coordinate elbow_flexion is locked in the source: FREED (free_locked)
 #   APPROXIMATED: coordinate ground_thorax_tx is locked in the source: FREED (free_locked)
 #   APPROXIMATED: coordinate ground_thorax_ty is locked in the source: FREED (free_locked)
@@ -28,39 +54,43 @@
 #   APPROXIMATED: joint sternoclavicular: angles clav_prot, clav_elev are Cardan angles from the reference posture plus the default values (exact only near the pose)
 #   APPROXIMATED: joint scapulothoracic (ScapulothoracicJoint, ellipsoid radii [0.083, 0.2, 0.083] m) -> 6-D bushing at the scapula's contact point on the ellipsoid, stiffness [20000.0, 20000.0, 20000.0, 20.0, 20.0, 20.0], damping [100.0, 100.0, 100.0, 1.0, 1.0, 1.0]: PLACEHOLDER parameters (UNVERIFIED), the ellipsoid constraint is not represented
 #   APPROXIMATED: joint GlenoHumeral: 3 rotations -> spherical; its angles are Cardan ZXY about (axis1, axis2 x axis1, axis2) from the reference posture plus the default values, NOT the OpenSim coordinates away from the pose
-#   APPROXIMATED: muscle TrapeziusScapula_M: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle TrapeziusScapula_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle TrapeziusScapula_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle TrapeziusClavicle_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle SerratusAnterior_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle SerratusAnterior_M: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle SerratusAnterior_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle Rhomboideus_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle Rhomboideus_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle LevatorScapulae: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle DeltoideusClavicle_A: wrap objects deltsca (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle DeltoideusScapula_P: wrap objects deltsca (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle DeltoideusScapula_M: wrap objects deltsca (WrapEllipsoid: not supported by the backend) ignored
+#   APPROXIMATED: constraint AC: angles AC_rot_x/y/z added (Cardan XYZ about the model axes from the pose, weight 0; not OpenSim coordinates)
+#   APPROXIMATED: muscle TrapeziusScapula_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle TrapeziusScapula_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle TrapeziusScapula_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle TrapeziusClavicle_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle SerratusAnterior_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle SerratusAnterior_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle SerratusAnterior_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Rhomboideus_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Rhomboideus_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle LevatorScapulae: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Coracobrachialis: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle DeltoideusClavicle_A: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle DeltoideusScapula_P: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle DeltoideusScapula_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
 #   APPROXIMATED: muscle LatissimusDorsi_S: moving path point(s) frozen at the pose
-#   APPROXIMATED: muscle LatissimusDorsi_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
+#   APPROXIMATED: muscle LatissimusDorsi_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
 #   APPROXIMATED: muscle LatissimusDorsi_M: moving path point(s) frozen at the pose
-#   APPROXIMATED: muscle LatissimusDorsi_M: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
+#   APPROXIMATED: muscle LatissimusDorsi_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
 #   APPROXIMATED: muscle LatissimusDorsi_I: moving path point(s) frozen at the pose
-#   APPROXIMATED: muscle LatissimusDorsi_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle PectoralisMajorClavicle_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle PectoralisMajorThorax_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle PectoralisMajorThorax_M: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle TeresMajor: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle Infraspinatus_I: wrap objects hheadInfra (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle Infraspinatus_S: wrap objects hheadInfra (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle PectoralisMinor: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored
-#   APPROXIMATED: muscle TeresMinor: wrap objects hheadsupraTminor (WrapSphere: not supported by the backend) ignored
-#   APPROXIMATED: muscle Subscapularis_S: wrap objects hhead (WrapSphere: not supported by the backend) ignored
-#   APPROXIMATED: muscle Subscapularis_M: wrap objects hhead (WrapSphere: not supported by the backend) ignored
-#   APPROXIMATED: muscle Subscapularis_I: wrap objects hhead (WrapSphere: not supported by the backend) ignored
-#   APPROXIMATED: muscle Supraspinatus_P: wrap objects hheadsupraTminor (WrapSphere: not supported by the backend) ignored
-#   APPROXIMATED: muscle Supraspinatus_A: wrap objects Thorax (WrapEllipsoid: not supported by the backend), hheadsupraTminor (WrapSphere: not supported by the backend) ignored
-#   APPROXIMATED: muscle BIC_long: wrap objects hhead (WrapSphere: not supported by the backend) ignored
+#   APPROXIMATED: muscle LatissimusDorsi_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle PectoralisMajorClavicle_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle PectoralisMajorThorax_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle PectoralisMajorThorax_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle TeresMajor: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Infraspinatus_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Infraspinatus_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle PectoralisMinor: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle TeresMinor: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Subscapularis_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Subscapularis_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Subscapularis_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Supraspinatus_P: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle Supraspinatus_A: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle TRIlong: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle BIC_long: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+#   APPROXIMATED: muscle BIC_brevis: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
 #   humeroradial centre = point of the pronation axis nearest to the elbow axis (the axes miss each other by 0.73 mm); distal radioulnar point on the pronation axis at the wrist level, 0.2558 m from it
 #   arm26 TRIlat: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)
 #   arm26 TRImed: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)
@@ -104,12 +134,12 @@
 #   APPROXIMATED: Gonzalez's wrist axes (rotaxis x, z) are not the 6-body model's radiocarpal axes (the hand frame's z and x): only the paths are taken from Gonzalez
 #   grip: 0.07 m distal to the radiocarpal centre on the hand's long axis (source hand frame -y), as the 4-body model's grip
 name: upper_limb_6body_seth2019_full
-description: '6-body right upper limb (clavicle, scapula, humerus, ulna, radius, hand) on the thorax (base): spherical
-  sternoclavicular and acromioclavicular joints, 6-D scapulothoracic bushing, spherical glenohumeral, revolute humeroulnar,
-  spherical humeroradial, point-on-line radioulnar, universal radiocarpal (docs/methods.md 1.2: 36 coordinates,
-  13 DOF); 65 muscles with via points and cylinder wraps where the sources have them (Seth 2019: 33; arm26: TRIlat,
-  TRImed, BRA; MoBL-ARMS paths: ANC, SUP, BRD, PT, PQ; Gonzalez 1997 paths: the wrist and extrinsic hand muscles;
-  forearm/wrist parameters Holzbaur 2005).'
+description: '6-body right upper limb (clavicle, scapula, humerus, ulna, radius, hand) on the thorax (base): universal
+  sternoclavicular (Seth 2019''s clav_prot, clav_elev; no axial clavicle rotation), spherical acromioclavicular
+  joint, 6-D scapulothoracic bushing, spherical glenohumeral, revolute humeroulnar, spherical humeroradial, point-on-line
+  radioulnar, universal radiocarpal (docs/methods.md 1.2: 36 coordinates, 12 DOF); 65 muscles with via points and
+  cylinder wraps where the sources have them (Seth 2019: 33; arm26: TRIlat, TRImed, BRA; MoBL-ARMS paths: ANC, SUP,
+  BRD, PT, PQ; Gonzalez 1997 paths: the wrist and extrinsic hand muscles; forearm/wrist parameters Holzbaur 2005).'
 citation: 'Seth A, Dong M, Matias R, Delp S (2019) Muscle contributions to upper-extremity movement and work from
   a musculoskeletal model of the human shoulder. Front Neurorobot 13:90 (ThoracoscapularShoulderModel.osim, opensim-core;
   parameters from van der Helm 1994 and Klein Breteler et al. 1999). Elbow muscles TRIlat, TRImed, BRA: arm26 (opensim-models),
@@ -127,116 +157,181 @@ notes: 'mapped: 6 bodies (clavicle, scapula, humerus, ulna, radius, hand); base 
   sternoclavicular (CustomJoint, 2 rotations) -> universal | mapped: joint GlenoHumeral (CustomJoint, 3 rotations)
   -> spherical | mapped: joint elbow (CustomJoint, 1 rotations) -> revolute | mapped: joint radioulnar (CustomJoint,
   1 rotations) -> revolute | mapped: joint rc (WeldJoint) -> weld | mapped: constraint AC (PointConstraint clavicle-scapula)
-  -> spherical (gap at the pose 0.00 mm, joint at the midpoint) | mapped: muscle TeresMajor: wrap cylinders Tmajscapula
-  (infinite cylinders; OpenSim''s wrapping method and cylinder length not used) | mapped: muscle Infraspinatus_I:
-  wrap cylinders Infra (infinite cylinders; OpenSim''s wrapping method and cylinder length not used) | mapped: muscle
-  Infraspinatus_S: wrap cylinders Infra (infinite cylinders; OpenSim''s wrapping method and cylinder length not
-  used) | mapped: muscle Subscapularis_S: wrap cylinders Subscapuralis (infinite cylinders; OpenSim''s wrapping
-  method and cylinder length not used) | mapped: muscle Subscapularis_M: wrap cylinders Subscapuralis (infinite
-  cylinders; OpenSim''s wrapping method and cylinder length not used) | mapped: muscle Subscapularis_I: wrap cylinders
-  Subscapuralis (infinite cylinders; OpenSim''s wrapping method and cylinder length not used) | mapped: 33 muscles
-  (with via points); L0 = Lopt cos(pennation) + tendon slack, V0 = vmax * Lopt | APPROXIMATED: coordinate elbow_flexion
-  is locked in the source: FREED (free_locked) | APPROXIMATED: coordinate ground_thorax_tx is locked in the source:
-  FREED (free_locked) | APPROXIMATED: coordinate ground_thorax_ty is locked in the source: FREED (free_locked) |
-  APPROXIMATED: coordinate ground_thorax_tz is locked in the source: FREED (free_locked) | APPROXIMATED: coordinate
-  pro_sup is locked in the source: FREED (free_locked) | APPROXIMATED: joint ground_thorax (CustomJoint, ground
-  -> thorax): the base is fixed at the pose | APPROXIMATED: body radius: inertia of the source is not positive definite
-  (eigenvalues -4.54e-06, 0.000116, 0.000391 kg m2): eigenvalues clipped to >= 1 % of the largest (3.91e-06, 0.000116,
-  0.000391) | APPROXIMATED: joint sternoclavicular: universal axes not perpendicular (cos 1.96e-05), axis2 orthogonalised
-  | APPROXIMATED: joint sternoclavicular: angles clav_prot, clav_elev are Cardan angles from the reference posture
-  plus the default values (exact only near the pose) | APPROXIMATED: joint scapulothoracic (ScapulothoracicJoint,
-  ellipsoid radii [0.083, 0.2, 0.083] m) -> 6-D bushing at the scapula''s contact point on the ellipsoid, stiffness
-  [20000.0, 20000.0, 20000.0, 20.0, 20.0, 20.0], damping [100.0, 100.0, 100.0, 1.0, 1.0, 1.0]: PLACEHOLDER parameters
-  (UNVERIFIED), the ellipsoid constraint is not represented | APPROXIMATED: joint GlenoHumeral: 3 rotations -> spherical;
-  its angles are Cardan ZXY about (axis1, axis2 x axis1, axis2) from the reference posture plus the default values,
-  NOT the OpenSim coordinates away from the pose | APPROXIMATED: muscle TrapeziusScapula_M: wrap objects Thorax
-  (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle TrapeziusScapula_S: wrap objects
-  Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle TrapeziusScapula_I: wrap objects
-  Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle TrapeziusClavicle_S: wrap
-  objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle SerratusAnterior_I:
-  wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle SerratusAnterior_M:
-  wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle SerratusAnterior_S:
-  wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle Rhomboideus_S:
-  wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle Rhomboideus_I:
-  wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle LevatorScapulae:
-  wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle DeltoideusClavicle_A:
-  wrap objects deltsca (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle DeltoideusScapula_P:
-  wrap objects deltsca (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle DeltoideusScapula_M:
-  wrap objects deltsca (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle LatissimusDorsi_S:
-  moving path point(s) frozen at the pose | APPROXIMATED: muscle LatissimusDorsi_S: wrap objects Thorax (WrapEllipsoid:
-  not supported by the backend) ignored | APPROXIMATED: muscle LatissimusDorsi_M: moving path point(s) frozen at
-  the pose | APPROXIMATED: muscle LatissimusDorsi_M: wrap objects Thorax (WrapEllipsoid: not supported by the backend)
-  ignored | APPROXIMATED: muscle LatissimusDorsi_I: moving path point(s) frozen at the pose | APPROXIMATED: muscle
-  LatissimusDorsi_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle
-  PectoralisMajorClavicle_S: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED:
-  muscle PectoralisMajorThorax_I: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED:
-  muscle PectoralisMajorThorax_M: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED:
-  muscle TeresMajor: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED: muscle
-  Infraspinatus_I: wrap objects hheadInfra (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED:
-  muscle Infraspinatus_S: wrap objects hheadInfra (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED:
-  muscle PectoralisMinor: wrap objects Thorax (WrapEllipsoid: not supported by the backend) ignored | APPROXIMATED:
-  muscle TeresMinor: wrap objects hheadsupraTminor (WrapSphere: not supported by the backend) ignored | APPROXIMATED:
-  muscle Subscapularis_S: wrap objects hhead (WrapSphere: not supported by the backend) ignored | APPROXIMATED:
-  muscle Subscapularis_M: wrap objects hhead (WrapSphere: not supported by the backend) ignored | APPROXIMATED:
-  muscle Subscapularis_I: wrap objects hhead (WrapSphere: not supported by the backend) ignored | APPROXIMATED:
-  muscle Supraspinatus_P: wrap objects hheadsupraTminor (WrapSphere: not supported by the backend) ignored | APPROXIMATED:
-  muscle Supraspinatus_A: wrap objects Thorax (WrapEllipsoid: not supported by the backend), hheadsupraTminor (WrapSphere:
-  not supported by the backend) ignored | APPROXIMATED: muscle BIC_long: wrap objects hhead (WrapSphere: not supported
-  by the backend) ignored | humeroradial centre = point of the pronation axis nearest to the elbow axis (the axes
-  miss each other by 0.73 mm); distal radioulnar point on the pronation axis at the wrist level, 0.2558 m from it
-  | arm26 TRIlat: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (=
-  Holzbaur 2005 F0/Lopt/Lts/pennation) | arm26 TRImed: 5 path points (conditional points inactive at the pose: none),
-  wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation) | arm26 BRA: 2 path points (conditional points
-  inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation) | MODELLING CHOICE:
-  TRIlong = Seth''s scapular origin + arm26''s (Holzbaur''s) long-head points on the humerus and ulna (TRIlong-P2,
-  TRIlong-P3, TRIlong-P4, TRIlong-P5) + the TRI cylinder (Seth''s straight line flexes the elbow beyond ~35 deg,
-  +27.4 mm at 90 deg in OpenSim); Seth''s F0, L0 scaled by 0.9076 (path 0.2857 m / line 0.3148 m at the pose) |
-  MoBL ANC: 2 points at the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED:
-  ANC (WrapEllipsoid) dropped | MoBL SUP: 3 points at the pose (inactive conditional: none; moving frozen: none);
-  cylinders SUP | MoBL BRD: 3 points at the pose (inactive conditional: none; moving frozen: none); cylinders none;
-  APPROXIMATED: Elbow_BIC_BRD (WrapEllipsoid) dropped | MoBL PT: 4 points at the pose (inactive conditional: PT-P4;
-  moving frozen: PT-P3); cylinders none; APPROXIMATED: Elbow_PT_ECRL (WrapEllipsoid) dropped | MoBL PQ: 2 points
-  at the pose (inactive conditional: none; moving frozen: none); cylinders PQ2, PQ1 | Gonzalez 1997 frames -> Seth:
-  rigid fit of the joint landmarks (elbow centre and axis, proximal radioulnar point and pronation axis, wrist centre)
-  at elbow 0 / pro_sup 0 / wrist 0: residuals 7.9, 5.2, 4.2, 8.6, 4.0 mm; elbow axes 4.0 deg, pronation axes 6.1
-  deg apart after the fit (the frames are NOT Holzbaur''s) | Gonzalez FCU: conditional points inactive at the neutral
-  wrist dropped: FCU-P2, FCU-P3, FCU-P4 | Gonzalez FDSI: conditional points inactive at the neutral wrist dropped:
-  FDSI-P2, FDSI-P3, FDSI-P4, FDSI-P5 | Gonzalez FDSM: conditional points inactive at the neutral wrist dropped:
-  FDSM-P2, FDSM-P3, FDSM-P4, FDSM-P5 | Gonzalez FDSR: conditional points inactive at the neutral wrist dropped:
-  FDSR-P2, FDSR-P3, FDSR-P4, FDSR-P5 | Gonzalez FDSL: conditional points inactive at the neutral wrist dropped:
-  FDSL-P2, FDSL-P4, FDSL-P5 | Gonzalez FDPI: conditional points inactive at the neutral wrist dropped: FDPI-P2,
-  FDPI-P4, FDPI-P5 | Gonzalez FDPM: conditional points inactive at the neutral wrist dropped: FDPM-P2, FDPM-P4,
-  FDPM-P5 | Gonzalez FDPR: conditional points inactive at the neutral wrist dropped: FDPR-P2, FDPR-P3, FDPR-P4 |
-  Gonzalez FDPL: conditional points inactive at the neutral wrist dropped: FDPL-P2, FDPL-P3, FDPL-P4 | Gonzalez
-  EDCR: conditional points inactive at the neutral wrist dropped: EDCR-P6 | Gonzalez EDCI: conditional points inactive
-  at the neutral wrist dropped: EDCI-P7 | Gonzalez APL: conditional points inactive at the neutral wrist dropped:
-  APL-P6 | Gonzalez EPB: conditional points inactive at the neutral wrist dropped: EPB-P6 | APPROXIMATED: Gonzalez
-  FCU: conditional point(s) active at the neutral wrist kept as fixed via points: FCU-P5 (flexion in [-1.5708, 0.558505])
-  | APPROXIMATED: Gonzalez EDM: conditional point(s) active at the neutral wrist kept as fixed via points: EDM-P5
-  (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez ECRL: conditional point(s) active at the neutral
-  wrist kept as fixed via points: ECRL-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez FDSL: conditional
-  point(s) active at the neutral wrist kept as fixed via points: FDSL-P3 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED:
-  Gonzalez FDPI: conditional point(s) active at the neutral wrist kept as fixed via points: FDPI-P3 (flexion in
-  [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez FDPM: conditional point(s) active at the neutral wrist kept as
-  fixed via points: FDPM-P3 (flexion in [-1.5708, 0]) | APPROXIMATED: Gonzalez FDPR: conditional point(s) active
-  at the neutral wrist kept as fixed via points: FDPR-P5 (flexion in [-1.5708, 0.174533]) | APPROXIMATED: Gonzalez
-  FDPL: conditional point(s) active at the neutral wrist kept as fixed via points: FDPL-P5 (flexion in [-1.5708,
-  0.19984]) | APPROXIMATED: Gonzalez EDCL: conditional point(s) active at the neutral wrist kept as fixed via points:
-  EDCL-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCL-P6 (auxprfem-auxprrud_coord in [0, 0]), EDCL-P7 (flexion in
-  [-0.0698132, 1.74533]) | APPROXIMATED: Gonzalez EDCR: conditional point(s) active at the neutral wrist kept as
-  fixed via points: EDCR-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez EDCM: conditional point(s)
-  active at the neutral wrist kept as fixed via points: EDCM-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCM-P6 (flexion
-  in [-0.349066, 1.74533]) | APPROXIMATED: Gonzalez EDCI: conditional point(s) active at the neutral wrist kept
-  as fixed via points: EDCI-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCI-P6 (auxprfem-auxprrud_coord in [0, 0])
-  | APPROXIMATED: Gonzalez FPL: conditional point(s) active at the neutral wrist kept as fixed via points: FPL-P4
-  (flexion in [-1.5708, 0.174533]), FPL-P5 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez APL: conditional
-  point(s) active at the neutral wrist kept as fixed via points: APL-P7 (flexion in [-1.5708, 0.785398]) | APPROXIMATED:
-  Gonzalez PL: conditional point(s) active at the neutral wrist kept as fixed via points: PL-P3 (flexion in [-1.5708,
-  0.593412]) | APPROXIMATED: Gonzalez''s carpal, metacarpal, finger and thumb bodies are rigid with the 6-body hand
-  at the neutral wrist and zero finger/thumb angles (the source moves each carpal row by half the wrist angle; fingers
-  extended and fixed) | APPROXIMATED: Gonzalez''s wrist axes (rotaxis x, z) are not the 6-body model''s radiocarpal
-  axes (the hand frame''s z and x): only the paths are taken from Gonzalez | grip: 0.07 m distal to the radiocarpal
-  centre on the hand''s long axis (source hand frame -y), as the 4-body model''s grip'
+  -> spherical (gap at the pose 0.00 mm, joint at the midpoint) | mapped: muscle TrapeziusScapula_M: wrap surfaces
+  Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path,
+  not OpenSim''s planar ellipsoid method) | mapped: muscle TrapeziusScapula_S: wrap surfaces Thorax (ellipsoid)
+  (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar
+  ellipsoid method) | mapped: muscle TrapeziusScapula_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle TrapeziusClavicle_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids
+  by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: muscle SerratusAnterior_I:
+  wrap surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic)
+  path, not OpenSim''s planar ellipsoid method) | mapped: muscle SerratusAnterior_M: wrap surfaces Thorax (ellipsoid)
+  (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar
+  ellipsoid method) | mapped: muscle SerratusAnterior_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle Rhomboideus_S: wrap surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids
+  by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: muscle Rhomboideus_I: wrap
+  surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic)
+  path, not OpenSim''s planar ellipsoid method) | mapped: muscle LevatorScapulae: wrap surfaces Thorax (ellipsoid)
+  (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar
+  ellipsoid method) | mapped: muscle DeltoideusClavicle_A: wrap surfaces deltsca (ellipsoid) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle DeltoideusScapula_P: wrap surfaces deltsca (ellipsoid) (cylinders of the source''s length; spheres and
+  ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: muscle DeltoideusScapula_M:
+  wrap surfaces deltsca (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic)
+  path, not OpenSim''s planar ellipsoid method) | mapped: muscle LatissimusDorsi_S: wrap surfaces Thorax (ellipsoid)
+  (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar
+  ellipsoid method) | mapped: muscle LatissimusDorsi_M: wrap surfaces Thorax (ellipsoid) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle LatissimusDorsi_I: wrap surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids
+  by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: muscle PectoralisMajorClavicle_S:
+  wrap surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic)
+  path, not OpenSim''s planar ellipsoid method) | mapped: muscle PectoralisMajorThorax_I: wrap surfaces Thorax (ellipsoid)
+  (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar
+  ellipsoid method) | mapped: muscle PectoralisMajorThorax_M: wrap surfaces Thorax (ellipsoid) (cylinders of the
+  source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method)
+  | mapped: muscle TeresMajor: wrap surfaces Thorax (ellipsoid), Tmajscapula (cylinder) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle Infraspinatus_I: wrap surfaces Infra (cylinder), hheadInfra (ellipsoid) (cylinders of the source''s length;
+  spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: muscle
+  Infraspinatus_S: wrap surfaces Infra (cylinder), hheadInfra (ellipsoid) (cylinders of the source''s length; spheres
+  and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: muscle PectoralisMinor:
+  wrap surfaces Thorax (ellipsoid) (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic)
+  path, not OpenSim''s planar ellipsoid method) | mapped: muscle TeresMinor: wrap surfaces hheadsupraTminor (sphere)
+  (cylinders of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar
+  ellipsoid method) | mapped: muscle Subscapularis_S: wrap surfaces Subscapuralis (cylinder), hhead (sphere) (cylinders
+  of the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid
+  method) | mapped: muscle Subscapularis_M: wrap surfaces Subscapuralis (cylinder), hhead (sphere) (cylinders of
+  the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid
+  method) | mapped: muscle Subscapularis_I: wrap surfaces Subscapuralis (cylinder), hhead (sphere) (cylinders of
+  the source''s length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid
+  method) | mapped: muscle Supraspinatus_P: wrap surfaces hheadsupraTminor (sphere) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle Supraspinatus_A: wrap surfaces Thorax (ellipsoid), hheadsupraTminor (sphere) (cylinders of the source''s
+  length; spheres and ellipsoids by the shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped:
+  muscle BIC_long: wrap surfaces hhead (sphere) (cylinders of the source''s length; spheres and ellipsoids by the
+  shortest (geodesic) path, not OpenSim''s planar ellipsoid method) | mapped: 33 muscles (with via points); L0 =
+  Lopt cos(pennation) + tendon slack, V0 = vmax * Lopt | mapped: side: right (detected from the lateral position
+  of the bodies'' mass centres, +179.7 mm along OpenSim +z = right; give --side if wrong) | mapped: reference_subject:
+  male, 1.797 m, 71.5 kg (derived by pilotsim import-osim: body mass = 3.532 kg of forearm, hand, upper_arm / de
+  Leva 1996 Table 4 male mass fractions (0.0494); stature = upper-arm length 290.7 mm / de Leva mean 281.7 mm x
+  reference stature) | APPROXIMATED: coordinate elbow_flexion is locked in the source: FREED (free_locked) | APPROXIMATED:
+  coordinate ground_thorax_tx is locked in the source: FREED (free_locked) | APPROXIMATED: coordinate ground_thorax_ty
+  is locked in the source: FREED (free_locked) | APPROXIMATED: coordinate ground_thorax_tz is locked in the source:
+  FREED (free_locked) | APPROXIMATED: coordinate pro_sup is locked in the source: FREED (free_locked) | APPROXIMATED:
+  joint ground_thorax (CustomJoint, ground -> thorax): the base is fixed at the pose | APPROXIMATED: body radius:
+  inertia of the source is not positive definite (eigenvalues -4.54e-06, 0.000116, 0.000391 kg m2): eigenvalues
+  clipped to >= 1 % of the largest (3.91e-06, 0.000116, 0.000391) | APPROXIMATED: joint sternoclavicular: universal
+  axes not perpendicular (cos 1.96e-05), axis2 orthogonalised | APPROXIMATED: joint sternoclavicular: angles clav_prot,
+  clav_elev are Cardan angles from the reference posture plus the default values (exact only near the pose) | APPROXIMATED:
+  joint scapulothoracic (ScapulothoracicJoint, ellipsoid radii [0.083, 0.2, 0.083] m) -> 6-D bushing at the scapula''s
+  contact point on the ellipsoid, stiffness [20000.0, 20000.0, 20000.0, 20.0, 20.0, 20.0], damping [100.0, 100.0,
+  100.0, 1.0, 1.0, 1.0]: PLACEHOLDER parameters (UNVERIFIED), the ellipsoid constraint is not represented | APPROXIMATED:
+  joint GlenoHumeral: 3 rotations -> spherical; its angles are Cardan ZXY about (axis1, axis2 x axis1, axis2) from
+  the reference posture plus the default values, NOT the OpenSim coordinates away from the pose | APPROXIMATED:
+  constraint AC: angles AC_rot_x/y/z added (Cardan XYZ about the model axes from the pose, weight 0; not OpenSim
+  coordinates) | APPROXIMATED: muscle TrapeziusScapula_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on
+  the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle TrapeziusScapula_S: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  TrapeziusScapula_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre,
+  pennation or tendon) | APPROXIMATED: muscle TrapeziusClavicle_S: Millard2012EquilibriumMuscle -> Pennestri 2007
+  law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle SerratusAnterior_I:
+  Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+  | APPROXIMATED: muscle SerratusAnterior_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon
+  length (no fibre, pennation or tendon) | APPROXIMATED: muscle SerratusAnterior_S: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  Rhomboideus_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre,
+  pennation or tendon) | APPROXIMATED: muscle Rhomboideus_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law
+  on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle LevatorScapulae: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  Coracobrachialis: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre,
+  pennation or tendon) | APPROXIMATED: muscle DeltoideusClavicle_A: Millard2012EquilibriumMuscle -> Pennestri 2007
+  law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle DeltoideusScapula_P:
+  Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+  | APPROXIMATED: muscle DeltoideusScapula_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon
+  length (no fibre, pennation or tendon) | APPROXIMATED: muscle LatissimusDorsi_S: moving path point(s) frozen at
+  the pose | APPROXIMATED: muscle LatissimusDorsi_S: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole
+  musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle LatissimusDorsi_M: moving path point(s)
+  frozen at the pose | APPROXIMATED: muscle LatissimusDorsi_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law
+  on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle LatissimusDorsi_I: moving
+  path point(s) frozen at the pose | APPROXIMATED: muscle LatissimusDorsi_I: Millard2012EquilibriumMuscle -> Pennestri
+  2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle PectoralisMajorClavicle_S:
+  Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon)
+  | APPROXIMATED: muscle PectoralisMajorThorax_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole
+  musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle PectoralisMajorThorax_M: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  TeresMajor: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation
+  or tendon) | APPROXIMATED: muscle Infraspinatus_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole
+  musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle Infraspinatus_S: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  PectoralisMinor: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre,
+  pennation or tendon) | APPROXIMATED: muscle TeresMinor: Millard2012EquilibriumMuscle -> Pennestri 2007 law on
+  the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle Subscapularis_S: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  Subscapularis_M: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre,
+  pennation or tendon) | APPROXIMATED: muscle Subscapularis_I: Millard2012EquilibriumMuscle -> Pennestri 2007 law
+  on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle Supraspinatus_P: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  Supraspinatus_A: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre,
+  pennation or tendon) | APPROXIMATED: muscle TRIlong: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the
+  whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle BIC_long: Millard2012EquilibriumMuscle
+  -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation or tendon) | APPROXIMATED: muscle
+  BIC_brevis: Millard2012EquilibriumMuscle -> Pennestri 2007 law on the whole musculotendon length (no fibre, pennation
+  or tendon) | humeroradial centre = point of the pronation axis nearest to the elbow axis (the axes miss each other
+  by 0.73 mm); distal radioulnar point on the pronation axis at the wrist level, 0.2558 m from it | arm26 TRIlat:
+  5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation)
+  | arm26 TRImed: 5 path points (conditional points inactive at the pose: none), wraps TRI; arm26 parameters (=
+  Holzbaur 2005 F0/Lopt/Lts/pennation) | arm26 BRA: 2 path points (conditional points inactive at the pose: none),
+  wraps TRI; arm26 parameters (= Holzbaur 2005 F0/Lopt/Lts/pennation) | MODELLING CHOICE: TRIlong = Seth''s scapular
+  origin + arm26''s (Holzbaur''s) long-head points on the humerus and ulna (TRIlong-P2, TRIlong-P3, TRIlong-P4,
+  TRIlong-P5) + the TRI cylinder (Seth''s straight line flexes the elbow beyond ~35 deg, +27.4 mm at 90 deg in OpenSim);
+  Seth''s F0, L0 scaled by 0.9076 (path 0.2857 m / line 0.3148 m at the pose) | MoBL ANC: 2 points at the pose (inactive
+  conditional: none; moving frozen: none); cylinders none; APPROXIMATED: ANC (WrapEllipsoid) dropped | MoBL SUP:
+  3 points at the pose (inactive conditional: none; moving frozen: none); cylinders SUP | MoBL BRD: 3 points at
+  the pose (inactive conditional: none; moving frozen: none); cylinders none; APPROXIMATED: Elbow_BIC_BRD (WrapEllipsoid)
+  dropped | MoBL PT: 4 points at the pose (inactive conditional: PT-P4; moving frozen: PT-P3); cylinders none; APPROXIMATED:
+  Elbow_PT_ECRL (WrapEllipsoid) dropped | MoBL PQ: 2 points at the pose (inactive conditional: none; moving frozen:
+  none); cylinders PQ2, PQ1 | Gonzalez 1997 frames -> Seth: rigid fit of the joint landmarks (elbow centre and axis,
+  proximal radioulnar point and pronation axis, wrist centre) at elbow 0 / pro_sup 0 / wrist 0: residuals 7.9, 5.2,
+  4.2, 8.6, 4.0 mm; elbow axes 4.0 deg, pronation axes 6.1 deg apart after the fit (the frames are NOT Holzbaur''s)
+  | Gonzalez FCU: conditional points inactive at the neutral wrist dropped: FCU-P2, FCU-P3, FCU-P4 | Gonzalez FDSI:
+  conditional points inactive at the neutral wrist dropped: FDSI-P2, FDSI-P3, FDSI-P4, FDSI-P5 | Gonzalez FDSM:
+  conditional points inactive at the neutral wrist dropped: FDSM-P2, FDSM-P3, FDSM-P4, FDSM-P5 | Gonzalez FDSR:
+  conditional points inactive at the neutral wrist dropped: FDSR-P2, FDSR-P3, FDSR-P4, FDSR-P5 | Gonzalez FDSL:
+  conditional points inactive at the neutral wrist dropped: FDSL-P2, FDSL-P4, FDSL-P5 | Gonzalez FDPI: conditional
+  points inactive at the neutral wrist dropped: FDPI-P2, FDPI-P4, FDPI-P5 | Gonzalez FDPM: conditional points inactive
+  at the neutral wrist dropped: FDPM-P2, FDPM-P4, FDPM-P5 | Gonzalez FDPR: conditional points inactive at the neutral
+  wrist dropped: FDPR-P2, FDPR-P3, FDPR-P4 | Gonzalez FDPL: conditional points inactive at the neutral wrist dropped:
+  FDPL-P2, FDPL-P3, FDPL-P4 | Gonzalez EDCR: conditional points inactive at the neutral wrist dropped: EDCR-P6 |
+  Gonzalez EDCI: conditional points inactive at the neutral wrist dropped: EDCI-P7 | Gonzalez APL: conditional points
+  inactive at the neutral wrist dropped: APL-P6 | Gonzalez EPB: conditional points inactive at the neutral wrist
+  dropped: EPB-P6 | APPROXIMATED: Gonzalez FCU: conditional point(s) active at the neutral wrist kept as fixed via
+  points: FCU-P5 (flexion in [-1.5708, 0.558505]) | APPROXIMATED: Gonzalez EDM: conditional point(s) active at the
+  neutral wrist kept as fixed via points: EDM-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez ECRL:
+  conditional point(s) active at the neutral wrist kept as fixed via points: ECRL-P5 (auxprfem-auxprrud_coord in
+  [0, 0]) | APPROXIMATED: Gonzalez FDSL: conditional point(s) active at the neutral wrist kept as fixed via points:
+  FDSL-P3 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez FDPI: conditional point(s) active at the neutral
+  wrist kept as fixed via points: FDPI-P3 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez FDPM: conditional
+  point(s) active at the neutral wrist kept as fixed via points: FDPM-P3 (flexion in [-1.5708, 0]) | APPROXIMATED:
+  Gonzalez FDPR: conditional point(s) active at the neutral wrist kept as fixed via points: FDPR-P5 (flexion in
+  [-1.5708, 0.174533]) | APPROXIMATED: Gonzalez FDPL: conditional point(s) active at the neutral wrist kept as fixed
+  via points: FDPL-P5 (flexion in [-1.5708, 0.19984]) | APPROXIMATED: Gonzalez EDCL: conditional point(s) active
+  at the neutral wrist kept as fixed via points: EDCL-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCL-P6 (auxprfem-auxprrud_coord
+  in [0, 0]), EDCL-P7 (flexion in [-0.0698132, 1.74533]) | APPROXIMATED: Gonzalez EDCR: conditional point(s) active
+  at the neutral wrist kept as fixed via points: EDCR-P5 (auxprfem-auxprrud_coord in [0, 0]) | APPROXIMATED: Gonzalez
+  EDCM: conditional point(s) active at the neutral wrist kept as fixed via points: EDCM-P5 (auxprfem-auxprrud_coord
+  in [0, 0]), EDCM-P6 (flexion in [-0.349066, 1.74533]) | APPROXIMATED: Gonzalez EDCI: conditional point(s) active
+  at the neutral wrist kept as fixed via points: EDCI-P5 (auxprfem-auxprrud_coord in [0, 0]), EDCI-P6 (auxprfem-auxprrud_coord
+  in [0, 0]) | APPROXIMATED: Gonzalez FPL: conditional point(s) active at the neutral wrist kept as fixed via points:
+  FPL-P4 (flexion in [-1.5708, 0.174533]), FPL-P5 (flexion in [-1.5708, 0.0174533]) | APPROXIMATED: Gonzalez APL:
+  conditional point(s) active at the neutral wrist kept as fixed via points: APL-P7 (flexion in [-1.5708, 0.785398])
+  | APPROXIMATED: Gonzalez PL: conditional point(s) active at the neutral wrist kept as fixed via points: PL-P3
+  (flexion in [-1.5708, 0.593412]) | APPROXIMATED: Gonzalez''s carpal, metacarpal, finger and thumb bodies are rigid
+  with the 6-body hand at the neutral wrist and zero finger/thumb angles (the source moves each carpal row by half
+  the wrist angle; fingers extended and fixed) | APPROXIMATED: Gonzalez''s wrist axes (rotaxis x, z) are not the
+  6-body model''s radiocarpal axes (the hand frame''s z and x): only the paths are taken from Gonzalez | grip: 0.07
+  m distal to the radiocarpal centre on the hand''s long axis (source hand frame -y), as the 4-body model''s grip'
 side: right
 bodies:
 - name: clavicle
@@ -419,13 +514,21 @@ bodies:
     radius_m: 0.03
 joints:
 - name: sternoclavicular
-  type: spherical
   parent: base
   child: clavicle
   position_m:
   - 0.0
   - 0.0
   - 0.0
+  type: universal
+  axis1:
+  - 0.0153
+  - 0.1451
+  - 0.989299
+  axis2:
+  - -0.919402
+  - 0.390948
+  - -0.043121
 - name: acromioclavicular
   type: spherical
   parent: clavicle
@@ -513,36 +616,48 @@ joints:
   - 0.879478
   - -0.424953
 angles:
-- name: sc_rot_x
+- name: clav_prot
   parent: base
   child: clavicle
   sequence: XYZ
   index: 0
+  frame:
+  - - 0.0153
+    - 0.1451
+    - 0.989299
+  - - -0.919402
+    - 0.390948
+    - -0.043121
+  - - -0.393021
+    - -0.908904
+    - 0.139387
   range_deg:
-  - -30.0
-  - 30.0
+  - -47.1825
+  - 12.8175
+  offset_deg: -17.1825
   weight: 0.0
-  comfort_deg: 0.0
-- name: sc_rot_y
+  comfort_deg: -17.1825
+- name: clav_elev
   parent: base
   child: clavicle
   sequence: XYZ
   index: 1
+  frame:
+  - - 0.0153
+    - 0.1451
+    - 0.989299
+  - - -0.919402
+    - 0.390948
+    - -0.043121
+  - - -0.393021
+    - -0.908904
+    - 0.139387
   range_deg:
-  - -30.0
-  - 30.0
+  - -33.7092
+  - 26.2908
+  offset_deg: -3.7092
   weight: 0.0
-  comfort_deg: 0.0
-- name: sc_rot_z
-  parent: base
-  child: clavicle
-  sequence: XYZ
-  index: 2
-  range_deg:
-  - -30.0
-  - 30.0
-  weight: 0.0
-  comfort_deg: 0.0
+  comfort_deg: -3.7092
 - name: ac_rot_x
   parent: clavicle
   child: scapula
@@ -720,6 +835,27 @@ muscles:
     - -0.111737
     - -0.098592
     - 0.001255
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 470.4
   L0_m: 0.1152
   V0_m_s: 0.832
@@ -737,6 +873,27 @@ muscles:
     - -0.103764
     - -0.109169
     - 0.010536
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 1043.0
   L0_m: 0.1397
   V0_m_s: 1.127
@@ -754,6 +911,27 @@ muscles:
     - -0.137532
     - -0.066497
     - -0.007435
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 414.4
   L0_m: 0.1614
   V0_m_s: 1.264
@@ -771,6 +949,27 @@ muscles:
     - -0.056705
     - -0.079299
     - 0.017281
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 201.6
   L0_m: 0.1397
   V0_m_s: 1.127
@@ -788,6 +987,27 @@ muscles:
     - -0.006861
     - -0.122781
     - -0.177426
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 430.0
   L0_m: 0.1587
   V0_m_s: 1.587
@@ -805,6 +1025,27 @@ muscles:
     - 0.010367
     - -0.089268
     - -0.083207
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 508.0
   L0_m: 0.1658
   V0_m_s: 1.538
@@ -822,6 +1063,27 @@ muscles:
     - -0.034786
     - -0.073883
     - -0.021458
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 387.8
   L0_m: 0.0945
   V0_m_s: 0.945
@@ -839,6 +1101,27 @@ muscles:
     - -0.14965
     - -0.040236
     - -0.020464
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 200.2
   L0_m: 0.1136
   V0_m_s: 0.986
@@ -856,6 +1139,27 @@ muscles:
     - -0.155112
     - -0.046352
     - -0.107601
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 407.4
   L0_m: 0.1432
   V0_m_s: 1.152
@@ -873,6 +1177,27 @@ muscles:
     - -0.1481
     - -0.03945
     - -0.004973
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 280.0
   L0_m: 0.1768
   V0_m_s: 1.578
@@ -913,6 +1238,27 @@ muscles:
     - -0.024318
     - -0.122108
     - 0.009204
+  wrap:
+  - name: deltsca
+    body: scapula
+    kind: ellipsoid
+    center_m:
+    - -0.086011
+    - -0.08127
+    - -0.024509
+    axis:
+    - 0.343048
+    - 0.062403
+    - -0.937243
+    x_axis:
+    - 0.697641
+    - 0.651208
+    - 0.298707
+    radii_m:
+    - 0.0403287
+    - 0.0906472
+    - 0.0300459
+    quadrant: all
   F0_N: 707.7
   L0_m: 0.181642
   V0_m_s: 0.94
@@ -936,6 +1282,27 @@ muscles:
     - -0.091196
     - -0.13637
     - -0.030263
+  wrap:
+  - name: deltsca
+    body: scapula
+    kind: ellipsoid
+    center_m:
+    - -0.086011
+    - -0.08127
+    - -0.024509
+    axis:
+    - 0.343048
+    - 0.062403
+    - -0.937243
+    x_axis:
+    - 0.697641
+    - 0.651208
+    - 0.298707
+    radii_m:
+    - 0.0403287
+    - 0.0906472
+    - 0.0300459
+    quadrant: all
   F0_N: 1324.4
   L0_m: 0.170539
   V0_m_s: 0.949
@@ -959,6 +1326,27 @@ muscles:
     - -0.041806
     - -0.148445
     - 0.003181
+  wrap:
+  - name: deltsca
+    body: scapula
+    kind: ellipsoid
+    center_m:
+    - -0.086011
+    - -0.08127
+    - -0.024509
+    axis:
+    - 0.343048
+    - 0.062403
+    - -0.937243
+    x_axis:
+    - 0.697641
+    - 0.651208
+    - 0.298707
+    radii_m:
+    - 0.0403287
+    - 0.0906472
+    - 0.0300459
+    quadrant: all
   F0_N: 2597.8
   L0_m: 0.138515
   V0_m_s: 0.748
@@ -992,6 +1380,27 @@ muscles:
     - -0.099275
     - -0.111238
     - -0.090366
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 201.6
   L0_m: 0.2919
   V0_m_s: 2.109
@@ -1025,6 +1434,27 @@ muscles:
     - -0.082707
     - -0.115452
     - -0.117427
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 315.0
   L0_m: 0.3601
   V0_m_s: 2.656
@@ -1053,6 +1483,27 @@ muscles:
     - -0.045693
     - -0.121107
     - -0.12283
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 270.2
   L0_m: 0.3683
   V0_m_s: 3.062
@@ -1070,6 +1521,27 @@ muscles:
     - -0.035504
     - -0.128339
     - -0.064816
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 408.8
   L0_m: 0.1231
   V0_m_s: 1.091
@@ -1087,6 +1559,27 @@ muscles:
     - -0.036355
     - -0.125424
     - -0.052772
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 571.2
   L0_m: 0.226
   V0_m_s: 1.83
@@ -1104,6 +1597,27 @@ muscles:
     - -0.040143
     - -0.123328
     - -0.050401
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 683.2
   L0_m: 0.176
   V0_m_s: 1.5
@@ -1122,6 +1636,26 @@ muscles:
     - -0.132922
     - -0.060441
   wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   - name: Tmajscapula
     body: scapula
     kind: cylinder
@@ -1138,6 +1672,7 @@ muscles:
     - -0.603951
     - 0.216195
     radius_m: 0.00759205
+    length_m: 0.0502915
     quadrant: -y
   F0_N: 851.2
   L0_m: 0.147
@@ -1173,7 +1708,28 @@ muscles:
     - 0.325188
     - 0.460162
     radius_m: 0.01973532
+    length_m: 0.10116138
     quadrant: -y
+  - name: hheadInfra
+    body: humerus
+    kind: ellipsoid
+    center_m:
+    - -0.052112
+    - -0.124056
+    - -0.02393
+    axis:
+    - 0.970273
+    - -0.164087
+    - 0.177892
+    x_axis:
+    - 0.158951
+    - 0.986356
+    - 0.042848
+    radii_m:
+    - 0.0298252
+    - 0.0233659
+    - 0.0302255
+    quadrant: all
   F0_N: 1037.4
   L0_m: 0.1517
   V0_m_s: 0.677
@@ -1208,7 +1764,28 @@ muscles:
     - 0.325188
     - 0.460162
     radius_m: 0.01973532
+    length_m: 0.10116138
     quadrant: -y
+  - name: hheadInfra
+    body: humerus
+    kind: ellipsoid
+    center_m:
+    - -0.052112
+    - -0.124056
+    - -0.02393
+    axis:
+    - 0.970273
+    - -0.164087
+    - 0.177892
+    x_axis:
+    - 0.158951
+    - 0.986356
+    - 0.042848
+    radii_m:
+    - 0.0298252
+    - 0.0233659
+    - 0.0302255
+    quadrant: all
   F0_N: 967.4
   L0_m: 0.1198
   V0_m_s: 0.698
@@ -1226,6 +1803,27 @@ muscles:
     - -0.037063
     - -0.089496
     - -0.018556
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
   F0_N: 429.8
   L0_m: 0.1503
   V0_m_s: 1.183
@@ -1243,6 +1841,24 @@ muscles:
     - -0.040515
     - -0.145781
     - -0.024821
+  wrap:
+  - name: hheadsupraTminor
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.046973
+    - -0.125526
+    - -0.017841
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.0234728
+    quadrant: all
   F0_N: 695.8
   L0_m: 0.106
   V0_m_s: 0.55
@@ -1277,7 +1893,25 @@ muscles:
     - -0.843396
     - 0.075578
     radius_m: 0.01255591
+    length_m: 0.08567586
     quadrant: -y
+  - name: hhead
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.051692
+    - -0.126628
+    - -0.01872
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.02453975
+    quadrant: all
   F0_N: 540.4
   L0_m: 0.126343
   V0_m_s: 0.676
@@ -1312,7 +1946,25 @@ muscles:
     - -0.843396
     - 0.075578
     radius_m: 0.01255591
+    length_m: 0.08567586
     quadrant: -y
+  - name: hhead
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.051692
+    - -0.126628
+    - -0.01872
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.02453975
+    quadrant: all
   F0_N: 609.0
   L0_m: 0.129117
   V0_m_s: 0.744
@@ -1347,7 +1999,25 @@ muscles:
     - -0.843396
     - 0.075578
     radius_m: 0.01255591
+    length_m: 0.08567586
     quadrant: -y
+  - name: hhead
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.051692
+    - -0.126628
+    - -0.01872
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.02453975
+    quadrant: all
   F0_N: 854.0
   L0_m: 0.1311
   V0_m_s: 0.721
@@ -1365,6 +2035,24 @@ muscles:
     - -0.028496
     - -0.118447
     - -0.009677
+  wrap:
+  - name: hheadsupraTminor
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.046973
+    - -0.125526
+    - -0.017841
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.0234728
+    quadrant: all
   F0_N: 326.2
   L0_m: 0.0841
   V0_m_s: 0.591
@@ -1382,6 +2070,44 @@ muscles:
     - -0.037511
     - -0.106418
     - -0.007378
+  wrap:
+  - name: Thorax
+    body: base
+    kind: ellipsoid
+    center_m:
+    - -0.028325
+    - -0.044534
+    - -0.153631
+    axis:
+    - -0.038388
+    - -0.984858
+    - 0.169058
+    x_axis:
+    - 0.976843
+    - -0.001349
+    - 0.213955
+    radii_m:
+    - 0.0740668
+    - 0.169952
+    - 0.0704834
+    quadrant: all
+  - name: hheadsupraTminor
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.046973
+    - -0.125526
+    - -0.017841
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.0234728
+    quadrant: all
   F0_N: 543.2
   L0_m: 0.0864
   V0_m_s: 0.554
@@ -1456,6 +2182,24 @@ muscles:
     - -0.032822
     - -0.111354
     - 0.007018
+  wrap:
+  - name: hhead
+    body: humerus
+    kind: sphere
+    center_m:
+    - -0.051692
+    - -0.126628
+    - -0.01872
+    axis:
+    - 0.906215
+    - -0.250574
+    - 0.340568
+    x_axis:
+    - 0.331845
+    - 0.920649
+    - -0.205633
+    radius_m: 0.02453975
+    quadrant: all
   F0_N: 485.8
   L0_m: 0.3989
   V0_m_s: 1.421

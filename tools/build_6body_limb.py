@@ -36,7 +36,10 @@ Ann Biomed Eng 33:829-840; CC BY 3.0), whose r_humerus and r_ulna_radius_hand fr
 Seth model's humerus and ulna frames (same elbow offset and axis).
 
 Changes to the source's joints (docs/methods.md 1.2, 13 DOF per limb):
-- sternoclavicular: the source's 2-rotation joint (no axial clavicle rotation) -> spherical;
+- sternoclavicular: the source's 2-rotation joint (no axial clavicle rotation) -> spherical (33-muscle
+  limb); the full limb (``--full``) keeps the source's 2 rotations (universal about clav_prot, clav_elev:
+  12 DOF per limb), because the spherical joint's clavicle spin about its SC-AC axis has next to no
+  stiffness (docs/fullpilot.md, "Both hands");
 - acromioclavicular: the source's PointConstraint -> spherical;
 - scapulothoracic: the source's ellipsoid joint -> 6-D bushing (no kinematic constraint) at the
   scapula's contact point on the thoracic ellipsoid, PLACEHOLDER stiffness/damping (UNVERIFIED);
@@ -122,10 +125,18 @@ def build(coords: dict | None = None, full: bool = False, mobl: str | Path | Non
     angles = {a["name"]: a for a in model["angles"]}
     out_joints, out_angles = [], []
 
-    # sternoclavicular -> spherical; acromioclavicular (PointConstraint AC) -> spherical
+    # sternoclavicular: the full limb keeps the source's 2-rotation joint (clav_prot, clav_elev; no
+    # axial clavicle rotation, Seth 2019), as the importer maps it (universal); the 33-muscle limb
+    # has a spherical one. acromioclavicular (PointConstraint AC) -> spherical
     sc = joints["sternoclavicular"]
-    out_joints.append({"name": "sternoclavicular", "type": "spherical", "parent": "base", "child": "clavicle",
-                       "position_m": sc["position_m"]})
+    if full:
+        # between two ball joints (SC, AC) the clavicle's spin about its own SC-AC axis is resisted
+        # only by the few muscles on the clavicle: near-zero (with the torso: negative) stiffness,
+        # the two-arm full-limb pilot's stall (docs/fullpilot.md). The source has no such freedom.
+        out_joints.append(dict(sc, name="sternoclavicular", parent="base", child="clavicle"))
+    else:
+        out_joints.append({"name": "sternoclavicular", "type": "spherical", "parent": "base", "child": "clavicle",
+                           "position_m": sc["position_m"]})
     ac = joints["AC"]
     out_joints.append({"name": "acromioclavicular", "type": "spherical", "parent": "clavicle", "child": "scapula",
                        "position_m": ac["position_m"]})
@@ -166,8 +177,15 @@ def build(coords: dict | None = None, full: bool = False, mobl: str | Path | Non
     out_joints.append({"name": "radiocarpal", "type": "universal", "parent": "radius", "child": "hand",
                        "position_m": _r(P(wrist)), "axis1": _r(a1), "axis2": _r(a2)})
 
-    # ---- 13 motor angles
+    # ---- 13 motor angles (the full limb: 12, Seth's clav_prot and clav_elev at the SC joint)
+    if full:
+        for c in ("clav_prot", "clav_elev"):
+            off = float(angles[c]["offset_deg"])
+            out_angles.append(dict(angles[c], range_deg=[round(off + GIRDLE_DEG[0], 4), round(off + GIRDLE_DEG[1], 4)],
+                                   weight=0.0, comfort_deg=off))
     for nm, parent, child in (("sc", "base", "clavicle"), ("ac", "clavicle", "scapula")):
+        if nm == "sc" and full:
+            continue
         for i, ax in enumerate("xyz"):
             out_angles.append({"name": f"{nm}_rot_{ax}", "parent": parent, "child": child, "sequence": "XYZ",
                                "index": i, "range_deg": list(GIRDLE_DEG), "weight": 0.0, "comfort_deg": 0.0})
@@ -238,12 +256,14 @@ def build(coords: dict | None = None, full: bool = False, mobl: str | Path | Non
     else:
         desc_mus = "36 straight-line muscles (Seth 2019: 33, arm26: TRIlat, TRImed, BRA)"
         cite_extra = ""
+    sc_desc = ("universal sternoclavicular (Seth 2019's clav_prot, clav_elev; no axial clavicle rotation), spherical "
+               "acromioclavicular joint" if full else "spherical sternoclavicular and acromioclavicular joints")
     model.update(
         description=("6-body right upper limb (clavicle, scapula, humerus, ulna, radius, hand) on the thorax "
-                     "(base): spherical sternoclavicular and acromioclavicular joints, 6-D scapulothoracic bushing, "
+                     f"(base): {sc_desc}, 6-D scapulothoracic bushing, "
                      "spherical glenohumeral, revolute humeroulnar, spherical humeroradial, point-on-line "
-                     "radioulnar, universal radiocarpal (docs/methods.md 1.2: 36 coordinates, 13 DOF); "
-                     + desc_mus + "."),
+                     f"radioulnar, universal radiocarpal (docs/methods.md 1.2: 36 coordinates, {12 if full else 13} "
+                     "DOF); " + desc_mus + "."),
         citation=("Seth A, Dong M, Matias R, Delp S (2019) Muscle contributions to upper-extremity movement and work "
                   "from a musculoskeletal model of the human shoulder. Front Neurorobot 13:90 "
                   "(ThoracoscapularShoulderModel.osim, opensim-core; parameters from van der Helm 1994 and Klein "
