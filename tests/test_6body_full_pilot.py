@@ -133,3 +133,76 @@ def test_two_arm_full_pilot_operating_point():
 
     p = fp.point_for_case(load_case("full_pilot_two_arms_6body_full"))
     assert p.history[-1]["residual_after_rel"] < 1e-6
+
+
+def _clavicle_spun(s, q, delta):
+    """q with the clavicle alone turned by ``delta`` [rad] about its SC-AC axis (the line through
+    the two joint centres), every other body unchanged."""
+    from scipy.spatial.transform import Rotation
+
+    from pilotsim.backend.exudyn_backend import matrix_to_quat
+
+    joints = {j.name: j for j in s.model.joints}
+    sc, ac = joints["sternoclavicular"].position, joints["acromioclavicular"].position
+    u = (ac - sc) / np.linalg.norm(ac - sc)
+    Rot = Rotation.from_rotvec(delta * u).as_matrix()
+    p, R = s.pose(q, "clavicle")
+    ep = matrix_to_quat(Rot @ R)
+    ref = s.ref["clavicle"]
+    if ep @ (q[s.ltg["clavicle"]][3:7] + ref[3:7]) < 0:
+        ep = -ep
+    q2 = q.copy()
+    q2[s.ltg["clavicle"]] = np.concatenate([sc + Rot @ (p - sc), ep]) - ref
+    return q2
+
+
+@pytest.mark.parametrize("limb, spins", [(FULL, False), ("upper_limb_6body_seth2019", True)])
+def test_clavicle_spin_about_its_own_axis(limb, spins):
+    """The full limb's sternoclavicular joint is Seth 2019's 2-rotation joint (clav_prot,
+    clav_elev; no axial clavicle rotation): turning the clavicle alone about its SC-AC axis
+    violates the constraints, and the free limb has 12 DOF. The 33-muscle limb's spherical SC
+    joint allows that spin (13 DOF): the near-zero-stiffness mode of docs/fullpilot.md."""
+    from scipy.linalg import null_space
+
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+
+    model = build_model(limb, side="right", gravity=(0.0, 0.0, 0.0))
+    s = ExudynSystem(model, inceptor=False, muscles=False, gravity=False)
+    q = s.get_q()
+    assert np.abs(s.phi(q)).max() < 1e-12
+    gap = np.abs(s.phi(_clavicle_spun(s, q, 0.05))).max()
+    if spins:
+        assert gap < 1e-12
+    else:
+        assert gap > 1e-3        # ~ sin(0.05) times the axes' misalignment from the spin axis
+    assert null_space(s.C(q), rcond=1e-10).shape[1] == (13 if spins else 12)
+    s.close_solver()
+
+
+def test_universal_sc_joint_turns_with_the_thorax_in_the_arm_only_step(tmp_path):
+    """fullpilot.arm_case_on_thorax with the full limb's universal SC joint: its thorax-side axis
+    turns with the thorax (``parent_axis1``), the clavicle's stays, so the limb turned rigidly by
+    R3 about the SC joint satisfies every constraint (as in the composed model with T3 turned by
+    R3), and the limb in its unturned reference posture does not."""
+    from scipy.spatial.transform import Rotation
+
+    from pilotsim.backend.exudyn_backend import ExudynSystem
+    from pilotsim.case.load import load_case
+    from pilotsim.model.assembly import build_from_case
+    from pilotsim.stages import fullpilot as fpm
+
+    for name in ("collective_left_p50_6body_full", "cyclic_right_neutral_6body_full"):
+        case = load_case(name)
+        R3 = Rotation.from_rotvec([0.04, -0.07, 0.02]).as_matrix()
+        p_sc = np.asarray(case.spec.shoulder_position_m, float) + np.array([0.01, 0.0, -0.02])
+        model = build_from_case(fpm.arm_case_on_thorax(case, p_sc, R3, tmp_path))
+        sc = next(j for j in model.joints if j.name == "sternoclavicular")
+        assert sc.type == "universal" and np.allclose(sc.parent_axis1, R3 @ sc.axis1, atol=1e-12)
+        poses = {b.name: (p_sc + R3 @ (b.com - p_sc), R3) for b in model.bodies}
+        s = ExudynSystem(model, inceptor=False, muscles=False, gravity=False, poses=poses)
+        assert np.abs(s.phi(s.get_q())).max() < 1e-12, name
+        assert np.abs(s.forces(s.get_q())).max() < 1e-9, name    # bushing unloaded too
+        s0 = ExudynSystem(model, inceptor=False, muscles=False, gravity=False)
+        assert np.abs(s0.phi(s0.get_q())).max() > 1e-3, name
+        s.close_solver()
+        s0.close_solver()

@@ -104,7 +104,8 @@ with contextlib.redirect_stdout(io.StringIO()):  # Exudyn announces the fast bui
 from exudyn.advancedUtilities import CreateSymbolicUserFunction  # noqa: E402
 from exudyn.utilities import (  # noqa: E402
     LoadMassProportional, LoadTorqueVector, MarkerBodyMass, MarkerBodyPosition, MarkerBodyRigid,
-    ObjectConnectorRigidBodySpringDamper, ObjectConnectorSpringDamper, ObjectGenericODE2, SensorBody, SensorNode,
+    ObjectConnectorRigidBodySpringDamper, ObjectConnectorSpringDamper, ObjectGenericODE2, ObjectJointGeneric, SensorBody,
+    SensorNode,
     SensorObject,
     RigidBodyInertia,
 )
@@ -1104,6 +1105,18 @@ class ExudynSystem:
         elif j.type == "revolute":
             obj = mbs.CreateRevoluteJoint(itemNumbers=items, position=p, axis=list(self.axis_now(j.parent, j.axis)),
                                           useGlobalFrame=True, show=False)
+        elif j.type == "universal" and getattr(j, "parent_axis1", None) is not None:
+            # the parent's axis1 turned against the child's reference (a limb on a turned thorax): the
+            # constraint x0.y1 = 0 (ObjectJointGeneric) with x0 = the parent's axis1, y1 = the child's axis2,
+            # which need not hold in the posture the system is built in
+            # (marker axes in the model frame of the reference posture: x0 = parent_axis1, y1 = axis2 made
+            # perpendicular to axis1, as the branch below does in the posture the system is built in)
+            a2 = j.axis2 - (j.axis1 @ j.axis2) * j.axis1
+            obj = mbs.AddObject(ObjectJointGeneric(
+                markerNumbers=[self._marker_rigid(j.parent, j.position, _frame_from(j.parent_axis1)),
+                               self._marker_rigid(j.child, j.position, _frame_from(a2)[:, [2, 0, 1]])],
+                constrainedAxes=[1, 1, 1, 0, 0, 1], visualization={"show": False, "axesRadius": 0.001, "axesLength": 0.01,
+                                                                      "color": [-1.0, -1.0, -1.0, -1.0]}))
         elif j.type == "universal":
             a1, a2 = self.axis_now(j.parent, j.axis1), self.axis_now(j.child, j.axis2)
             a2 = a2 - (a1 @ a2) * a1

@@ -58,6 +58,7 @@ class Joint:
     axis: np.ndarray | None = None       # revolute axis / point-on-line direction
     axis1: np.ndarray | None = None      # universal: in parent
     axis2: np.ndarray | None = None      # universal: in child
+    parent_axis1: np.ndarray | None = None  # universal: axis1 as fixed in a turned parent (None: axis1)
     stiffness: np.ndarray | None = None  # bushing
     damping: np.ndarray | None = None
     locked: list | None = None           # generic: constrained axes
@@ -406,6 +407,8 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
             if abs(a1 @ a2) > 1e-6 * np.linalg.norm(a1) * np.linalg.norm(a2):
                 raise ModelError(f"{src}: joints.{j.name}: axis1 and axis2 must be perpendicular")
             kw["axis1"], kw["axis2"] = a1, a2
+            if j.parent_axis1 is not None:
+                kw["parent_axis1"] = S @ np.asarray(j.parent_axis1, float)
         elif j.type == "generic":
             kw["locked"] = [int(bool(x)) for x in j.locked]
             F = np.eye(3) if j.axes is None else np.asarray(j.axes, float).T
@@ -420,7 +423,7 @@ def build_model(model_name, *, side: str = "left", origin=(0.0, 0.0, 0.0), gravi
                 U, _, Vt = np.linalg.svd(F)
                 kw["axes"] = S @ (U @ Vt) @ S if side != mf.side else U @ Vt
                 kw["parent_position"] = place(j.parent_frame.position_m)
-        for key in ("axis", "axis1", "axis2"):
+        for key in ("axis", "axis1", "axis2", "parent_axis1"):
             if key in kw:
                 n = np.linalg.norm(kw[key])
                 if n == 0:

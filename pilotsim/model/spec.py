@@ -87,6 +87,11 @@ class UniversalJoint(_JointBase):
     type: Literal["universal"]
     axis1: Vec3
     axis2: Vec3
+    parent_axis1: Vec3 | None = Field(
+        default=None, description="axis1 as fixed in the parent when the parent is turned against the child's "
+        "reference posture (pilotsim.stages.fullpilot.arm_case_on_thorax: a limb on a turned thorax); need not be "
+        "perpendicular to axis2, the joint then holds in the posture where the parent's axis1 is perpendicular to "
+        "the child's axis2 (default: axis1)")
 
 
 class PointOnLineJoint(_JointBase):

@@ -179,9 +179,16 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
         if mk["body"] == "base":
             mk["point_m"] = rot(mk["point_m"])
     for j in raw.get("joints", []):
-        if j["parent"] == "base" and j["type"] not in ("spherical", "bushing"):
-            raise SolveError(f"{path}: joint {j['name']}: only a spherical joint or a bushing on base can be "
-                             f"turned with the thorax")
+        if j["parent"] == "base" and j["type"] not in ("spherical", "bushing", "universal"):
+            raise SolveError(f"{path}: joint {j['name']}: only a spherical or universal joint or a bushing on base "
+                             f"can be turned with the thorax")
+        if j["parent"] == "base" and j["type"] == "universal":
+            # (the full 6-body limb's sternoclavicular joint, Seth 2019's 2 rotations) the thorax-fixed
+            # axis turns with the thorax, the clavicle's stays: the joint holds where the turned axis1 is
+            # perpendicular to the clavicle's axis2, as in the composed model with T3 turned by R3
+            if j.get("parent_axis1") is not None:
+                raise SolveError(f"{path}: joint {j['name']}: a universal joint with a parent_axis1 cannot be turned")
+            j["parent_axis1"] = rot(j["axis1"])
         if j["parent"] == "base" and j["type"] == "bushing":
             # a bushing on the thorax (6-body limb: scapulothoracic): its thorax-side frame turns with the
             # thorax (point and axes); the limb-side point stays the limb's reference point, so the bushing is
