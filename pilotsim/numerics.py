@@ -147,9 +147,25 @@ def static_solve(system, *, tol_rel=1e-9, newton_steps=15, stage="full pilot sta
             dz = 0.5 * dz
         q, lam, res = q_new, lam_new, res_new
     if res > 1e-6 * scale:
+        soft = ""
+        if steps:   # the reduced stiffness of the last Newton step: say which mode defeats Newton
+            w, body = softest_mode(N.T @ K @ N, N, getattr(system, "ltg", {}))
+            soft = (f"; softest mode of the reduced stiffness: eigenvalue {w:.3g}"
+                    f"{f', mostly body {body}' if body else ''}"
+                    f"{' (indefinite: no stable equilibrium near here)' if w < 0 else ''}")
         raise SolveError(f"{stage}: static residual {res:.3e} N after {steps} Newton steps "
-                         f"(largest force {scale:.1f} N)")
+                         f"(largest force {scale:.1f} N){soft}")
     info.update(newton_steps=steps, residual_n=res, force_scale_n=scale, seconds=time.perf_counter() - t0)
     return q, lam, res, info
+
+
+def softest_mode(Kr, N, ltg) -> tuple[float, str | None]:
+    """Lowest eigenvalue of the symmetric part of a reduced stiffness ``Kr`` (null-space
+    coordinates, basis ``N``) and the body whose coordinates (``ltg``: body -> coordinate indices,
+    Euler parameters at 3:7) that mode turns most (None without bodies)."""
+    w, V = np.linalg.eigh(0.5 * (Kr + Kr.T))
+    dq = N @ V[:, 0]
+    turn = {b: float(np.linalg.norm(dq[np.asarray(idx)[3:7]])) for b, idx in ltg.items() if len(idx) >= 7}
+    return float(w[0]), (max(turn, key=turn.get) if turn else None)
 
 

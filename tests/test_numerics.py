@@ -59,3 +59,22 @@ def test_grouped_finite_difference_stiffness_equals_column_by_column(case):
         K0_dense = s._stiffness_fd(q, lam, 1e-7, dense=True)
     assert np.abs(K0 - K0_dense).max() <= 1e-9 * np.abs(K0_dense).max()
     s.close_solver()
+
+
+def test_softest_mode_names_the_eigenvalue_and_the_turning_body():
+    """numerics.softest_mode (the static solver's stall message): the lowest eigenvalue of the
+    reduced stiffness' symmetric part and the body whose Euler parameters that mode moves most."""
+    from pilotsim.numerics import softest_mode
+
+    rng = np.random.default_rng(3)
+    N = np.linalg.qr(rng.standard_normal((14, 14)))[0]
+    ltg = {"a": np.arange(7), "b": np.arange(7, 14)}
+    mode = np.zeros(14)
+    mode[[10, 11]] = [0.6, 0.8]               # Euler parameters of body b
+    z = N.T @ mode
+    Kr = 5.0 * np.eye(14) - 5.02 * np.outer(z, z)
+    Kr = Kr + 0.3 * (np.triu(np.ones((14, 14)), 1) - np.tril(np.ones((14, 14)), -1))   # skew part ignored
+    w, body = softest_mode(Kr, N, ltg)
+    assert abs(w - (-0.02)) < 1e-12 and body == "b"
+    w, body = softest_mode(np.eye(3) * 2.0, np.eye(3), {})
+    assert w == 2.0 and body is None
