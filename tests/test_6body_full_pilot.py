@@ -204,5 +204,12 @@ def test_universal_sc_joint_turns_with_the_thorax_in_the_arm_only_step(tmp_path)
         assert np.abs(s.forces(s.get_q())).max() < 1e-9, name    # bushing unloaded too
         s0 = ExudynSystem(model, inceptor=False, muscles=False, gravity=False)
         assert np.abs(s0.phi(s0.get_q())).max() > 1e-3, name
-        s.close_solver()
-        s0.close_solver()
+        # every muscle path (thorax-side points AND Seth's thorax ellipsoid on base) turns with the
+        # thorax: the turned limb's lengths are the unturned limb's in its reference posture
+        ref = ExudynSystem(build_from_case(case), inceptor=False, gravity=False)
+        sm = ExudynSystem(model, inceptor=False, gravity=False, poses=poses)
+        l_ref, l_turned = ref.muscle_lengths(ref.get_q()), sm.muscle_lengths(sm.get_q())
+        assert any(w.body == "base" for m in model.muscles for w in m.wraps)
+        np.testing.assert_allclose(l_turned, l_ref, rtol=0, atol=1e-9, err_msg=name)
+        for x in (s, s0, ref, sm):
+            x.close_solver()

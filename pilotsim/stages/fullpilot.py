@@ -175,6 +175,12 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
         for att in [m["origin"], *m.get("via", []), m["insertion"]]:
             if att["body"] == "base":
                 att["point_m"] = rot(att["point_m"])
+        for w in m.get("wrap", []) or []:
+            # a wrap surface on the thorax (full 6-body limb: Seth's thorax ellipsoid) turns with it
+            if w["body"] == "base":
+                for k in ("center_m", "axis", "x_axis"):
+                    if w.get(k) is not None:
+                        w[k] = rot(w[k])
     for mk in raw.get("markers", []):
         if mk["body"] == "base":
             mk["point_m"] = rot(mk["point_m"])
