@@ -278,3 +278,30 @@ def test_supinator_far_side_wrap_is_consistent_in_the_backend(model):
     K = N.T @ (p["K_i"] + p["K_r"]) @ N
     assert np.abs(K).max() > 0.0
     np.testing.assert_allclose(K, N.T @ KN, atol=1e-5 * np.abs(K).max())
+
+
+@pytest.mark.slow
+def test_cyclic_arm_only_has_no_soft_clavicle_mode():
+    """The arm-only full limb on the cyclic (cases/cyclic_right_neutral_6body_full.yaml): with Seth's
+    2-rotation SC joint the reduced stiffness (reflex on) is positive definite and its softest mode
+    is the arm's, not the clavicle's; with the spherical SC joint it was a clavicle spin about its
+    SC-AC axis with eigenvalue 0.8-1.2 (-0.035 without the reflex; docs/fullpilot.md)."""
+    from scipy.linalg import null_space
+
+    from pilotsim.case.load import load_case
+    from pilotsim.numerics import softest_mode
+    from pilotsim.stages.impedance import equilibrium_multipliers
+    from pilotsim.stages.inverse import operating_point
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        op = operating_point(load_case("cyclic_right_neutral_6body_full"))
+        s = op.build()
+        q = s.get_q()
+        lam = equilibrium_multipliers(s, q)
+        K = s.stiffness_matrix(q, lam)
+        N = null_space(s.C(q), rcond=1e-10)
+    assert N.shape[1] == 8     # 12 limb DOF + 2 cyclic - 6 weld grip
+    w, body = softest_mode(N.T @ K @ N, N, s.ltg)
+    assert w > 10.0 and body != "clavicle", (w, body)
+    s.close_solver()

@@ -123,16 +123,26 @@ def test_wrapped_muscle_derivatives_only_over_their_bodies_coordinates():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=__import__("pilotsim.errors", fromlist=["SolveError"]).SolveError,
-                   reason="issue 15: the two-arm full-limb pilot's static solve stalls at ~5e-3 N in its 2nd "
-                          "iteration (reduced stiffness indefinite in the right clavicle's rotation; "
-                          "docs/fullpilot.md)")
 def test_two_arm_full_pilot_operating_point():
+    """Both full limbs on the torso (149 -> 147 DOF with Seth's 2-rotation SC joints) converge:
+    static residual < 1e-6 relative, the reduced stiffness positive definite (no soft clavicle
+    spin; until 2026-12-25 the 2nd iteration stalled with an eigenvalue of -0.019 there,
+    docs/fullpilot.md), stable 3x3 impedance with the numbers of docs/fullpilot.md (5 %)."""
     from pilotsim.case.load import load_case
+    from pilotsim.numerics import softest_mode
     from pilotsim.stages import fullpilot as fp
+    from pilotsim.stages.linear import equivalent_impedance
 
     p = fp.point_for_case(load_case("full_pilot_two_arms_6body_full"))
+    assert p.info["converged"]
     assert p.history[-1]["residual_after_rel"] < 1e-6
+    s, lm = fp.two_arm_linear(p)
+    assert lm.dof == 147
+    w, body = softest_mode(lm.Kr, lm.N, s.ltg)
+    assert w > 0.0, (w, body)
+    imp = equivalent_impedance(lm)
+    np.testing.assert_allclose(np.diag(imp.K), TWO_ARM_K_DIAG, rtol=0.05)
+    np.testing.assert_allclose(imp.f_hz, TWO_ARM_F_HZ, rtol=0.05)
 
 
 def _clavicle_spun(s, q, delta):
