@@ -122,6 +122,12 @@ def test_wrapped_muscle_derivatives_only_over_their_bodies_coordinates():
     s.close_solver()
 
 
+#: the two-arm full pilot's Guyan impedance diagonal (lever, cyclic roll, cyclic pitch), measured
+#: 2026-12-25 (docs/fullpilot.md, "Both hands")
+TWO_ARM_K_DIAG = (20.36, 190.53, 205.51)   # N m/rad
+TWO_ARM_F_HZ = (1.345, 2.490, 2.112)
+
+
 @pytest.mark.slow
 def test_two_arm_full_pilot_operating_point():
     """Both full limbs on the torso (149 -> 147 DOF with Seth's 2-rotation SC joints) converge:
