@@ -142,10 +142,10 @@ def test_two_arm_full_pilot_operating_point():
     p = fp.point_for_case(load_case("full_pilot_two_arms_6body_full"))
     assert p.info["converged"]
     assert p.history[-1]["residual_after_rel"] < 1e-6
-    s, lm = fp.two_arm_linear(p)
+    _, lm = fp.two_arm_linear(p)
     assert lm.dof == 147
-    w, body = softest_mode(lm.Kr, lm.N, s.ltg)
-    assert w > 0.0, (w, body)
+    w, _ = softest_mode(lm.Kr, lm.N, {})
+    assert w > 1.0, w      # 7.36 (docs/fullpilot.md)
     imp = equivalent_impedance(lm)
     np.testing.assert_allclose(np.diag(imp.K), TWO_ARM_K_DIAG, rtol=0.05)
     np.testing.assert_allclose(imp.f_hz, TWO_ARM_F_HZ, rtol=0.05)
