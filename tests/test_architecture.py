@@ -11,7 +11,7 @@ PKG = Path(__file__).resolve().parents[1] / "pilotsim"
 #: layer of each top-level part of the package (docs/architecture.md); a module may import its
 #: own layer and the layers below it
 LAYER = {
-    "errors": 0, "units": 0, "paths": 0, "schema": 0, "numerics": 0, "runinfo": 0, "opensim_lib": 0,
+    "errors": 0, "units": 0, "paths": 0, "schema": 0, "numerics": 0, "runinfo": 0, "opensim_lib": 0, "jit": 0,
     "anthropometry": 1, "case": 1, "model": 1, "references": 1, "io": 1,
     "backend": 2,
     "stages": 3, "vehicle": 3,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from helpers_cli import cli as _cli, one_line_error as _one_line_error
 
 from pilotsim.case.schema import GainScheduleSpec
 from pilotsim.stages import gain_schedule as gs
@@ -41,20 +41,6 @@ def test_gain_of_a_two_knot_schedule():
     assert n == 0 and np.isnan(out[1]).all()
     out, n = gs.apply_gain(a0, a, np.array([5.0, 1.0]))
     assert n == 2 and out[0].tolist() == [1.0, 0.0]    # 0.1 + 5 * 0.2 = 1.1, 0.2 - 5 * 0.1 = -0.3: clipped, counted
-
-
-def _cli(*args):
-    from pilotsim.cli import main
-    return CliRunner().invoke(main, list(args))
-
-
-def _one_line_error(r, out, *words):
-    assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]
-    assert len(lines) == 1 and "Traceback" not in r.output, r.output
-    for w in words:
-        assert w in lines[0], (w, lines[0])
-    assert not out.exists()
 
 
 @pytest.mark.parametrize("value, words", [

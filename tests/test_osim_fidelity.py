@@ -100,6 +100,29 @@ SETH_GRID = [dict(zip(SETH_COORDS, v)) for v in itertools.product([0.0, 0.8], [0
 SETH_EXCEPTIONS = {"Infraspinatus_I", "Infraspinatus_S"}
 
 
+def _seth_tables(folder, edit=None):
+    """Seth 2019 imported (its model-file dict changed by ``edit`` first, if given) and built
+    without gravity; pilotsim's and OpenSim's musculotendon lengths and moment arms over
+    SETH_GRID: (model, names, OpenSim model reader, model origin, Lp, Rp, Lo, Ro, Rfd)."""
+    from pilotsim.model.osim_import import OsimModel
+    from pilotsim.stages.osim_fidelity import pilotsim_table_osim
+
+    om = OsimModel(SETH)
+    d, _ = import_osim(SETH)
+    if edit is not None:
+        edit(d)
+    f = folder / "seth.yaml"
+    f.write_text(yaml.safe_dump(d, sort_keys=False))
+    model = build_model(str(f), side=d["side"], gravity=(0.0, 0.0, 0.0))
+    names = [m.name for m in model.muscles]
+    poses = om.forward_kinematics(om.coordinates())
+    oj = next(j for j in om.joints if j.parent.body == "ground")
+    origin = om.frame_pose(poses, oj.child).p
+    Lp, Rp, _ = pilotsim_table_osim(model, om, origin, SETH_COORDS, SETH_GRID)
+    Lo, Ro, Rfd, _ = opensim_table(SETH, names, SETH_COORDS, SETH_GRID)
+    return model, names, om, origin, Lp, Rp, Lo, Ro, Rfd
+
+
 @pytest.mark.skipif(not SETH.exists(), reason="../shared/reference/opensim/ThoracoscapularShoulderModel.osim is absent")
 def test_seth2019_latissimus_moving_points_match_opensim(tmp_path):
     """LatissimusDorsi_S/M/I of Seth 2019: two MovingPathPoints each on the thorax that follow
@@ -108,22 +131,14 @@ def test_seth2019_latissimus_moving_points_match_opensim(tmp_path):
     arms within 2 mm of OpenSim's -dl/dq (OpenSim's computeMomentArm differs from its own -dl/dq
     about shoulder_elv by up to 3.6 mm for these muscles: compared where they agree)."""
     opensim_or_skip()
-    from pilotsim.model.osim_import import OsimModel
     from pilotsim.stages.osim_fidelity import pilotsim_table_osim
 
-    om = OsimModel(SETH)
-    d, rep = import_osim(SETH)
-    d["muscles"] = [m for m in d["muscles"] if m["name"].startswith("LatissimusDorsi")]
-    assert len(d["muscles"]) == 3 and [c["name"] for c in d["coordinates"]] == ["GlenoHumeral"]
-    assert all("moving" in v for m in d["muscles"] for v in m["via"][2:4])
-    f = tmp_path / "seth_lat.yaml"
-    f.write_text(yaml.safe_dump(d, sort_keys=False))
-    model = build_model(str(f), side=d["side"], gravity=(0.0, 0.0, 0.0))
-    names = [m.name for m in model.muscles]
-    poses = om.forward_kinematics(om.coordinates())
-    oj = next(j for j in om.joints if j.parent.body == "ground")
-    Lp, Rp, _ = pilotsim_table_osim(model, om, om.frame_pose(poses, oj.child).p, SETH_COORDS, SETH_GRID)
-    Lo, Ro, Rfd, _ = opensim_table(SETH, names, SETH_COORDS, SETH_GRID)
+    def latissimus(d):
+        d["muscles"] = [m for m in d["muscles"] if m["name"].startswith("LatissimusDorsi")]
+        assert len(d["muscles"]) == 3 and [c["name"] for c in d["coordinates"]] == ["GlenoHumeral"]
+        assert all("moving" in v for m in d["muscles"] for v in m["via"][2:4])
+
+    model, names, om, origin, Lp, Rp, Lo, Ro, Rfd = _seth_tables(tmp_path, latissimus)
     assert np.abs(Lp - Lo).max() < 1e-3
     assert np.abs(Rp - Rfd).max() < 2e-3
     v = np.abs(Ro - Rfd) < 1e-4
@@ -132,7 +147,7 @@ def test_seth2019_latissimus_moving_points_match_opensim(tmp_path):
     assert np.all(np.sign(Rp[big]) == np.sign(Rfd[big]))
     # frozen at the pose (the import before), the same muscles miss by millimetres: the test can fail
     frozen = type(model)(**{**model.__dict__, "muscles": [type(m)(**{**m.__dict__, "moving": {}}) for m in model.muscles]})
-    Lf, _, _ = pilotsim_table_osim(frozen, om, om.frame_pose(poses, oj.child).p, SETH_COORDS, SETH_GRID[:6])
+    Lf, _, _ = pilotsim_table_osim(frozen, om, origin, SETH_COORDS, SETH_GRID[:6])
     assert np.abs(Lf - Lo[:6]).max() > 2e-3
 
 
@@ -143,19 +158,7 @@ def test_seth2019_lengths_and_moment_arms_match_opensim(tmp_path):
     ellipsoids): poses from OpenSim's forward kinematics (also through the joints the import
     approximates), 12 poses x 3 shoulder coordinates. ~2 min on the 2-core machine."""
     opensim_or_skip()
-    from pilotsim.model.osim_import import OsimModel
-    from pilotsim.stages.osim_fidelity import pilotsim_table_osim
-
-    om = OsimModel(SETH)
-    d, _ = import_osim(SETH)
-    f = tmp_path / "seth.yaml"
-    f.write_text(yaml.safe_dump(d, sort_keys=False))
-    model = build_model(str(f), side=d["side"], gravity=(0.0, 0.0, 0.0))
-    names = [m.name for m in model.muscles]
-    poses = om.forward_kinematics(om.coordinates())
-    oj = next(j for j in om.joints if j.parent.body == "ground")
-    Lp, Rp, _ = pilotsim_table_osim(model, om, om.frame_pose(poses, oj.child).p, SETH_COORDS, SETH_GRID)
-    Lo, Ro, Rfd, _ = opensim_table(SETH, names, SETH_COORDS, SETH_GRID)
+    model, names, om, origin, Lp, Rp, Lo, Ro, Rfd = _seth_tables(tmp_path)
     valid = np.abs(Ro - Rfd) < 1e-4
     for j, n in enumerate(names):
         if n in SETH_EXCEPTIONS:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from helpers_cli import cli as _cli, one_line_error as _one_line_error
 from scipy.spatial.transform import Rotation
 
 from pilotsim.stages import registration as rg
@@ -257,20 +257,6 @@ def test_mvc_normalisation(truth):
     env2, _ = emg.mapped_envelopes(c2, rec, t, where="task.c3d")
     for ch in env2:
         np.testing.assert_allclose(env2[ch], 0.5 * env_m[ch], rtol=1e-9)
-
-
-def _cli(*args):
-    from pilotsim.cli import main
-    return CliRunner().invoke(main, list(args))
-
-
-def _one_line_error(r, out, *words):
-    assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("using ")]
-    assert len(lines) == 1 and "Traceback" not in r.output, r.output
-    for w in words:
-        assert w in lines[0], (w, lines[0])
-    assert not out.exists()
 
 
 def test_track_chain_command_and_bad_input(truth):

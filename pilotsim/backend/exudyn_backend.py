@@ -685,35 +685,8 @@ class _PathKinematics:
                 c, A, _, Rn = pose(wix, wref)
                 o, M = c + A @ wc, Rn @ wM
             geo[k] = (c, Rn, o, M, wix, wref, R, quad)
-            MT = M.T
-            lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
-            for j in range(len(eff) - 1):
-                if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
-                    continue
-                res = surface_wrap(R[0], MT @ (eff[j][4] - o), MT @ (eff[j + 1][4] - o), R[1], quad)
-                if res is None:
-                    continue
-                eff[j + 1:j + 1] = self._wrap_points(geo[k], res, eff[j][0] + 0.5, k)
-                arc_of[k] = res.arc
-                break
-        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
-            moved = 0.0
-            for k in list(arc_of):
-                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
-                g = geo[k]
-                o, MT = g[2], g[3].T
-                res = surface_wrap(g[6][0], MT @ (eff[j - 1][4] - o), MT @ (eff[j + 2][4] - o), g[6][1], g[7])
-                if res is None:
-                    del eff[j:j + 2]
-                    del arc_of[k]
-                    moved = np.inf
-                    continue
-                new = self._wrap_points(g, res, eff[j][0], k)
-                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
-                eff[j:j + 2] = new
-                arc_of[k] = res.arc
-            if moved < WRAP_PASS_TOL:
-                break
+            self._first_wrap(eff, geo[k], k, rng, arc_of)
+        self._rewrap_passes(eff, geo, arc_of)
         l, gen = float(sum(arc_of.values())), np.zeros(n + 1)
         for j in range(len(eff) - 1):
             a_, b_ = eff[j], eff[j + 1]
@@ -782,37 +755,8 @@ class _PathKinematics:
             o = c + (A @ wc if wix is not None else wc)
             M = Rn @ wM if wix is not None else wM
             geo[k] = (c, Rn, o, M, wix, wref, R, quad)
-            lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
-            for j in range(len(eff) - 1):
-                if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
-                    continue
-                res = surface_wrap(R[0], M.T @ (eff[j][4] - o), M.T @ (eff[j + 1][4] - o), R[1], quad)
-                if res is None:
-                    continue
-                eff[j + 1:j + 1] = self._wrap_points(geo[k], res, eff[j][0] + 0.5, k)
-                arc_of[k] = res.arc
-                break
-        # several surfaces on one path: re-wrap each between its current neighbours (which may be
-        # another surface's tangent points, as OpenSim does) until the tangent points stop moving,
-        # so the path is the shortest over all of them (its length stationary in every tangent point)
-        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
-            moved = 0.0
-            for k in list(arc_of):
-                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
-                g = geo[k]
-                o, M = g[2], g[3]
-                res = surface_wrap(g[6][0], M.T @ (eff[j - 1][4] - o), M.T @ (eff[j + 2][4] - o), g[6][1], g[7])
-                if res is None:   # no longer wrapped between its neighbours
-                    del eff[j:j + 2]
-                    del arc_of[k]
-                    moved = np.inf
-                    continue
-                new = self._wrap_points(g, res, eff[j][0], k)
-                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
-                eff[j:j + 2] = new
-                arc_of[k] = res.arc
-            if moved < WRAP_PASS_TOL:
-                break
+            self._first_wrap(eff, geo[k], k, rng, arc_of)
+        self._rewrap_passes(eff, geo, arc_of)
         arcs = {j for j in range(len(eff) - 1) if eff[j][5] is not None and eff[j][5] == eff[j + 1][5]}
         arc_len = float(sum(arc_of.values()))
         l, gen = arc_len, np.zeros(n + 1)
@@ -837,6 +781,45 @@ class _PathKinematics:
         b = gen[:n]
         ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
         return l, ld, b
+
+    def _first_wrap(self, eff, g, k, rng, arc_of):
+        """Insert surface ``k`` (geometry ``g``) into the path ``eff`` on the first segment within
+        its range ``rng`` (path-point labels; None: all) that wraps it."""
+        o, MT, R, quad = g[2], g[3].T, g[6], g[7]
+        lo, hi = (1.0, float(len(eff) + 1e9)) if rng is None else (float(rng[0]), float(rng[1]))
+        for j in range(len(eff) - 1):
+            if (eff[j][5] is not None and eff[j][5] == eff[j + 1][5]) or not (lo <= eff[j][0] and eff[j + 1][0] <= hi):
+                continue
+            res = surface_wrap(R[0], MT @ (eff[j][4] - o), MT @ (eff[j + 1][4] - o), R[1], quad)
+            if res is None:
+                continue
+            eff[j + 1:j + 1] = self._wrap_points(g, res, eff[j][0] + 0.5, k)
+            arc_of[k] = res.arc
+            return
+
+    def _rewrap_passes(self, eff, geo, arc_of):
+        """Several surfaces on one path: re-wrap each between its current neighbours (which may be
+        another surface's tangent points, as OpenSim does) until the tangent points stop moving,
+        so the path is the shortest over all of them (its length stationary in every tangent
+        point). ``eff`` and ``arc_of`` are updated in place."""
+        for _ in range(WRAP_PASSES if len(arc_of) > 1 else 0):
+            moved = 0.0
+            for k in list(arc_of):
+                j = next(jj for jj, e_ in enumerate(eff) if e_[5] == k)
+                g = geo[k]
+                o, MT = g[2], g[3].T
+                res = surface_wrap(g[6][0], MT @ (eff[j - 1][4] - o), MT @ (eff[j + 2][4] - o), g[6][1], g[7])
+                if res is None:   # no longer wrapped between its neighbours
+                    del eff[j:j + 2]
+                    del arc_of[k]
+                    moved = np.inf
+                    continue
+                new = self._wrap_points(g, res, eff[j][0], k)
+                moved = max(moved, float(np.abs(new[0][4] - eff[j][4]).max()), float(np.abs(new[1][4] - eff[j + 1][4]).max()))
+                eff[j:j + 2] = new
+                arc_of[k] = res.arc
+            if moved < WRAP_PASS_TOL:
+                break
 
     @staticmethod
     def _wrap_points(g, res, label, tag):

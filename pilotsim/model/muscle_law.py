@@ -509,16 +509,7 @@ def _compliant_scalar(law, l, ld, a, curves=None, derivatives=True):
 # numba where it is installed: the same formulas and iteration as _compliant_scalar(derivatives=
 # False) with _scalar_curves (equal to 1e-12, tests/test_wrap_fast.py): 1.8 us per muscle with
 # numba against 39 us for _compliant_scalar.
-try:  # pragma: no cover - depends on the environment
-    from numba import njit as _njit
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    HAVE_NUMBA = False
-
-    def _njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda f: f
+from pilotsim.jit import njit as _njit  # noqa: E402
 
 
 @functools.lru_cache(maxsize=256)

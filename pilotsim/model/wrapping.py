@@ -292,16 +292,9 @@ def scale_of(r) -> float:
 # LAPACK): equal to 1e-12 m (tests/test_wrap_fast.py). Measured (docs/osim_import.md, "Speed of
 # the imported arm26"): a cold-started ellipsoid wrap 7.4 ms (numpy reference), 0.4 ms (this
 # kernel as plain Python), 26 us (numba); warm-started as in a drop ~1.3 ms -> ~12 us.
-try:  # pragma: no cover - depends on the environment
-    from numba import njit as _njit
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    HAVE_NUMBA = False
+from pilotsim import jit as _jit  # noqa: E402
 
-    def _njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda f: f
+HAVE_NUMBA, _njit = _jit.HAVE_NUMBA, _jit.njit
 
 
 def cylinder_wrap(P, S, radius: float, quadrant: str = "all", length: float | None = None) -> CylinderWrap | None:
@@ -667,24 +660,8 @@ def _ellipsoid_core(P, S, r, side_code, warm, z0, z1, tol, max_iter):
 def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float = 1e-13,
                              max_iter: int = 40) -> SurfaceWrap | None:
     """The original numpy implementation of :func:`ellipsoid_wrap` (kept as the reference its
-    fast kernel is tested against, tests/test_wrap_fast.py).
-
-    Shortest path P -> S over the ellipsoid sum (x_i / r_i)^2 = 1 (wrap-frame coordinates,
-    ``radii`` along the frame's x, y, z), or None.
-
-    Method (written for pilotsim; OpenSim's WrapEllipsoid computes a different, planar path): the
-    path is straight from P to a tangent point T1, a geodesic of the ellipsoid from T1 to T2, and
-    straight from T2 to S; such a path is the shortest when it is tangent at both ends (the first
-    variation of its length vanishes). Under x = D u (D = diag(radii)) the points from which the
-    line to P touches the ellipsoid map onto a circle of the unit sphere ({u : u . D^-1 P = 1});
-    T1 is parametrised by its angle theta on that circle, the geodesic leaves T1 along
-    (T1 - P)/|T1 - P| and is integrated for an arc length s (RK4, :data:`GEODESIC_STEPS` fixed
-    steps, so the result is a smooth function of P and S); theta and s are solved by Newton
-    (finite-difference Jacobian, damped) so that the geodesic's end T2 sees S along its tangent.
-    Start: the great-circle wrap of D^-1 P -> D^-1 S over the unit sphere (exact for a sphere).
-    Wrap or not, and which side, as for :func:`sphere_wrap` in the mapped coordinates (no wrap if
-    P or S is inside or the straight segment misses the ellipsoid; one-sided: the side whose
-    middle lies in the allowed half-space)."""
+    fast kernel is tested against, tests/test_wrap_fast.py): the same method, problem and
+    result (see :func:`ellipsoid_wrap`)."""
     P, S = np.asarray(P, float), np.asarray(S, float)
     r = np.asarray(radii, float)
     if np.ptp(r) <= 1e-12 * r.max():
