@@ -85,7 +85,8 @@ def check_muscle_stiffness(s, q, N, activations, *, h: float = 1e-6, tol: float 
     return K
 
 
-def _body_xml(name):
+def body_xml(name):
+    """An OpenSim Body element of 1 kg (centre of mass 0.15 m below its origin)."""
     return f"""<Body name="{name}"><mass>1</mass><mass_center>0 -0.15 0</mass_center>
       <inertia>0.01 0.001 0.01 0 0 0</inertia></Body>"""
 
@@ -95,12 +96,25 @@ def spline_xml(tag, xs, ys):
     return (f"<{tag}><x>{' '.join(map(str, xs))}</x><y>{' '.join(map(str, ys))}</y></{tag}>")
 
 
-_SPLINE_OSIM = """<?xml version="1.0" encoding="UTF-8" ?>
+def muscle_xml(name, points):
+    """A Millard2012EquilibriumMuscle (100 N, Lopt 0.1 m, slack 0.2 m) over the path points ``points``."""
+    return f"""<Millard2012EquilibriumMuscle name="{name}">
+   <GeometryPath name="geometrypath"><PathPointSet><objects>{points}</objects></PathPointSet></GeometryPath>
+   <max_isometric_force>100</max_isometric_force><optimal_fiber_length>0.1</optimal_fiber_length>
+   <tendon_slack_length>0.2</tendon_slack_length><pennation_angle_at_optimal>0</pennation_angle_at_optimal>
+  </Millard2012EquilibriumMuscle>"""
+
+
+def two_body_osim(forces, *, model_name, default=0.0, upper_orientation="0 0 0", lower_orientation="0 0 0"):
+    """A two-body .osim: 'upper' welded to ground, 'lower' on a pin joint 'elbow' 0.3 m below it
+    (coordinate 'flex', range -1..3, default ``default``; the joint frames turned by the given
+    body-fixed XYZ angles), with the force elements ``forces`` (XML strings)."""
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
 <OpenSimDocument Version="40000">
-<Model name="spline_test">
+<Model name="{model_name}">
  <Ground name="ground" />
  <gravity>0 -9.80665 0</gravity>
- <BodySet name="bodyset"><objects>{upper}{lower}</objects></BodySet>
+ <BodySet name="bodyset"><objects>{body_xml("upper")}{body_xml("lower")}</objects></BodySet>
  <JointSet name="jointset"><objects>
   <WeldJoint name="ground_upper">
    <socket_parent_frame>ground_offset</socket_parent_frame><socket_child_frame>upper_offset</socket_child_frame>
@@ -113,32 +127,16 @@ _SPLINE_OSIM = """<?xml version="1.0" encoding="UTF-8" ?>
   </WeldJoint>
   <PinJoint name="elbow">
    <socket_parent_frame>upper_offset</socket_parent_frame><socket_child_frame>lower_offset</socket_child_frame>
-   <coordinates><Coordinate name="flex"><default_value>0</default_value><range>-1 3</range></Coordinate></coordinates>
+   <coordinates><Coordinate name="flex"><default_value>{default}</default_value><range>-1 3</range></Coordinate></coordinates>
    <frames>
     <PhysicalOffsetFrame name="upper_offset"><socket_parent>/bodyset/upper</socket_parent>
-     <translation>0 -0.3 0</translation><orientation>0 0 0</orientation></PhysicalOffsetFrame>
+     <translation>0 -0.3 0</translation><orientation>{upper_orientation}</orientation></PhysicalOffsetFrame>
     <PhysicalOffsetFrame name="lower_offset"><socket_parent>/bodyset/lower</socket_parent>
-     <translation>0 0 0</translation><orientation>0 0 0</orientation></PhysicalOffsetFrame>
+     <translation>0 0 0</translation><orientation>{lower_orientation}</orientation></PhysicalOffsetFrame>
    </frames>
   </PinJoint>
  </objects></JointSet>
- <ForceSet name="forceset"><objects>
-  <Millard2012EquilibriumMuscle name="mus">
-   <GeometryPath name="geometrypath"><PathPointSet><objects>
-    <PathPoint name="origin"><socket_parent_frame>/bodyset/upper</socket_parent_frame>
-     <location>0.02 -0.05 0</location></PathPoint>
-    <MovingPathPoint name="moving"><socket_parent_frame>/bodyset/upper</socket_parent_frame>
-     <x_location>{fx}</x_location><socket_x_coordinate>/jointset/elbow/flex</socket_x_coordinate>
-     <y_location>{fy}</y_location><socket_y_coordinate>/jointset/elbow/flex</socket_y_coordinate>
-     <z_location>{fz}</z_location><socket_z_coordinate>/jointset/elbow/flex</socket_z_coordinate>
-    </MovingPathPoint>
-    <PathPoint name="insertion"><socket_parent_frame>/bodyset/lower</socket_parent_frame>
-     <location>0.02 -0.05 0</location></PathPoint>
-   </objects></PathPointSet></GeometryPath>
-   <max_isometric_force>100</max_isometric_force><optimal_fiber_length>0.1</optimal_fiber_length>
-   <tendon_slack_length>0.2</tendon_slack_length><pennation_angle_at_optimal>0</pennation_angle_at_optimal>
-  </Millard2012EquilibriumMuscle>
- </objects></ForceSet>
+ <ForceSet name="forceset"><objects>{''.join(forces)}</objects></ForceSet>
 </Model>
 </OpenSimDocument>
 """
@@ -148,4 +146,13 @@ def spline_osim_text(*, fx: str, fy: str, fz: str) -> str:
     """A two-body .osim (upper welded to ground, lower on a pin joint 'elbow' with coordinate
     'flex') with one Millard2012 muscle 'mus' whose middle path point 'moving' is a MovingPathPoint
     with x/y/z locations given by the function elements ``fx``, ``fy``, ``fz`` of the coordinate."""
-    return _SPLINE_OSIM.format(upper=_body_xml("upper"), lower=_body_xml("lower"), fx=fx, fy=fy, fz=fz)
+    points = ('<PathPoint name="origin"><socket_parent_frame>/bodyset/upper</socket_parent_frame>'
+              '<location>0.02 -0.05 0</location></PathPoint>'
+              '<MovingPathPoint name="moving"><socket_parent_frame>/bodyset/upper</socket_parent_frame>'
+              f'<x_location>{fx}</x_location><socket_x_coordinate>/jointset/elbow/flex</socket_x_coordinate>'
+              f'<y_location>{fy}</y_location><socket_y_coordinate>/jointset/elbow/flex</socket_y_coordinate>'
+              f'<z_location>{fz}</z_location><socket_z_coordinate>/jointset/elbow/flex</socket_z_coordinate>'
+              '</MovingPathPoint>'
+              '<PathPoint name="insertion"><socket_parent_frame>/bodyset/lower</socket_parent_frame>'
+              '<location>0.02 -0.05 0</location></PathPoint>')
+    return two_body_osim([muscle_xml("mus", points)], model_name="spline_test")

@@ -15,29 +15,13 @@ import pytest
 import yaml
 from scipy.linalg import null_space
 
-from helpers_osim import opensim_or_skip
+from helpers_osim import (check_muscle_stiffness, check_path_derivatives, muscle_xml, opensim_or_skip, spline_xml,
+                          two_body_osim)
 from pilotsim.backend.exudyn_backend import ExudynSystem
 from pilotsim.errors import ModelError
 from pilotsim.model.assembly import build_model
 from pilotsim.model.osim_import import import_osim
 from pilotsim.stages.osim_fidelity import revolute_chain_q
-
-
-def _body(name):
-    return f"""<Body name="{name}"><mass>1</mass><mass_center>0 -0.15 0</mass_center>
-      <inertia>0.01 0.001 0.01 0 0 0</inertia></Body>"""
-
-
-def _spline(tag, xs, ys):
-    return f"<{tag}><x>{' '.join(map(str, xs))}</x><y>{' '.join(map(str, ys))}</y></{tag}>"
-
-
-def _muscle(name, points):
-    return f"""<Millard2012EquilibriumMuscle name="{name}">
-   <GeometryPath name="geometrypath"><PathPointSet><objects>{points}</objects></PathPointSet></GeometryPath>
-   <max_isometric_force>100</max_isometric_force><optimal_fiber_length>0.1</optimal_fiber_length>
-   <tendon_slack_length>0.2</tendon_slack_length><pennation_angle_at_optimal>0</pennation_angle_at_optimal>
-  </Millard2012EquilibriumMuscle>"""
 
 
 def _pp(name, body, loc):
@@ -46,9 +30,9 @@ def _pp(name, body, loc):
 
 
 def _moving(name, body, coord="/jointset/elbow/flex"):
-    fx = _spline("SimmSpline", [0.0, 0.4, 1.0, 1.7, 2.2], [0.03, 0.045, 0.04, 0.01, 0.025])
-    fy = _spline("SimmSpline", [0.0, 2.0], [-0.28, -0.25])
-    fz = _spline("PiecewiseLinearFunction", [0.0, 1.0, 2.0], [0.0, 0.01, 0.015])
+    fx = spline_xml("SimmSpline", [0.0, 0.4, 1.0, 1.7, 2.2], [0.03, 0.045, 0.04, 0.01, 0.025])
+    fy = spline_xml("SimmSpline", [0.0, 2.0], [-0.28, -0.25])
+    fz = spline_xml("PiecewiseLinearFunction", [0.0, 1.0, 2.0], [0.0, 0.01, 0.015])
     return (f'<MovingPathPoint name="{name}"><socket_parent_frame>/bodyset/{body}</socket_parent_frame>'
             f"<x_location>{fx}</x_location><socket_x_coordinate>{coord}</socket_x_coordinate>"
             f"<y_location>{fy}</y_location><socket_y_coordinate>{coord}</socket_y_coordinate>"
@@ -62,43 +46,14 @@ def _conditional(name, body, loc, rng="0.8 2.5", coord="/jointset/elbow/flex"):
 
 
 def _osim(muscles, default=0.3):
-    return f"""<?xml version="1.0" encoding="UTF-8" ?>
-<OpenSimDocument Version="40000">
-<Model name="moving_test">
- <Ground name="ground" />
- <gravity>0 -9.80665 0</gravity>
- <BodySet name="bodyset"><objects>{_body("upper")}{_body("lower")}</objects></BodySet>
- <JointSet name="jointset"><objects>
-  <WeldJoint name="ground_upper">
-   <socket_parent_frame>ground_offset</socket_parent_frame><socket_child_frame>upper_offset</socket_child_frame>
-   <frames>
-    <PhysicalOffsetFrame name="ground_offset"><socket_parent>/ground</socket_parent>
-     <translation>0 0 0</translation><orientation>0 0 0</orientation></PhysicalOffsetFrame>
-    <PhysicalOffsetFrame name="upper_offset"><socket_parent>/bodyset/upper</socket_parent>
-     <translation>0 0 0</translation><orientation>0 0 0</orientation></PhysicalOffsetFrame>
-   </frames>
-  </WeldJoint>
-  <PinJoint name="elbow">
-   <socket_parent_frame>upper_offset</socket_parent_frame><socket_child_frame>lower_offset</socket_child_frame>
-   <coordinates><Coordinate name="flex"><default_value>{default}</default_value><range>-1 3</range></Coordinate></coordinates>
-   <frames>
-    <PhysicalOffsetFrame name="upper_offset"><socket_parent>/bodyset/upper</socket_parent>
-     <translation>0 -0.3 0</translation><orientation>0.1 0 0.2</orientation></PhysicalOffsetFrame>
-    <PhysicalOffsetFrame name="lower_offset"><socket_parent>/bodyset/lower</socket_parent>
-     <translation>0 0 0</translation><orientation>0 0.3 0</orientation></PhysicalOffsetFrame>
-   </frames>
-  </PinJoint>
- </objects></JointSet>
- <ForceSet name="forceset"><objects>{''.join(muscles)}</objects></ForceSet>
-</Model>
-</OpenSimDocument>
-"""
+    return two_body_osim(muscles, model_name="moving_test", default=default,
+                         upper_orientation="0.1 0 0.2", lower_orientation="0 0.3 0")
 
 
 MUSCLES = [
-    _muscle("mov_base", _pp("o", "upper", "0.02 -0.05 0") + _moving("m", "upper") + _pp("i", "lower", "0.02 -0.05 0")),
-    _muscle("mov_lower", _pp("o", "upper", "0.03 -0.1 0.01") + _moving("m", "lower") + _pp("i", "lower", "0.01 -0.35 0")),
-    _muscle("cond", _pp("o", "upper", "0.03 -0.1 0") + _conditional("c", "lower", "0.06 0.03 0")
+    muscle_xml("mov_base", _pp("o", "upper", "0.02 -0.05 0") + _moving("m", "upper") + _pp("i", "lower", "0.02 -0.05 0")),
+    muscle_xml("mov_lower", _pp("o", "upper", "0.03 -0.1 0.01") + _moving("m", "lower") + _pp("i", "lower", "0.01 -0.35 0")),
+    muscle_xml("cond", _pp("o", "upper", "0.03 -0.1 0") + _conditional("c", "lower", "0.06 0.03 0")
             + _pp("i", "lower", "0.02 -0.1 0")),
 ]
 FLEX = [-0.6, 0.0, 0.3, 0.7, 1.2, 1.9, 2.4, 2.8]   # the conditional point is on the path for 0.8..2.5
@@ -173,27 +128,11 @@ def test_force_direction_and_stiffness_include_the_moving_points(moving):
     s = ExudynSystem(model, inceptor=False, gravity=False)
     pk, _ = s._geo_arrays()
     assert sorted(pk.wrapped) == [0, 1, 2]
-    h = 1e-6
     for t in (0.5, 1.4):    # conditional point off / on
         q = revolute_chain_q(s, model, {"flex": t - 0.3})
         _, _, B, bv = s.muscle_kinematics(q, jacobian=True)
-        N = null_space(s.C(q))
-        for k in range(N.shape[1]):
-            dl = (s.muscle_lengths(s.project(q + h * N[:, k])) - s.muscle_lengths(s.project(q - h * N[:, k]))) / (2 * h)
-            np.testing.assert_allclose(bv @ N[:, k], dl, atol=1e-8)
-            np.testing.assert_allclose(B @ N[:, k], dl, atol=1e-8)
-        # the moving points' share of the moment arm is not small (the test can fail without it)
-        s.set_activations(np.full(len(model.muscles), 0.4))
-        z = np.zeros(s.n)
-        p = s.muscle_linear_parts(q, z)
-
-        def fm(qq):
-            f = s.forces(qq, z)
-            with s.muscles_off():
-                return f - s.forces(qq, z)
-        KN = np.column_stack([-(fm(q + h * N[:, k]) - fm(q - h * N[:, k])) / (2 * h) for k in range(N.shape[1])])
-        K = p["K_i"] + p["K_r"]
-        np.testing.assert_allclose(N.T @ K @ N, N.T @ KN, atol=1e-5 * np.abs(N.T @ K @ N).max())
+        N = check_path_derivatives(s, q, bv=bv, B=B, atol=1e-8)
+        check_muscle_stiffness(s, q, N, np.full(len(model.muscles), 0.4))
 
 
 def test_moving_share_of_the_moment_arm_is_measured(moving):
@@ -215,11 +154,11 @@ def test_moving_share_of_the_moment_arm_is_measured(moving):
 
 
 @pytest.mark.parametrize("muscles, expected", [
-    ([_muscle("bad", _pp("o", "upper", "0 -0.05 0") + _moving("m", "upper", "/jointset/elbow/nope")
+    ([muscle_xml("bad", _pp("o", "upper", "0 -0.05 0") + _moving("m", "upper", "/jointset/elbow/nope")
               + _pp("i", "lower", "0 -0.05 0"))], "muscle bad: path point m: socket_x_coordinate"),
-    ([_muscle("bad", _pp("o", "upper", "0 -0.05 0") + _conditional("c", "lower", "0 0 0", coord="/jointset/x/nope")
+    ([muscle_xml("bad", _pp("o", "upper", "0 -0.05 0") + _conditional("c", "lower", "0 0 0", coord="/jointset/x/nope")
               + _pp("i", "lower", "0 -0.05 0"))], "muscle bad: path point c: socket_coordinate"),
-    ([_muscle("bad", _pp("o", "upper", "0 -0.05 0") + _conditional("c", "lower", "0 0 0", rng="2 1")
+    ([muscle_xml("bad", _pp("o", "upper", "0 -0.05 0") + _conditional("c", "lower", "0 0 0", rng="2 1")
               + _pp("i", "lower", "0 -0.05 0"))], "muscle bad: path point c: range"),
 ])
 def test_bad_moving_or_conditional_point_is_one_line(tmp_path, muscles, expected):
