@@ -386,13 +386,14 @@ class _PathKinematics:
         #: R0) of the parent, of the child)] (R0: the body's rotation in the model's reference posture)
         self.coords = list(coords or [])
         self.extra: dict[int, dict] = {}
-        tracked = set()
+        #: muscles with moving or conditional points (evaluated by :meth:`_wrap_eval_reference` only)
+        self._tracked = set()
         for i, path in enumerate(paths):
             for k, pt in enumerate(path):
                 if len(pt) > 3 and pt[3]:
                     self.extra[sum(len(pp) for pp in paths[:i]) + k] = pt[3]
-                    tracked.add(i)
-        self.wrapped = [i for i, w in enumerate(self.wraps) if w or i in tracked]
+                    self._tracked.add(i)
+        self.wrapped = [i for i, w in enumerate(self.wraps) if w or i in self._tracked]
         self._first, self._count = [], []
         for i, path in enumerate(paths):
             base = len(pts)
@@ -488,8 +489,7 @@ class _PathKinematics:
                 if self._has_extra(i):
                     li, _, bi = self._wrap_eval_reference(i, q)
                 else:
-                    li, bi = _wrapping.wrapped_path_kernel(qx, *self._kernel_all(i), _wrapping._WARM, self.n,
-                                                           WRAP_PASSES, WRAP_PASS_TOL)
+                    li, bi = self._kernel_eval(i, qx)
                 l[i], ld[i] = li, bi @ qdv
                 bs.append(bi)
             return l, ld, ("kernel", np.array(bs))
@@ -571,23 +571,20 @@ class _PathKinematics:
             return self._wrap_eval_reference(i, q, qd)
         if not _wrapping.HAVE_NUMBA:
             return self._wrap_eval_python(i, q, qd, poses)
-        kd = self._kernel_data(i)
-        qx = np.append(np.asarray(q, float), 0.0)
-        l, b = _wrapping.wrapped_path_kernel(qx, self._kb_cols, self._kb_ref, *kd, _wrapping._WARM, self.n,
-                                             WRAP_PASSES, WRAP_PASS_TOL)
+        l, b = self._kernel_eval(i, np.append(np.asarray(q, float), 0.0))
         ld = 0.0 if qd is None else float(b @ np.asarray(qd, float))
         return float(l), ld, b
 
     def _has_extra(self, i) -> bool:
         """Muscle i has OpenSim moving or conditional path points (evaluated by
         :meth:`_wrap_eval_reference` only: the fast paths do not carry them)."""
-        r0 = self._first[i]
-        return any(r0 + k in self.extra for k in range(self._count[i]))
+        return i in self._tracked
 
-    def _kernel_all(self, i):
-        """(body columns, body references, static arrays of muscle i) for the kernel."""
+    def _kernel_eval(self, i, qx):
+        """(l, b) of muscle i by the compiled path kernel at the extended coordinates ``qx``."""
         kd = self._kernel_data(i)
-        return (self._kb_cols, self._kb_ref) + kd
+        return _wrapping.wrapped_path_kernel(qx, self._kb_cols, self._kb_ref, *kd, _wrapping._WARM, self.n,
+                                             WRAP_PASSES, WRAP_PASS_TOL)
 
     def _kernel_data(self, i):
         """Static arrays of wrapped muscle i for the compiled kernel (built once)."""
@@ -720,7 +717,7 @@ class _PathKinematics:
         n = self.n
         qx = np.append(np.asarray(q, float), 0.0)
         r0 = self._first[i]
-        cv = self._coordinate_values(qx) if self.coords and any(r0 + k in self.extra for k in range(self._count[i])) else {}
+        cv = self._coordinate_values(qx) if self.coords and self._has_extra(i) else {}
         # (position label, idx | None, ref, loc, world position, surface tag, dp/dq of a moving point (3, n + 1))
         eff = []
         for k in range(self._count[i]):
@@ -873,7 +870,7 @@ class _PathKinematics:
             for w in self.wraps[i]:
                 if w[0] is not None:
                     cols.update(np.asarray(w[0], int).ravel().tolist())
-            if any(r0 + k in self.extra for k in range(self._count[i])):
+            if self._has_extra(i):
                 for _, par, chi in self.coords:    # the coordinates' bodies move the tracked points
                     for ix, *_ in (par, chi):
                         if ix is not None:
