@@ -45,8 +45,7 @@ def per_call_us(system, n=N, repeat=5) -> float:
 
 
 def main() -> int:
-    import exudyn as exu
-    from exudyn.advancedUtilities import CreateSymbolicUserFunction
+    from pilotsim.backend.exudyn_backend import CreateSymbolicUserFunction  # Exudyn through the backend
 
     from pilotsim.case.load import load_case
     from pilotsim.commands.sweep import operating_point_for
@@ -100,7 +99,7 @@ def main() -> int:
     for label, us in rows:
         print(f"{label:58s} {us:7.1f} us per residual", flush=True)
     print(f"load average {os.getloadavg()[0]:.2f}")
-    del keep, exu
+    del keep   # the symbolic functions lived while their connectors were evaluated
     return 0
 
 
