@@ -3,13 +3,10 @@ kernels where installed) gives the values of the original numpy implementation, 
 ``_PathKinematics._wrap_eval_reference`` and ``wrapping.ellipsoid_wrap_reference``."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import yaml
-
-ARM26 = Path(__file__).resolve().parents[2] / "shared" / "reference" / "opensim" / "arm26.osim"
+from helpers_osim import ARM26
 
 
 def _arm26_system(tmp_path, tendon="rigid"):
