@@ -615,10 +615,8 @@ class _PathKinematics:
                     wM.append(np.asarray(M, float))
                     kind, dims = R
                     if kind == "cylinder":
-                        if isinstance(dims, (tuple, list)) or np.ndim(dims):
-                            d = (float(dims[0]), -1.0 if dims[1] is None else float(dims[1]), 0.0)
-                        else:
-                            d = (float(dims), -1.0, 0.0)
+                        radius, length = _wrapping.cylinder_dims(dims)
+                        d = (radius, -1.0 if length is None else length, 0.0)
                         wk.append(0)
                     elif kind == "sphere":
                         d, _ = (float(dims), 0.0, 0.0), wk.append(1)

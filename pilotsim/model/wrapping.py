@@ -776,14 +776,20 @@ def ellipsoid_wrap_reference(P, S, radii, quadrant: str = "all", *, tol: float =
     return SurfaceWrap(T1, T2, float(np.linalg.norm(T1 - P) + arc + np.linalg.norm(S - T2)), arc)
 
 
+def cylinder_dims(dims) -> tuple[float, float | None]:
+    """(radius, length or None: infinite) of a cylinder's ``dims``: a radius or (radius, length or None)."""
+    if isinstance(dims, (tuple, list)) or np.ndim(dims):
+        return float(dims[0]), None if dims[1] is None else float(dims[1])
+    return float(dims), None
+
+
 def surface_wrap(kind: str, P, S, dims, quadrant: str = "all"):
     """Wrap of the segment P -> S (wrap-frame coordinates) over a surface ``kind`` ('cylinder':
     dims = radius or (radius, length or None); 'sphere': radius; 'ellipsoid': the 3 radii), or None.
     Results have T1, T2 and ``arc`` (the surface part's length)."""
     if kind == "cylinder":
-        if isinstance(dims, (tuple, list)) or np.ndim(dims):   # (radius, length)
-            return cylinder_wrap(P, S, float(dims[0]), quadrant, None if dims[1] is None else float(dims[1]))
-        return cylinder_wrap(P, S, float(dims), quadrant)
+        radius, length = cylinder_dims(dims)
+        return cylinder_wrap(P, S, radius, quadrant, length)
     if kind == "sphere":
         return sphere_wrap(P, S, float(dims), quadrant)
     if kind == "ellipsoid":
