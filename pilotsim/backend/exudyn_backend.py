@@ -1366,10 +1366,9 @@ class ExudynSystem:
                                           useGlobalFrame=True, show=False)
         elif j.type == "universal" and getattr(j, "parent_axis1", None) is not None:
             # the parent's axis1 turned against the child's reference (a limb on a turned thorax): the
-            # constraint x0.y1 = 0 (ObjectJointGeneric) with x0 = the parent's axis1, y1 = the child's axis2,
-            # which need not hold in the posture the system is built in
-            # (marker axes in the model frame of the reference posture: x0 = parent_axis1, y1 = axis2 made
-            # perpendicular to axis1, as the branch below does in the posture the system is built in)
+            # constraint x0.y1 = 0 (ObjectJointGeneric), which need not hold in the posture the system is
+            # built in; marker axes in the model frame of the reference posture: x0 = parent_axis1,
+            # y1 = axis2 made perpendicular to axis1 (as the branch below does in the built posture)
             a2 = j.axis2 - (j.axis1 @ j.axis2) * j.axis1
             obj = mbs.AddObject(ObjectJointGeneric(
                 markerNumbers=[self._marker_rigid(j.parent, j.position, _frame_from(j.parent_axis1)),
