@@ -343,7 +343,7 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
                             f"segment scaling nor the marker IK supports")
         raise CaseError(f"{case.path}: model: '{m0.name}' has bushing joints: marker IK supports the free arm "
                         f"without bushings (e.g. upper_limb_pennestri2007)")
-    resolve_markers(model_at(case, None), list(spec.markers.values()), case_extra_markers(case, model_at(case, None)),
+    resolve_markers(m0, list(spec.markers.values()), case_extra_markers(case, m0),
                     where=f"{case.path}: recording.markers")
     f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
     rec = read_recording(f)
