@@ -551,7 +551,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
 
     require_grip(case, model.grip_body or None)      # before any frame: the schedule needs the hand path
     load = hand_load(case, model)
-    torq, cres, q_load = [], [], []
+    torq, cres = [], []
     for k, q in enumerate(Q):
         qd, qdd = Qd[k], Qdd[k]
         M = s.mass_matrix(q)
@@ -561,8 +561,6 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
             load = HandLoad(load.body, load.point, load_series[k, :3], load_series[k, 3:])
         f_ext = load_generalized_force(s, q, load) if load is not None else 0.0
         c_req = tm.T @ (M @ qdd - f0 - f_ext)
-        if load is not None:
-            q_load.append(f_ext)
         A_res = reserve_matrix(s, q, tm)
         torq.append(c_req)
         cres.append(float(np.abs(s.C(q) @ qd).max()))
@@ -590,7 +588,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
     sched = gain_along(case.spec.gain_schedule, tau) if case.spec.gain_schedule is not None else None
     n_clip = 0
-    unscheduled = {lb: A for lb, A in act.items()}
+    unscheduled = dict(act)
     if sched is not None:          # a = a0 + K (a_tlam - a0) (pilotsim.stages.gain_schedule)
         for o in objectives:
             for v in variants:
@@ -620,8 +618,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
                        np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
                                         "grip_path": grip, "reflex": rx, "baseline": base,
                                         "gain_schedule": sched, "gain_clipped": n_clip,
-                                        "hand_load": load, "hand_load_series": load_series,
-                                        "load_force": np.array(q_load) if load is not None else None})
+                                        "hand_load": load, "hand_load_series": load_series})
 
 
 def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):
