@@ -227,16 +227,22 @@ def case_extra_markers(case, model) -> dict:
     """{name: (body, point)} of the case's ``recording.extra_markers`` on ``model`` (named body
     points of the placed, scaled model plus the offset)."""
     out = {}
-    bodies = {b.name: b for b in model.bodies}
     for name, m in case.spec.recording.extra_markers.items():
-        where = f"{case.path}: recording.extra_markers.{name}"
-        if m.body not in bodies:
-            raise CaseError(f"{where}.body: unknown body '{m.body}' (bodies: {', '.join(bodies)})")
-        pts = bodies[m.body].points
-        if m.point not in pts:
-            raise CaseError(f"{where}.point: body '{m.body}' has no point '{m.point}' (points: {', '.join(pts)})")
-        out[name] = (m.body, np.asarray(pts[m.point], float) + np.asarray(m.offset_m, float))
+        p = body_point(model, m.body, m.point, where=f"{case.path}: recording.extra_markers.{name}")
+        out[name] = (m.body, p + np.asarray(m.offset_m, float))
     return out
+
+
+def body_point(model, body: str, point: str, *, where: str) -> np.ndarray:
+    """Named point ``point`` of ``body`` of ``model`` (reference posture, model frame); a one-line
+    CaseError naming ``where``.body / ``where``.point when either is unknown."""
+    bodies = {b.name: b for b in model.bodies}
+    if body not in bodies:
+        raise CaseError(f"{where}.body: unknown body '{body}' (bodies: {', '.join(bodies)})")
+    pts = bodies[body].points or {}
+    if point not in pts:
+        raise CaseError(f"{where}.point: body '{body}' has no point '{point}' (points: {', '.join(pts) or 'none'})")
+    return np.asarray(pts[point], float)
 
 
 def prepare_case(case, rec, *, where=None):
@@ -447,15 +453,7 @@ def hand_load(case, model) -> HandLoad | None:
             raise CaseError(f"{case.path}: recording.hand_load: the model has no grip point; give body and point")
         body, p = model.grip_body, np.asarray(model.grip_point, float)
     else:
-        b = next((bb for bb in model.bodies if bb.name == spec.body), None)
-        if b is None:
-            raise CaseError(f"{case.path}: recording.hand_load.body: unknown body '{spec.body}' (bodies: "
-                            f"{', '.join(bb.name for bb in model.bodies)})")
-        pts = getattr(b, "points", None) or {}
-        if spec.point not in pts:
-            raise CaseError(f"{case.path}: recording.hand_load.point: body '{spec.body}' has no point "
-                            f"'{spec.point}' (points: {', '.join(pts) or 'none'})")
-        body, p = spec.body, np.asarray(pts[spec.point], float)
+        body, p = spec.body, body_point(model, spec.body, spec.point, where=f"{case.path}: recording.hand_load")
     return HandLoad(body, p, np.asarray(spec.force_n, float), np.asarray(spec.moment_n_m, float))
 
 
