@@ -54,11 +54,6 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
                         f"(--reflex or recording.reflex): no reflex gains to apply")
     if chain and not (c.spec.recording and c.spec.recording.emg) and emg_plot:
         raise CaseError(f"{c.path}: recording.emg: --emg-plot needs mapped EMG channels")
-    if chain and c.spec.recording and c.spec.recording.hand_load is not None:
-        from pilotsim.stages.equilibrium import model_at
-        from pilotsim.stages.markers import hand_load
-
-        hand_load(c, model_at(c, None))      # body and point checked before any frame is solved
     w = ERGONOMY_WEIGHT_M2 if ergonomy_weight is None else ergonomy_weight
     with Progress(transient=True) as prog:
         task = prog.add_task("marker IK", total=None)

@@ -363,6 +363,7 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         check_mapped_channels(case, rec, where=f)
     hl = spec.hand_load
     if for_chain and hl is not None:
+        hand_load(case, m0)                   # body and point: one line before any frame
         for n in (hl.force_channels or []) + (hl.moment_channels or []):
             rec.channel(n)                    # a missing load channel: one line before any frame
         if hl.frame == "lab" and (hl.force_channels or hl.moment_channels) and spec.registration is None:
