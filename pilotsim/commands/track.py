@@ -231,11 +231,11 @@ def command(case, ergonomy_weight, every, chain, objectives, reflex, plot, emg_p
                 ch_attrs["gain_schedule_source"] = ch.info["gain_schedule"].source
             ld = ch.info["hand_load"]
             if ld is not None:
-                hs = ch.info["hand_load_series"]
-                cd["hand_load"] = {"force": Dataset(ld.force_n if hs is None else hs[:, :3], "N", (),
-                                                    "on the hand, seat frame" + ("" if hs is None else " (time, xyz)")),
-                                   "moment": Dataset(ld.moment_n_m if hs is None else hs[:, 3:], "N*m", (),
-                                                     "on the hand, seat frame" + ("" if hs is None else " (time, xyz)")),
+                hs = ch.info["hand_load_series"]      # (T, 6) from the channels, else the constant load
+                fm = np.concatenate([ld.force_n, ld.moment_n_m]) if hs is None else hs
+                what = "on the hand, seat frame" + ("" if hs is None else " (time, xyz)")
+                cd["hand_load"] = {"force": Dataset(fm[..., :3], "N", (), what),
+                                   "moment": Dataset(fm[..., 3:], "N*m", (), what),
                                    "point": Dataset(ld.point, "m", (), "reference-posture point of the body"),
                                    "_attrs": {"body": ld.body}}
             stages["marker_chain"] = (cd, ch_attrs)
