@@ -227,16 +227,22 @@ def case_extra_markers(case, model) -> dict:
     """{name: (body, point)} of the case's ``recording.extra_markers`` on ``model`` (named body
     points of the placed, scaled model plus the offset)."""
     out = {}
-    bodies = {b.name: b for b in model.bodies}
     for name, m in case.spec.recording.extra_markers.items():
-        where = f"{case.path}: recording.extra_markers.{name}"
-        if m.body not in bodies:
-            raise CaseError(f"{where}.body: unknown body '{m.body}' (bodies: {', '.join(bodies)})")
-        pts = bodies[m.body].points
-        if m.point not in pts:
-            raise CaseError(f"{where}.point: body '{m.body}' has no point '{m.point}' (points: {', '.join(pts)})")
-        out[name] = (m.body, np.asarray(pts[m.point], float) + np.asarray(m.offset_m, float))
+        p = body_point(model, m.body, m.point, where=f"{case.path}: recording.extra_markers.{name}")
+        out[name] = (m.body, p + np.asarray(m.offset_m, float))
     return out
+
+
+def body_point(model, body: str, point: str, *, where: str) -> np.ndarray:
+    """Named point ``point`` of ``body`` of ``model`` (reference posture, model frame); a one-line
+    CaseError naming ``where``.body / ``where``.point when either is unknown."""
+    bodies = {b.name: b for b in model.bodies}
+    if body not in bodies:
+        raise CaseError(f"{where}.body: unknown body '{body}' (bodies: {', '.join(bodies)})")
+    pts = bodies[body].points or {}
+    if point not in pts:
+        raise CaseError(f"{where}.point: body '{body}' has no point '{point}' (points: {', '.join(pts) or 'none'})")
+    return np.asarray(pts[point], float)
 
 
 def prepare_case(case, rec, *, where=None):
@@ -343,7 +349,7 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
                             f"segment scaling nor the marker IK supports")
         raise CaseError(f"{case.path}: model: '{m0.name}' has bushing joints: marker IK supports the free arm "
                         f"without bushings (e.g. upper_limb_pennestri2007)")
-    resolve_markers(model_at(case, None), list(spec.markers.values()), case_extra_markers(case, model_at(case, None)),
+    resolve_markers(m0, list(spec.markers.values()), case_extra_markers(case, m0),
                     where=f"{case.path}: recording.markers")
     f = spec.file if Path(spec.file).is_absolute() else str(case.path.parent / spec.file)
     rec = read_recording(f)
@@ -357,6 +363,7 @@ def track_markers(case, *, ergonomy_weight_m2: float = ERGONOMY_WEIGHT_M2, every
         check_mapped_channels(case, rec, where=f)
     hl = spec.hand_load
     if for_chain and hl is not None:
+        hand_load(case, m0)                   # body and point: one line before any frame
         for n in (hl.force_channels or []) + (hl.moment_channels or []):
             rec.channel(n)                    # a missing load channel: one line before any frame
         if hl.frame == "lab" and (hl.force_channels or hl.moment_channels) and spec.registration is None:
@@ -447,15 +454,7 @@ def hand_load(case, model) -> HandLoad | None:
             raise CaseError(f"{case.path}: recording.hand_load: the model has no grip point; give body and point")
         body, p = model.grip_body, np.asarray(model.grip_point, float)
     else:
-        b = next((bb for bb in model.bodies if bb.name == spec.body), None)
-        if b is None:
-            raise CaseError(f"{case.path}: recording.hand_load.body: unknown body '{spec.body}' (bodies: "
-                            f"{', '.join(bb.name for bb in model.bodies)})")
-        pts = getattr(b, "points", None) or {}
-        if spec.point not in pts:
-            raise CaseError(f"{case.path}: recording.hand_load.point: body '{spec.body}' has no point "
-                            f"'{spec.point}' (points: {', '.join(pts) or 'none'})")
-        body, p = spec.body, np.asarray(pts[spec.point], float)
+        body, p = spec.body, body_point(model, spec.body, spec.point, where=f"{case.path}: recording.hand_load")
     return HandLoad(body, p, np.asarray(spec.force_n, float), np.asarray(spec.moment_n_m, float))
 
 
@@ -551,7 +550,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
 
     require_grip(case, model.grip_body or None)      # before any frame: the schedule needs the hand path
     load = hand_load(case, model)
-    torq, cres, q_load = [], [], []
+    torq, cres = [], []
     for k, q in enumerate(Q):
         qd, qdd = Qd[k], Qdd[k]
         M = s.mass_matrix(q)
@@ -561,8 +560,6 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
             load = HandLoad(load.body, load.point, load_series[k, :3], load_series[k, 3:])
         f_ext = load_generalized_force(s, q, load) if load is not None else 0.0
         c_req = tm.T @ (M @ qdd - f0 - f_ext)
-        if load is not None:
-            q_load.append(f_ext)
         A_res = reserve_matrix(s, q, tm)
         torq.append(c_req)
         cres.append(float(np.abs(s.C(q) @ qd).max()))
@@ -590,7 +587,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     tau = time_to_closure(t, grip, where="grip-point path") if grip is not None else None
     sched = gain_along(case.spec.gain_schedule, tau) if case.spec.gain_schedule is not None else None
     n_clip = 0
-    unscheduled = {lb: A for lb, A in act.items()}
+    unscheduled = dict(act)
     if sched is not None:          # a = a0 + K (a_tlam - a0) (pilotsim.stages.gain_schedule)
         for o in objectives:
             for v in variants:
@@ -620,8 +617,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
                        np.array(cres), {"objectives": objectives, "variants": list(variants), "tau": tau,
                                         "grip_path": grip, "reflex": rx, "baseline": base,
                                         "gain_schedule": sched, "gain_clipped": n_clip,
-                                        "hand_load": load, "hand_load_series": load_series,
-                                        "load_force": np.array(q_load) if load is not None else None})
+                                        "hand_load": load, "hand_load_series": load_series})
 
 
 def compare_with_emg(case, model, chain: MarkerChain, rec, *, where: str):
