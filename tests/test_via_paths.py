@@ -218,8 +218,7 @@ def test_the_exudyn_symbolic_vector_limit_behind_the_one_body_rule():
     # this fails with 8 entries working, a newer Exudyn lifted the limit and the n_loc <= 7 gate of
     # ExudynSystem._add_path_object can be revisited.
     import sys
-
-    import exudyn as exu
+    from importlib.metadata import version
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     try:
@@ -227,6 +226,6 @@ def test_the_exudyn_symbolic_vector_limit_behind_the_one_body_rule():
     finally:
         sys.path.pop(0)
     assert status(7, "index") == "ok" and status(7, "add") == "ok"
-    if exu.__version__ != "1.13.6":
-        pytest.skip(f"the limit was measured with Exudyn 1.13.6 (installed: {exu.__version__})")
+    if version("exudyn") != "1.13.6":
+        pytest.skip(f"the limit was measured with Exudyn 1.13.6 (installed: {version('exudyn')})")
     assert status(8, "index").startswith("CRASH") and status(14, "add").startswith("CRASH")

@@ -50,8 +50,8 @@ import numpy as np
 
 from pilotsim.backend.exudyn_backend import Excitation, periodic_double_integral
 from pilotsim.errors import CaseError, DataError, SolveError
-from pilotsim.stages.identify import (SecondOrderFit, design_multisine, fit_second_order, h1_estimate,
-                                      harmonic_fit, periodic_identification, transient_check)
+from pilotsim.stages.identify import (SecondOrderFit, design_multisine, harmonic_fit, periodic_identification,
+                                      transient_check)
 
 #: seat axes of the direct runs: translations x, y, z (d'Alembert loads in the seat frame, input in
 #: m/s^2) and rotations roll, pitch, yaw about the seat x, y, z axes through the seat point

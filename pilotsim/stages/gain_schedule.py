@@ -120,8 +120,9 @@ def scheduled_point(case, op):
     return dataclasses.replace(op, activations=a, kp=K * op.kp, kd=K * op.kd, info=info)
 
 
-def require_grip(case, grip_path):
-    """A one-line CaseError when a schedule is asked for and the motion has no grip path."""
-    if case.spec.gain_schedule is not None and grip_path is None:
+def require_grip(case, grip_body):
+    """A one-line CaseError when a schedule is asked for and the model has no grip body (the
+    hand path whose tau the schedule reads is then undefined)."""
+    if case.spec.gain_schedule is not None and not grip_body:
         raise CaseError(f"{case.path}: gain_schedule: the model has no grip point, so the hand path's tau "
                         f"(the schedule's variable) is undefined")

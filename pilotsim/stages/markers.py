@@ -548,7 +548,7 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
     base = {o: np.full((len(t), nm), np.nan) for o in objectives}      # a0 of each objective
     from pilotsim.stages.gain_schedule import apply_gain, gain_along, require_grip
 
-    require_grip(case, model.grip_body or None)      # before any frame: the schedule needs the hand path
+    require_grip(case, model.grip_body)      # before any frame: the schedule needs the hand path
     load = hand_load(case, model)
     torq, cres = [], []
     for k, q in enumerate(Q):
@@ -556,9 +556,9 @@ def chain_along(case, model, t, Q, *, objectives=None, reflex=None, progress=Non
         M = s.mass_matrix(q)
         tm = torque_map(s, q)
         A, f0, _ = activation_matrix(s, q, qd, tm)
-        if load is not None and load_series is not None:
-            load = HandLoad(load.body, load.point, load_series[k, :3], load_series[k, 3:])
-        f_ext = load_generalized_force(s, q, load) if load is not None else 0.0
+        load_k = load if load is None or load_series is None else \
+            HandLoad(load.body, load.point, load_series[k, :3], load_series[k, 3:])   # this frame's channels
+        f_ext = load_generalized_force(s, q, load_k) if load_k is not None else 0.0
         c_req = tm.T @ (M @ qdd - f0 - f_ext)
         A_res = reserve_matrix(s, q, tm)
         torq.append(c_req)
