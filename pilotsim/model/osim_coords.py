@@ -62,7 +62,12 @@ class CoordinateJoint:
         for _, c, a, _ in self.rotations:
             if c is not None and a != 0.0 and c not in self.coords:
                 self.coords.append(c)
-        self._last = np.array([float(self.default.get(c, 0.0)) for c in self.coords])
+        #: the coordinates at the reference posture and the period 2 pi / |a| of each (a joint's
+        #: coordinate is fixed by its rotation modulo that period only)
+        self._d0 = np.array([float(self.default.get(c, 0.0)) for c in self.coords])
+        self._per = np.array([2 * np.pi / max(abs(a) for _, cc, a, _ in self.rotations if cc == c)
+                              for c in self.coords])
+        self._last = self._d0.copy()
 
     def rotation(self, theta) -> tuple[np.ndarray, np.ndarray]:
         """R_FM at coordinate values ``theta`` (order :attr:`coords`) and the spatial Jacobian
@@ -87,8 +92,7 @@ class CoordinateJoint:
                 break
         # a rotation fixes each angle modulo 2 pi only: the coordinate within pi / |a| of its
         # reference value (a joint's range is narrower than a full turn)
-        d0 = np.array([float(self.default.get(c, 0.0)) for c in self.coords])
-        per = np.array([2 * np.pi / max(abs(a) for _, cc, a, _ in self.rotations if cc == c) for c in self.coords])
+        d0, per = self._d0, self._per
         return d0 + (th - d0 + per / 2) % per - per / 2
 
     def solve(self, R_FM) -> tuple[np.ndarray, np.ndarray]:
@@ -98,7 +102,7 @@ class CoordinateJoint:
         Y-X-Y: (p + pi, -e, r - pi)): if the result lies more than pi/2 from the reference values,
         the solve is repeated from them and the solution nearer the reference is kept."""
         th = self._newton(R_FM, self._last.copy())
-        d0 = np.array([float(self.default.get(c, 0.0)) for c in self.coords])
+        d0 = self._d0
         if len(th) and np.abs(th - d0).max() > np.pi / 2:
             th2 = self._newton(R_FM, d0.copy())
             R2, _ = self.rotation(th2)
