@@ -1151,10 +1151,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "side": _side_of(osim, moving, poses, O, side, rep),
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
-    used = {e.get(k, {}).get("coordinate") for m in muscles for e in [m["origin"], *m.get("via", []), m["insertion"]]
-            for k in ("condition",)} | {e["moving"][ax]["coordinate"] for m in muscles
-                                          for e in [m["origin"], *m.get("via", []), m["insertion"]]
-                                          if "moving" in e for ax in "xyz"}
+    # the joints of the coordinates the written points follow ("": a moving axis's function of 0)
+    atts = [e for m in muscles for e in [m["origin"], *m.get("via", []), m["insertion"]]]
+    used = ({e["condition"]["coordinate"] for e in atts if "condition" in e}
+            | {e["moving"][ax]["coordinate"] for e in atts if "moving" in e for ax in "xyz"}) - {""}
     cj = [d for d in coord_joints.values() if any(r["coordinate"] in used for r in d["rotations"])]
     if cj:
         model["coordinates"] = cj
