@@ -726,12 +726,13 @@ class OsimModel:
                 c, lo, hi = p.condition
                 if not lo <= q[c] <= hi:
                     continue
-            if p.funcs is not None:
-                loc = np.array([f(q[c]) if c else 0.0 for c, f in p.funcs])
-            else:
-                loc = p.location
-            out.append((p, self.frame_pose(poses, p.frame).apply(loc)))
+            out.append((p, self.frame_pose(poses, p.frame).apply(self.point_location(p, q))))
         return out
+
+    @staticmethod
+    def point_location(p: PathPt, q: dict) -> np.ndarray:
+        """A path point's location in its frame at coordinates q (a MovingPathPoint's functions)."""
+        return np.array([f(q[c]) if c else 0.0 for c, f in p.funcs]) if p.funcs is not None else p.location
 
     def path_length(self, mus: OsimMuscle, q: dict, poses=None, straight=False) -> float:
         pts = [x for _, x in self.path_points(mus, q, poses)]
@@ -1023,14 +1024,12 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
     muscles = []
     coord_joints: dict[str, dict] = {}   # joint name -> model-file ``coordinates`` entry
     for mu in osim.muscles:
-        pts = osim.path_points(mu, q, poses)
         tracked: dict[int, dict] = {}    # id(path point) -> its 'moving' / 'condition' entries
         if not straight_lines:           # moving and conditional points follow their coordinates (issue 15)
             pts = []
             for k, p in enumerate(mu.points):
                 Xp = osim.frame_pose(poses, p.frame)
-                x = Xp.apply(np.array([f(q[c]) if c else 0.0 for c, f in p.funcs]) if p.funcs is not None
-                             else p.location)
+                x = Xp.apply(osim.point_location(p, q))
                 extra = {}
                 if p.condition is not None:
                     c, lo, hi = p.condition
@@ -1064,6 +1063,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                     tracked[id(p)] = extra
                 pts.append((p, x))
         else:
+            pts = osim.path_points(mu, q, poses)
             for p in mu.points:
                 if p.kind == "ConditionalPathPoint":
                     active = any(pp is p for pp, _ in pts)
