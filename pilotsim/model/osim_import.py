@@ -1215,12 +1215,12 @@ def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict)
                 if not f.is_constant and cc is not None:
                     return f"joint {j.name} has coordinate-driven translations"
                 continue
+            axis = [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])]
             if g.kind == "LinearFunction" and cc is not None:
-                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": cc,
-                             "a": float(sc * g.a), "b": float(sc * g.b)})
+                rots.append({"axis": axis, "coordinate": cc, "a": float(sc * g.a), "b": float(sc * g.b)})
             elif g.kind in ("Constant", "constant0"):
-                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": "",
-                             "a": 0.0, "b": float(sc * (g.c if g.kind == "Constant" else 0.0))})
+                rots.append({"axis": axis, "coordinate": "", "a": 0.0,
+                             "b": float(sc * (g.c if g.kind == "Constant" else 0.0))})
             else:
                 return f"joint {j.name}: rotation {k + 1} is a {g.kind} of its coordinate (only linear ones are followed)"
     else:

@@ -159,7 +159,7 @@ def scale_segments(model, factors: dict, *, transverse: float = 1.0, where: str 
         if any(w.body in maps for w in mu.wraps):
             raise ModelError(f"{where}: muscle '{mu.name}' wraps over a scaled body: per-segment scaling of "
                              f"wrap surfaces is not supported")
-        if getattr(mu, "moving", None) and any(mu.path[k][0] in maps for k in mu.moving):
+        if any(mu.path[k][0] in maps for k in mu.moving):
             raise ModelError(f"{where}: muscle '{mu.name}' has moving path points on a scaled body: per-segment "
                              f"scaling of their frames is not supported")
         l_old = _path_length(mu.path)
