@@ -77,6 +77,29 @@ def test_turned_thorax_orientation_travels_in_the_limb_file(tmp_path, case_name)
         load_model_file(str(bad))
 
 
+def test_turned_thorax_refuses_moving_path_points_on_the_thorax(tmp_path):
+    """A moving path point on base (OpenSim MovingPathPoint, issue 15) has a frame that would have
+    to turn with the thorax: arm_case_on_thorax refuses it (one line naming the muscle) rather than
+    turning its place and leaving its frame."""
+    import yaml
+
+    from pilotsim.errors import SolveError
+
+    case = load_case("collective_left_p50")
+    mf, path = load_model_file(case.spec.model, case.path.parent)
+    raw = yaml.safe_load(path.read_text())
+    m = next(mu for mu in raw["muscles"] if mu["origin"]["body"] == "base")
+    m["origin"]["moving"] = {"origin_m": [0.0, 0.0, 0.0], "axes": [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]],
+                             **{ax: {"coordinate": "", "function": {"kind": "Constant", "value": 0.0}}
+                                for ax in "xyz"}}
+    f = tmp_path / "arm_moving.yaml"
+    f.write_text(yaml.safe_dump(raw))
+    moved = fpm.case_with(case, model=str(f))
+    with pytest.raises(SolveError) as e:
+        fpm.arm_case_on_thorax(moved, np.asarray(case.spec.shoulder_position_m, float), np.eye(3), tmp_path / "out")
+    assert "\n" not in str(e.value) and f"muscle {m['name']}" in str(e.value) and "moving" in str(e.value)
+
+
 @pytest.fixture(scope="module")
 def arm_op():
     return arm_operating_point(load_case(str(ARM_CASE)))

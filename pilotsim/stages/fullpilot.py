@@ -174,6 +174,9 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
     for m in raw.get("muscles", []):
         for att in [m["origin"], *m.get("via", []), m["insertion"]]:
             if att["body"] == "base":
+                if att.get("moving") is not None:   # its frame (origin_m, axes) would have to turn too
+                    raise SolveError(f"{path}: muscle {m['name']}: a moving path point on base cannot be turned "
+                                     f"with the thorax")
                 att["point_m"] = rot(att["point_m"])
         for w in m.get("wrap", []) or []:
             # a wrap surface on the thorax (full 6-body limb: Seth's thorax ellipsoid) turns with it
@@ -181,6 +184,10 @@ def arm_case_on_thorax(arm_case, p_sh, R3, workdir):
                 for k in ("center_m", "axis", "x_axis"):
                     if w.get(k) is not None:
                         w[k] = rot(w[k])
+    for cj in raw.get("coordinates", []):
+        if "base" in (cj["parent"], cj["child"]):   # its frames on the thorax would have to turn too
+            raise SolveError(f"{path}: coordinates {cj['name']}: a joint on base followed by moving/conditional "
+                             f"path points cannot be turned with the thorax")
     for mk in raw.get("markers", []):
         if mk["body"] == "base":
             mk["point_m"] = rot(mk["point_m"])
