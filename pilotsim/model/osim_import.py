@@ -1186,9 +1186,9 @@ def _check_muscle(osim: OsimModel, md: dict) -> None:
         err = e.errors()[0]
         loc = [str(x) for x in err["loc"]]
         key = next((_OSIM_KEY[x] for x in reversed(loc) if x in _OSIM_KEY), None)
-        val = err.get("input")
-        raise ModelError(f"{osim.path}: muscle {md['name']}: {key or '.'.join(loc)}"
-                         f"{f' ({chr(46).join(loc)} = {val!r})' if key else ''}: {err['msg']}") from None
+        where = ".".join(loc)
+        what = f"{key} ({where} = {err.get('input')!r})" if key else where
+        raise ModelError(f"{osim.path}: muscle {md['name']}: {what}: {err['msg']}") from None
 
 
 def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict) -> str | None:
