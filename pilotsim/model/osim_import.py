@@ -726,12 +726,13 @@ class OsimModel:
                 c, lo, hi = p.condition
                 if not lo <= q[c] <= hi:
                     continue
-            if p.funcs is not None:
-                loc = np.array([f(q[c]) if c else 0.0 for c, f in p.funcs])
-            else:
-                loc = p.location
-            out.append((p, self.frame_pose(poses, p.frame).apply(loc)))
+            out.append((p, self.frame_pose(poses, p.frame).apply(self.point_location(p, q))))
         return out
+
+    @staticmethod
+    def point_location(p: PathPt, q: dict) -> np.ndarray:
+        """A path point's location in its frame at coordinates q (a MovingPathPoint's functions)."""
+        return np.array([f(q[c]) if c else 0.0 for c, f in p.funcs]) if p.funcs is not None else p.location
 
     def path_length(self, mus: OsimMuscle, q: dict, poses=None, straight=False) -> float:
         pts = [x for _, x in self.path_points(mus, q, poses)]
@@ -1023,14 +1024,12 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
     muscles = []
     coord_joints: dict[str, dict] = {}   # joint name -> model-file ``coordinates`` entry
     for mu in osim.muscles:
-        pts = osim.path_points(mu, q, poses)
         tracked: dict[int, dict] = {}    # id(path point) -> its 'moving' / 'condition' entries
         if not straight_lines:           # moving and conditional points follow their coordinates (issue 15)
             pts = []
             for k, p in enumerate(mu.points):
                 Xp = osim.frame_pose(poses, p.frame)
-                x = Xp.apply(np.array([f(q[c]) if c else 0.0 for c, f in p.funcs]) if p.funcs is not None
-                             else p.location)
+                x = Xp.apply(osim.point_location(p, q))
                 extra = {}
                 if p.condition is not None:
                     c, lo, hi = p.condition
@@ -1064,6 +1063,7 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
                     tracked[id(p)] = extra
                 pts.append((p, x))
         else:
+            pts = osim.path_points(mu, q, poses)
             for p in mu.points:
                 if p.kind == "ConditionalPathPoint":
                     active = any(pp is p for pp, _ in pts)
@@ -1151,10 +1151,10 @@ def to_model_dict(osim: OsimModel, *, coords: dict | None = None, straight_lines
         "side": _side_of(osim, moving, poses, O, side, rep),
         "bodies": bodies, "joints": joints, "angles": angles, "muscles": muscles, "markers": markers,
     }
-    used = {e.get(k, {}).get("coordinate") for m in muscles for e in [m["origin"], *m.get("via", []), m["insertion"]]
-            for k in ("condition",)} | {e["moving"][ax]["coordinate"] for m in muscles
-                                          for e in [m["origin"], *m.get("via", []), m["insertion"]]
-                                          if "moving" in e for ax in "xyz"}
+    # the joints of the coordinates the written points follow ("": a moving axis's function of 0)
+    atts = [e for m in muscles for e in [m["origin"], *m.get("via", []), m["insertion"]]]
+    used = ({e["condition"]["coordinate"] for e in atts if "condition" in e}
+            | {e["moving"][ax]["coordinate"] for e in atts if "moving" in e for ax in "xyz"}) - {""}
     cj = [d for d in coord_joints.values() if any(r["coordinate"] in used for r in d["rotations"])]
     if cj:
         model["coordinates"] = cj
@@ -1186,9 +1186,9 @@ def _check_muscle(osim: OsimModel, md: dict) -> None:
         err = e.errors()[0]
         loc = [str(x) for x in err["loc"]]
         key = next((_OSIM_KEY[x] for x in reversed(loc) if x in _OSIM_KEY), None)
-        val = err.get("input")
-        raise ModelError(f"{osim.path}: muscle {md['name']}: {key or '.'.join(loc)}"
-                         f"{f' ({chr(46).join(loc)} = {val!r})' if key else ''}: {err['msg']}") from None
+        where = ".".join(loc)
+        what = f"{key} ({where} = {err.get('input')!r})" if key else where
+        raise ModelError(f"{osim.path}: muscle {md['name']}: {what}: {err['msg']}") from None
 
 
 def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict) -> str | None:
@@ -1215,12 +1215,12 @@ def _coordinate_joint(osim: OsimModel, c: str, q: dict, poses, bname, out: dict)
                 if not f.is_constant and cc is not None:
                     return f"joint {j.name} has coordinate-driven translations"
                 continue
+            axis = [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])]
             if g.kind == "LinearFunction" and cc is not None:
-                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": cc,
-                             "a": float(sc * g.a), "b": float(sc * g.b)})
+                rots.append({"axis": axis, "coordinate": cc, "a": float(sc * g.a), "b": float(sc * g.b)})
             elif g.kind in ("Constant", "constant0"):
-                rots.append({"axis": [float(v) for v in j.axes[k] / np.linalg.norm(j.axes[k])], "coordinate": "",
-                             "a": 0.0, "b": float(sc * (g.c if g.kind == "Constant" else 0.0))})
+                rots.append({"axis": axis, "coordinate": "", "a": 0.0,
+                             "b": float(sc * (g.c if g.kind == "Constant" else 0.0))})
             else:
                 return f"joint {j.name}: rotation {k + 1} is a {g.kind} of its coordinate (only linear ones are followed)"
     else:
