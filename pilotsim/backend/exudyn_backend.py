@@ -113,7 +113,6 @@ from exudyn.utilities import (  # noqa: E402
 from pilotsim.errors import DataWarning, ModelError, SolveError  # noqa: E402
 from pilotsim.model.muscle_law import LawSet, law_of, make_law, make_law_lean, thelen_rigid_symbolic  # noqa: E402
 from pilotsim.model.muscle_law import evaluate as law_evaluate  # noqa: E402
-from pilotsim.model.osim_coords import function_derivative  # noqa: E402
 from pilotsim.model.wrapping import surface_wrap  # noqa: E402
 from pilotsim.model import wrapping as _wrapping  # noqa: E402
 
@@ -735,7 +734,7 @@ class _PathKinematics:
                     x = cv[cn][0] if cn else 0.0
                     fv[a] = f(x)
                     if cn:
-                        Df[a] = function_derivative(f, x) * cv[cn][1]
+                        Df[a] = f.derivative(x) * cv[cn][1]   # analytic (osim_import.Func)
                 loc = loc0 + Lm @ fv
                 dpm = (A @ Lm if ix is not None else Lm) @ Df
             # the label is the index in the muscle's path-point list, inactive conditional points

@@ -132,8 +132,3 @@ def joint_spec_rotations(spec_rotations) -> list:
         out.append((n / np.linalg.norm(n), r.coordinate or None, float(r.a), float(r.b)))
     return out
 
-
-def function_derivative(f, q: float) -> float:
-    """d f / d q of an OpenSim function (:meth:`pilotsim.model.osim_import.Func.derivative`,
-    analytic; a PiecewiseLinearFunction's at a knot: the slope to its right)."""
-    return f.derivative(q)
